@@ -1,0 +1,24 @@
+//! # omrl-sim — task families and environments for offline meta-RL
+//!
+//! The environment side of omrl, with no knowledge of learning:
+//!
+//! - [`Env`]: one task instance with explicit state, `reset(rng)` and `step(action)` in the
+//!   spirit of Gymnasium and Brax. Actions are in agent space `[-1, 1]^A`; the env applies its
+//!   family's scaling and clipping ([`ActionBox`], reference-csro.md §1.0).
+//! - [`TaskFamily`]: a family of 40 tasks (name, dims, horizon, per-task parameters and the
+//!   reference train/test split, [`TaskSplit`]).
+//! - [`families`] / [`family_by_name`]: the registry of every family this crate provides.
+//! - [`seeding`]: derivation of independent RNG streams from one run seed.
+//! - [`Trajectory`]: the record of one episode, as stored in offline datasets.
+
+pub mod env;
+pub mod family;
+pub mod point_robot;
+pub mod registry;
+pub mod seeding;
+pub mod trajectory;
+
+pub use env::{ActionBox, Env, Step};
+pub use family::{TaskFamily, TaskParams, TaskSplit};
+pub use registry::{UnknownFamily, families, family_by_name};
+pub use trajectory::Trajectory;
