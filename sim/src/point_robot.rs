@@ -132,8 +132,8 @@ impl PointRobot {
         let train = (0..NUM_TASKS).filter(|&t| !near(t)).collect();
         Self {
             name: "sparse-point-robot-idaq-b".into(),
-            description: "sparse point robot, four train goals nearest each test goal removed (IDAQ setting B)"
-                .into(),
+            description:
+                "sparse point robot, four train goals nearest each test goal removed (IDAQ setting B)".into(),
             split: TaskSplit { train, test },
             ..Self::sparse(SparseMode::Linear)
         }
@@ -148,8 +148,9 @@ impl PointRobot {
         let test_angles = linspace(0.75 * PI, PI, 10);
         Self {
             name: "sparse-point-robot-idaq-c".into(),
-            description: "sparse point robot, train goals in [0, 3π/4), test goals in [3π/4, π] (IDAQ setting C)"
-                .into(),
+            description:
+                "sparse point robot, train goals in [0, 3π/4), test goals in [3π/4, π] (IDAQ setting C)"
+                    .into(),
             goals: goals_at(train_angles.chain(test_angles)),
             split: TaskSplit { train: (0..30).collect(), test: (30..40).collect() },
             ..Self::sparse(SparseMode::Linear)
