@@ -1,1 +1,14 @@
-pub fn x() {}
+//! # omrl-bench — the `omrl` command-line tool and what it drives
+//!
+//! - [`store`]: the offline dataset store (manifest + per-task safetensors, checksums, atomic
+//!   writes, verification, NumPy export).
+//! - [`profile`]: experiment profiles (`paper`, `fast`, `ci`) as TOML.
+//! - [`collect`]: `omrl collect` — behaviour-policy training and data dumping for every task.
+//! - [`atomic`], [`provenance`]: atomic file writes; version and git revision of results.
+
+pub mod atomic;
+pub mod cli;
+pub mod collect;
+pub mod profile;
+pub mod provenance;
+pub mod store;

@@ -1,1 +1,73 @@
-fn main() {}
+//! `omrl`: offline meta-RL benchmarks from env to dataset to trained agents.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use omrl_bench::cli;
+
+/// omrl — a deterministic, pure-Rust benchmark suite for offline meta-reinforcement learning
+/// (CSRO, NeurIPS 2023, and its baselines).
+///
+/// Typical first run:
+///   omrl collect point-robot --profile fast --out data/point-robot
+///   omrl dataset inspect data/point-robot
+#[derive(Debug, Parser)]
+#[command(name = "omrl", version, about, long_about, verbatim_doc_comment)]
+struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Train one SAC behaviour policy per task and write the offline dataset store.
+    ///
+    /// Follows the CSRO reference's data generation (reference-csro.md §2): SAC per task, and at
+    /// every checkpoint 1 (point) or 20 deterministic and 50 stochastic episodes dumped. The store
+    /// is DIR/manifest.json plus DIR/task_NN.safetensors. Re-running the same command resumes: finished
+    /// tasks are verified and skipped, an interrupted task is redone from scratch.
+    #[command(verbatim_doc_comment)]
+    Collect(cli::collect::CollectArgs),
+    /// Inspect, verify or export a dataset store.
+    #[command(subcommand)]
+    Dataset(cli::dataset::DatasetCommand),
+    /// Show a profile's resolved settings (built in: paper, fast, ci).
+    Profile {
+        /// Profile name or path to a TOML file.
+        name: String,
+    },
+    /// List the task families with their dimensions, horizon and what varies across tasks.
+    Envs,
+    /// Speed benchmarks; results are printed as Markdown (and JSON with --json).
+    #[command(subcommand)]
+    Bench(cli::bench::BenchCommand),
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let result = match args.command {
+        Command::Collect(a) => cli::collect::run(a),
+        Command::Dataset(c) => cli::dataset::run(c),
+        Command::Profile { name } => cli::show_profile(&name),
+        Command::Envs => cli::list_envs(),
+        Command::Bench(c) => cli::bench::run(c),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cli_definition_is_consistent() {
+        use clap::CommandFactory;
+        Args::command().debug_assert();
+    }
+}

@@ -1,0 +1,35 @@
+//! The `omrl` subcommands: argument types (clap) and their drivers. The binary's `main.rs` only
+//! dispatches here, so the commands are testable as library calls.
+
+pub mod bench;
+pub mod collect;
+pub mod dataset;
+
+use crate::profile::Profile;
+
+/// `omrl profile NAME`: prints the profile as TOML.
+pub fn show_profile(name: &str) -> anyhow::Result<()> {
+    let p = Profile::load(name)?;
+    print!("{}", toml::to_string_pretty(&p)?);
+    Ok(())
+}
+
+/// `omrl envs`: a Markdown table of every task family.
+pub fn list_envs() -> anyhow::Result<()> {
+    println!("| family | obs | act | horizon | train/test | what varies |");
+    println!("|---|---|---|---|---|---|");
+    for f in omrl_sim::families() {
+        let s = f.split();
+        println!(
+            "| {} | {} | {} | {} | {}/{} | {} |",
+            f.name(),
+            f.obs_dim(),
+            f.action_dim(),
+            f.horizon(),
+            s.train.len(),
+            s.test.len(),
+            f.description()
+        );
+    }
+    Ok(())
+}

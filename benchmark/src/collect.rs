@@ -1,0 +1,188 @@
+//! `omrl collect`: train one SAC behaviour policy per task and store its checkpoint dumps
+//! (reference-csro.md §2.1–§2.3), in parallel over tasks, resumable.
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use omrl_agents::sac::{BehaviourConfig, BehaviourProgress, train_behaviour};
+use omrl_sim::TaskFamily;
+
+use crate::store::{Generator, StoreWriter, TaskData};
+
+/// What to collect.
+#[derive(Debug, Clone)]
+pub struct CollectOptions {
+    /// Family registry name.
+    pub family: String,
+    /// Store directory.
+    pub out: PathBuf,
+    /// Profile name (or path) the config came from, recorded in the manifest.
+    pub profile_name: String,
+    /// Behaviour-learner config.
+    pub config: BehaviourConfig,
+    /// Tasks to collect, ascending; all tasks when `None`.
+    pub tasks: Option<Vec<usize>>,
+    /// Tasks trained at once.
+    pub jobs: usize,
+    /// Run seed.
+    pub seed: u64,
+    /// Draw progress bars (on stderr).
+    pub progress: bool,
+}
+
+/// What a collection did.
+#[derive(Debug, Clone)]
+pub struct CollectReport {
+    /// Tasks found finished and verified, skipped.
+    pub skipped: Vec<usize>,
+    /// Tasks trained in this run.
+    pub collected: Vec<usize>,
+    /// Wall time of this run.
+    pub wall: Duration,
+}
+
+/// Parses a task list: `all`, `train`, `test`, or comma-separated indices and ranges
+/// (`0-3,7,12`), each checked against the family's task count.
+pub fn parse_tasks(spec: &str, family: &dyn TaskFamily) -> anyhow::Result<Vec<usize>> {
+    let n = family.num_tasks();
+    let mut tasks = match spec.trim() {
+        "all" => (0..n).collect(),
+        "train" => family.split().train,
+        "test" => family.split().test,
+        list => {
+            let mut out = Vec::new();
+            for part in list.split(',').map(str::trim) {
+                let index = |s: &str| -> anyhow::Result<usize> {
+                    s.trim().parse().with_context(|| format!("--tasks: `{s}` is not a task index"))
+                };
+                let (lo, hi) = match part.split_once('-') {
+                    Some((a, b)) => (index(a)?, index(b)?),
+                    None => (index(part)?, index(part)?),
+                };
+                if lo > hi || hi >= n {
+                    bail!("--tasks: `{part}` is outside 0..{} ({} has {n} tasks)", n - 1, family.name());
+                }
+                out.extend(lo..=hi);
+            }
+            out
+        }
+    };
+    tasks.sort_unstable();
+    tasks.dedup();
+    Ok(tasks)
+}
+
+fn bar_style(template: &str) -> ProgressStyle {
+    ProgressStyle::with_template(template).expect("valid template").progress_chars("=> ")
+}
+
+/// Runs a collection: skips tasks already finished (and verified) in `out`, trains the others up
+/// to `jobs` at a time, and writes each finished task atomically.
+pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
+    let started = Instant::now();
+    let family = omrl_sim::family_by_name(&opts.family)?;
+    let tasks = opts.tasks.clone().unwrap_or_else(|| (0..family.num_tasks()).collect());
+    let generator = Generator {
+        profile: opts.profile_name.clone(),
+        seed: opts.seed,
+        config: serde_json::to_value(&opts.config).expect("serialisable config"),
+    };
+    let mut writer = StoreWriter::create_or_resume(&opts.out, family.as_ref(), generator)?;
+    let mut skipped = Vec::new();
+    let mut todo = VecDeque::new();
+    for &t in &tasks {
+        if writer.is_done(t)? { skipped.push(t) } else { todo.push_back(t) }
+    }
+    let steps_per_task = opts.config.schedule.num_train_steps as u64;
+    let multi = MultiProgress::with_draw_target(if opts.progress {
+        ProgressDrawTarget::stderr()
+    } else {
+        ProgressDrawTarget::hidden()
+    });
+    let overall = multi.add(ProgressBar::new(steps_per_task * todo.len() as u64));
+    overall.set_style(bar_style(
+        "{prefix:>12} [{bar:30}] {percent:>3}% {msg} · elapsed {elapsed_precise} · ETA {eta_precise}",
+    ));
+    overall.set_prefix(opts.family.clone());
+    overall.set_message(format!("0/{} tasks", todo.len()));
+
+    let queue = Mutex::new(todo);
+    let writer = Mutex::new(&mut writer);
+    let failed = AtomicBool::new(false);
+    let collected = Mutex::new(Vec::new());
+    let errors = Mutex::new(Vec::new());
+    let total = queue.lock().expect("unpoisoned").len();
+    std::thread::scope(|scope| {
+        for _ in 0..opts.jobs.max(1) {
+            scope.spawn(|| {
+                while !failed.load(Ordering::Relaxed) {
+                    let Some(task) = queue.lock().expect("unpoisoned").pop_front() else { break };
+                    let bar = multi.insert_before(&overall, ProgressBar::new(steps_per_task));
+                    bar.set_style(bar_style("{prefix:>12} [{bar:30}] {pos}/{len} steps {msg} · ETA {eta}"));
+                    bar.set_prefix(format!("task {task}"));
+                    let mut last = 0u64;
+                    let mut on_progress = |p: &BehaviourProgress| {
+                        let pos = p.env_steps as u64;
+                        bar.set_position(pos);
+                        overall.inc(pos.saturating_sub(last));
+                        last = pos;
+                        if let Some(r) = p.last_checkpoint_return {
+                            bar.set_message(format!("return {r:.2}"));
+                        }
+                    };
+                    let run = train_behaviour(family.as_ref(), task, &opts.config, opts.seed, &mut on_progress);
+                    let mut data = TaskData::new(family.obs_dim(), family.action_dim(), family.is_sparse());
+                    for ckpt in &run.checkpoints {
+                        for traj in &ckpt.deterministic {
+                            data.push_episode(traj, ckpt.label as u32, true);
+                        }
+                        for traj in &ckpt.stochastic {
+                            data.push_episode(traj, ckpt.label as u32, false);
+                        }
+                    }
+                    let result = writer.lock().expect("unpoisoned").write_task(task, &data);
+                    bar.finish_and_clear();
+                    match result {
+                        Ok(()) => {
+                            let mut done = collected.lock().expect("unpoisoned");
+                            done.push(task);
+                            overall.set_message(format!("{}/{total} tasks", done.len()));
+                        }
+                        Err(e) => {
+                            failed.store(true, Ordering::Relaxed);
+                            errors.lock().expect("unpoisoned").push(e);
+                        }
+                    }
+                }
+            });
+        }
+    });
+    overall.finish();
+    if let Some(e) = errors.into_inner().expect("unpoisoned").into_iter().next() {
+        return Err(e.into());
+    }
+    let mut collected = collected.into_inner().expect("unpoisoned");
+    collected.sort_unstable();
+    Ok(CollectReport { skipped, collected, wall: started.elapsed() })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use omrl_sim::point_robot::PointRobot;
+
+    #[test]
+    fn task_lists() {
+        let f = PointRobot::dense();
+        assert_eq!(parse_tasks("0-3, 7,2", &f).unwrap(), vec![0, 1, 2, 3, 7]);
+        assert_eq!(parse_tasks("test", &f).unwrap().len(), 10);
+        assert_eq!(parse_tasks("all", &f).unwrap().len(), 40);
+        assert!(format!("{:#}", parse_tasks("38-40", &f).unwrap_err()).contains("38-40"));
+        assert!(format!("{:#}", parse_tasks("x", &f).unwrap_err()).contains("`x`"));
+    }
+}

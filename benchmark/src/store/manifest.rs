@@ -1,0 +1,238 @@
+//! `manifest.json`: what a store holds and how it was made (issue 2 format).
+
+use std::path::Path;
+
+use omrl_sim::{TaskFamily, TaskParams, TaskSplit};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use super::error::{Problem, StoreError};
+
+/// The store schema this omrl writes and reads.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// How the data was generated: profile name, run seed and the full behaviour-learner config.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Generator {
+    /// Profile the config came from (`paper`, `fast`, `ci` or a file path).
+    pub profile: String,
+    /// Run seed; every task's streams derive from it.
+    pub seed: u64,
+    /// The complete SAC + schedule configuration (`omrl_agents::sac::BehaviourConfig`).
+    pub config: serde_json::Value,
+}
+
+impl Generator {
+    /// sha256 (hex) of the canonical JSON of this generator; task files carry it.
+    pub fn fingerprint(&self) -> String {
+        sha256_hex(serde_json::to_string(self).expect("serialisable").as_bytes())
+    }
+}
+
+/// One task file of the store.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FileEntry {
+    /// Task index.
+    pub task: usize,
+    /// File name inside the store directory.
+    pub file: String,
+    /// sha256 (hex) of the file's bytes.
+    pub sha256: String,
+    /// File size in bytes.
+    pub bytes: u64,
+    /// Transitions in the file.
+    pub transitions: usize,
+    /// Episodes in the file.
+    pub episodes: usize,
+}
+
+/// The store manifest. Self-checksummed: `checksum` is the sha256 of the pretty JSON written with
+/// an empty `checksum`, so any edit or corruption of the manifest is detected.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// Store schema version ([`SCHEMA_VERSION`]).
+    pub schema_version: u32,
+    /// Family name (a registry name of `omrl_sim`).
+    pub family: String,
+    /// Observation dimension.
+    pub obs_dim: usize,
+    /// Action dimension.
+    pub action_dim: usize,
+    /// Episode horizon.
+    pub horizon: usize,
+    /// Whether task files carry `dense_rewards`.
+    pub sparse: bool,
+    /// Parameters of every task of the family, by index.
+    pub task_params: Vec<TaskParams>,
+    /// The family's train/test split.
+    pub split: TaskSplit,
+    /// How the data was generated.
+    pub generator: Generator,
+    /// omrl version that wrote the store.
+    pub omrl_version: String,
+    /// Git revision of the omrl that wrote the store.
+    pub git_revision: String,
+    /// Finished task files, ascending by task.
+    pub files: Vec<FileEntry>,
+    /// Self-checksum (see the type's docs).
+    pub checksum: String,
+}
+
+/// Lower-case hex sha256 of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    hex::encode(Sha256::digest(bytes))
+}
+
+/// Task file name for task `task`.
+pub fn task_file_name(task: usize) -> String {
+    format!("task_{task:02}.safetensors")
+}
+
+impl Manifest {
+    /// A manifest with no files yet for `family` made by `generator`.
+    pub fn new(family: &dyn TaskFamily, generator: Generator) -> Self {
+        Self {
+            schema_version: SCHEMA_VERSION,
+            family: family.name().to_owned(),
+            obs_dim: family.obs_dim(),
+            action_dim: family.action_dim(),
+            horizon: family.horizon(),
+            sparse: family.is_sparse(),
+            task_params: (0..family.num_tasks()).map(|t| family.task_params(t)).collect(),
+            split: family.split(),
+            generator,
+            omrl_version: crate::provenance::OMRL_VERSION.to_owned(),
+            git_revision: crate::provenance::GIT_REVISION.to_owned(),
+            files: Vec::new(),
+            checksum: String::new(),
+        }
+    }
+
+    /// The file entry of `task`, if that task is finished.
+    pub fn file(&self, task: usize) -> Option<&FileEntry> {
+        self.files.iter().find(|f| f.task == task)
+    }
+
+    /// Adds or replaces the entry of `entry.task`, keeping files sorted by task.
+    pub fn set_file(&mut self, entry: FileEntry) {
+        self.files.retain(|f| f.task != entry.task);
+        self.files.push(entry);
+        self.files.sort_by_key(|f| f.task);
+    }
+
+    fn unchecked_json(&self) -> String {
+        let mut m = self.clone();
+        m.checksum.clear();
+        serde_json::to_string_pretty(&m).expect("serialisable")
+    }
+
+    /// The manifest's bytes, with a freshly computed checksum.
+    pub fn to_json(&self) -> String {
+        let mut m = self.clone();
+        m.checksum = sha256_hex(self.unchecked_json().as_bytes());
+        let mut s = serde_json::to_string_pretty(&m).expect("serialisable");
+        s.push('\n');
+        s
+    }
+
+    /// Parses and validates a manifest: schema version, self-checksum, and agreement with the
+    /// family of the same name (dims, horizon, sparsity, task parameters). Errors name `path`.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, StoreError> {
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| StoreError::malformed(path, format!("not JSON: {e}")))?;
+        let found = value.get("schema_version").and_then(serde_json::Value::as_u64);
+        match found {
+            Some(v) if v == u64::from(SCHEMA_VERSION) => {}
+            Some(v) => {
+                let found = u32::try_from(v).unwrap_or(u32::MAX);
+                return Err(StoreError::new(path, Problem::SchemaVersion { found, expected: SCHEMA_VERSION }));
+            }
+            None => return Err(StoreError::malformed(path, "no integer field `schema_version`")),
+        }
+        let m: Manifest = serde_json::from_value(value).map_err(|e| StoreError::malformed(path, e))?;
+        let expect = sha256_hex(m.unchecked_json().as_bytes());
+        if m.checksum != expect {
+            return Err(StoreError::new(path, Problem::Checksum { expected: m.checksum.clone(), found: expect }));
+        }
+        let family = omrl_sim::family_by_name(&m.family)
+            .map_err(|e| StoreError::new(path, Problem::UnknownFamily(format!("field `family`: {e}"))))?;
+        m.check_against(family.as_ref(), path)?;
+        Ok(m)
+    }
+
+    /// Checks the manifest's description of the family against the family itself.
+    fn check_against(&self, family: &dyn TaskFamily, path: &Path) -> Result<(), StoreError> {
+        let field = |name: &str, ours: usize, theirs: usize| {
+            if ours == theirs {
+                Ok(())
+            } else {
+                Err(StoreError::mismatch(path, format!("field `{name}` is {ours}, but {} has {theirs}", family.name())))
+            }
+        };
+        field("obs_dim", self.obs_dim, family.obs_dim())?;
+        field("action_dim", self.action_dim, family.action_dim())?;
+        field("horizon", self.horizon, family.horizon())?;
+        field("task_params (count)", self.task_params.len(), family.num_tasks())?;
+        if self.sparse != family.is_sparse() {
+            return Err(StoreError::mismatch(path, format!("field `sparse` disagrees with {}", family.name())));
+        }
+        for (t, params) in self.task_params.iter().enumerate() {
+            if *params != family.task_params(t) {
+                return Err(StoreError::mismatch(
+                    path,
+                    format!("field `task_params[{t}]` differs from {}'s task {t}", family.name()),
+                ));
+            }
+        }
+        self.split.validate(family.num_tasks()).map_err(|e| StoreError::mismatch(path, format!("field `split`: {e}")))?;
+        for f in &self.files {
+            if f.task >= family.num_tasks() || f.file != task_file_name(f.task) {
+                return Err(StoreError::mismatch(path, format!("field `files`: bad entry for task {}", f.task)));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use omrl_sim::point_robot::PointRobot;
+
+    fn manifest() -> Manifest {
+        let g = Generator { profile: "ci".into(), seed: 7, config: serde_json::json!({"a": 1}) };
+        let mut m = Manifest::new(&PointRobot::dense(), g);
+        m.set_file(FileEntry { task: 3, file: task_file_name(3), sha256: "00".into(), bytes: 1, transitions: 2, episodes: 1 });
+        m
+    }
+
+    #[test]
+    fn round_trip_and_checksum() {
+        let m = manifest();
+        let text = m.to_json();
+        let back = Manifest::parse(&text, Path::new("manifest.json")).unwrap();
+        assert_eq!(back.files, m.files);
+        assert_eq!(back.to_json(), text);
+        let edited = text.replacen("\"seed\": 7", "\"seed\": 8", 1);
+        let e = Manifest::parse(&edited, Path::new("manifest.json")).unwrap_err().to_string();
+        assert!(e.contains("manifest.json") && e.contains("checksum"), "{e}");
+    }
+
+    #[test]
+    fn other_schema_and_unknown_family_are_named() {
+        let text = manifest().to_json().replacen("\"schema_version\": 1", "\"schema_version\": 9", 1);
+        let e = Manifest::parse(&text, Path::new("m.json")).unwrap_err().to_string();
+        assert!(e.contains("schema version 9"), "{e}");
+        let mut m = manifest();
+        m.family = "moon-walker".into();
+        let e = Manifest::parse(&m.to_json(), Path::new("m.json")).unwrap_err().to_string();
+        assert!(e.contains("moon-walker") && e.contains("`family`"), "{e}");
+        let mut m = manifest();
+        m.obs_dim = 3;
+        let e = Manifest::parse(&m.to_json(), Path::new("m.json")).unwrap_err().to_string();
+        assert!(e.contains("`obs_dim`"), "{e}");
+    }
+}
