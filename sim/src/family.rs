@@ -62,6 +62,10 @@ pub trait TaskFamily: Send + Sync {
     fn action_dim(&self) -> usize;
     /// Episode length limit.
     fn horizon(&self) -> usize;
+    /// Seconds of simulated time per env step, for families with physics (`None` otherwise).
+    fn dt(&self) -> Option<f64> {
+        None
+    }
     /// Number of tasks (40 for every reference family).
     fn num_tasks(&self) -> usize;
     /// The parameters of task `task` (`task < num_tasks()`).

@@ -13,6 +13,9 @@
 
 pub mod env;
 pub mod family;
+pub mod locomotion;
+pub mod model;
+pub mod mt19937;
 pub mod point_robot;
 pub mod registry;
 pub mod seeding;

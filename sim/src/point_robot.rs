@@ -67,7 +67,7 @@ fn goals_at(angles: impl IntoIterator<Item = f64>) -> Vec<[f64; 2]> {
 }
 
 /// numpy's `linspace(start, stop, n)` (endpoint included), with its rounding: `start + k·step`.
-fn linspace(start: f64, stop: f64, n: usize) -> impl Iterator<Item = f64> {
+pub(crate) fn linspace(start: f64, stop: f64, n: usize) -> impl Iterator<Item = f64> {
     let step = (stop - start) / (n - 1) as f64;
     (0..n).map(move |k| if k == n - 1 { stop } else { start + k as f64 * step })
 }

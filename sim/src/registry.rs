@@ -1,6 +1,7 @@
 //! The registry of task families by name.
 
 use crate::TaskFamily;
+use crate::locomotion::{CheetahVel, RandParams};
 use crate::point_robot::{PointRobot, SparseMode};
 
 /// A family name the registry does not know; the message lists the known names.
@@ -22,6 +23,9 @@ pub fn families() -> Vec<Box<dyn TaskFamily>> {
         Box::new(PointRobot::idaq_setting_a()),
         Box::new(PointRobot::idaq_setting_b()),
         Box::new(PointRobot::idaq_setting_c()),
+        Box::new(CheetahVel::default()),
+        Box::new(RandParams::hopper()),
+        Box::new(RandParams::walker()),
     ]
 }
 

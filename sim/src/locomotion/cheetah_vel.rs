@@ -1,0 +1,195 @@
+//! `cheetah-vel` (reference-csro.md §1.2): the half-cheetah tracks a per-task target velocity.
+//!
+//! obs (20) = `qpos[1:]` (8), `qvel` (9), torso frame position `xpos` (3);
+//! reward `−|v − v*| − 0.05·‖a‖²` with `v = Δqpos[0] / dt`, dt = 0.01 × 5 = 0.05;
+//! reset `qpos0 + U(−0.1, 0.1)`, `0.1·N(0, 1)` velocities; 200 steps, time limit only;
+//! `v*_k = linspace(1, 3, 40)[k]`.
+
+use std::sync::Arc;
+
+use rand::{Rng, RngCore};
+use rand_distr::StandardNormal;
+
+use super::env::{LocoEnv, TaskRules, sq_norm};
+use super::{Profile, rapier_physics};
+use crate::model::{ModelDesc, PhysParams, Physics, robots};
+use crate::point_robot::linspace;
+use crate::{Env, TaskFamily, TaskParams, TaskSplit};
+
+/// Number of tasks.
+pub const NUM_TASKS: usize = 40;
+/// Episode length.
+pub const HORIZON: usize = 200;
+/// Observation dimension.
+pub const OBS_DIM: usize = 20;
+/// Control cost weight (written `0.5 · 1e-1` in the reference).
+pub const CTRL_COST: f64 = 0.05;
+
+/// The `cheetah-vel` family.
+#[derive(Debug, Clone)]
+pub struct CheetahVel {
+    model: Arc<ModelDesc>,
+    params: PhysParams,
+    targets: Vec<f64>,
+    profile: Profile,
+}
+
+impl Default for CheetahVel {
+    fn default() -> Self {
+        Self::new(Profile::Reference)
+    }
+}
+
+impl CheetahVel {
+    /// The family on rapier under `profile`.
+    pub fn new(profile: Profile) -> Self {
+        let model = Arc::new(robots::half_cheetah());
+        let params = PhysParams::nominal(&model);
+        Self { model, params, targets: linspace(1.0, 3.0, NUM_TASKS).collect(), profile }
+    }
+
+    /// Target velocity of task `task`.
+    pub fn target_velocity(&self, task: usize) -> f64 {
+        self.targets[task]
+    }
+
+    /// A concrete env for task `task`.
+    pub fn env(&self, task: usize) -> LocoEnv {
+        let rules = Arc::new(CheetahRules { target: self.targets[task], dt: self.model.dt() });
+        LocoEnv::new(rapier_physics(&self.model, &self.params, self.profile), rules, HORIZON)
+    }
+}
+
+/// The reference's reset, observation and reward for one target velocity.
+#[derive(Debug, Clone)]
+pub struct CheetahRules {
+    /// Target forward velocity v*.
+    pub target: f64,
+    /// Env dt.
+    pub dt: f64,
+}
+
+impl TaskRules for CheetahRules {
+    fn obs_dim(&self) -> usize {
+        OBS_DIM
+    }
+
+    fn initial_state(&self, physics: &dyn Physics, rng: &mut dyn RngCore) -> (Vec<f64>, Vec<f64>) {
+        let m = physics.model();
+        let qpos = m.qpos0().iter().map(|q| q + rng.random_range(-0.1..0.1)).collect();
+        let qvel = (0..m.nv()).map(|_| 0.1 * rng.sample::<f64, _>(StandardNormal)).collect();
+        (qpos, qvel)
+    }
+
+    fn observe(&self, physics: &dyn Physics) -> Vec<f64> {
+        let torso = physics.model().body_id("torso").expect("cheetah has a torso");
+        let mut obs = Vec::with_capacity(OBS_DIM);
+        obs.extend_from_slice(&physics.qpos()[1..]);
+        obs.extend_from_slice(physics.qvel());
+        obs.extend_from_slice(&physics.xpos(torso));
+        obs
+    }
+
+    fn reward_and_termination(
+        &self,
+        qpos_before: &[f64],
+        physics: &dyn Physics,
+        action: &[f64],
+    ) -> (f64, bool) {
+        let v = (physics.qpos()[0] - qpos_before[0]) / self.dt;
+        (-(v - self.target).abs() - CTRL_COST * sq_norm(action), false)
+    }
+}
+
+impl TaskFamily for CheetahVel {
+    fn name(&self) -> &str {
+        "cheetah-vel"
+    }
+    fn description(&self) -> &str {
+        "half-cheetah target forward velocity in [1, 3] m/s (reward varies)"
+    }
+    fn obs_dim(&self) -> usize {
+        OBS_DIM
+    }
+    fn action_dim(&self) -> usize {
+        self.model.motors.len()
+    }
+    fn horizon(&self) -> usize {
+        HORIZON
+    }
+    fn num_tasks(&self) -> usize {
+        NUM_TASKS
+    }
+    fn dt(&self) -> Option<f64> {
+        Some(self.model.dt())
+    }
+    fn task_params(&self, task: usize) -> TaskParams {
+        TaskParams::from([("target_velocity".to_owned(), vec![self.targets[task]])])
+    }
+    fn split(&self) -> TaskSplit {
+        TaskSplit::interleaved(NUM_TASKS, 10)
+    }
+    fn make_env(&self, task: usize) -> Box<dyn Env> {
+        Box::new(self.env(task))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::seeding::stream;
+
+    #[test]
+    fn dims_and_task_table() {
+        let f = CheetahVel::default();
+        assert_eq!((f.obs_dim(), f.action_dim(), f.horizon(), f.num_tasks()), (20, 6, 200, 40));
+        assert_eq!(f.target_velocity(0), 1.0);
+        assert_eq!(f.target_velocity(39), 3.0);
+        // reference-csro.md §1.2: the eval velocities.
+        let eval: Vec<f64> = f.split().test.iter().map(|&k| f.target_velocity(k)).collect();
+        let expect = [1.1026, 1.3077, 1.5128, 1.7179, 1.9231, 2.1282, 2.3333, 2.5385, 2.7436, 2.9487];
+        for (v, e) in eval.iter().zip(expect) {
+            assert!((v - e).abs() < 5e-5, "{v} vs {e}");
+        }
+        assert_eq!(f.task_params(4)["target_velocity"], vec![1.0 + 8.0 / 39.0]);
+    }
+
+    #[test]
+    fn observation_layout_and_reward_on_constructed_states() {
+        let f = CheetahVel::default();
+        let mut env = f.env(0);
+        let qpos = [0.3, -0.05, 0.1, 0.2, -0.3, 0.1, -0.2, 0.4, 0.05];
+        let qvel = [1.0, 0.1, -0.2, 0.3, 0.0, 0.0, 0.5, -0.5, 0.2];
+        let obs = env.set_state(&qpos, &qvel);
+        assert_eq!(obs.len(), 20);
+        for (o, q) in obs[..8].iter().zip(&qpos[1..]) {
+            assert!((o - q).abs() < 1e-6, "{o} vs {q}");
+        }
+        for (o, v) in obs[8..17].iter().zip(&qvel) {
+            assert!((o - v).abs() < 1e-6);
+        }
+        // Torso xpos: the body sits at (0, 0, 0.7) at qpos0, displaced by rootx/rootz.
+        assert!((obs[17] - 0.3).abs() < 1e-6 && obs[18].abs() < 1e-6 && (obs[19] - 0.65).abs() < 1e-6);
+
+        let rules = CheetahRules { target: 2.0, dt: 0.05 };
+        let mut before = qpos.to_vec();
+        before[0] = 0.3 - 0.1; // Δx = 0.1 over 0.05 s: v = 2.
+        let (r, done) =
+            rules.reward_and_termination(&before, env.physics(), &[1.0, 0.0, 0.0, 0.0, 0.0, -1.0]);
+        // rapier state is f32: positions carry ~1e-7 m of rounding, v ~ 1e-6.
+        assert!((r + 0.1).abs() < 1e-5, "{r}");
+        assert!(!done);
+    }
+
+    #[test]
+    fn reset_noise_is_seeded_and_bounded() {
+        let f = CheetahVel::default();
+        let mut a = f.env(3);
+        let mut b = f.env(3);
+        let oa = a.reset(&mut stream(1, &["reset"]));
+        let ob = b.reset(&mut stream(1, &["reset"]));
+        assert_eq!(oa, ob);
+        assert!(oa[..8].iter().all(|q| q.abs() <= 0.1 + 1e-6));
+        assert_ne!(oa, a.reset(&mut stream(2, &["reset"])));
+    }
+}

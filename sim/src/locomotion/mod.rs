@@ -1,0 +1,61 @@
+//! MuJoCo-family locomotion tasks on rapier3d (reference-csro.md §1.2, §1.5–§1.7; issue 5).
+//!
+//! - [`cheetah_vel`]: `cheetah-vel`, target velocities `linspace(1, 3, 40)`.
+//! - [`rand_params`]: `hopper-rand-params` and `walker-rand-params`, one machinery for both.
+//! - [`env`]: the shared [`LocoEnv`] and the [`TaskRules`] a family supplies.
+//! - [`speed`]: seeded rollouts to rows and env-steps/s measurement (for `omrl env …`/`bench`).
+
+pub mod cheetah_vel;
+pub mod env;
+pub mod rand_params;
+pub mod speed;
+
+use std::sync::Arc;
+
+pub use cheetah_vel::CheetahVel;
+pub use env::{LocoEnv, TaskRules};
+pub use rand_params::RandParams;
+
+use crate::model::{ModelDesc, PhysParams, Physics, RapierSim, SimConfig};
+
+/// Which rapier configuration a family's envs run (physics.md §2.3, Table A).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Profile {
+    /// rapier dt = the reference timestep, one solver iteration per rapier step
+    /// ([`SimConfig::reference`]): closest to the reference dynamics. The default.
+    #[default]
+    Reference,
+    /// One rapier step per env step with four solver iterations ([`SimConfig::fast`]).
+    Fast,
+}
+
+impl Profile {
+    /// The rapier configuration for `model`.
+    pub fn config(self, model: &ModelDesc) -> SimConfig {
+        match self {
+            Self::Reference => SimConfig::reference(model),
+            Self::Fast => SimConfig::fast(),
+        }
+    }
+
+    /// Lower-case name (`reference`, `fast`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Reference => "reference",
+            Self::Fast => "fast",
+        }
+    }
+}
+
+/// A rapier backend for `model` with `params` under `profile`.
+///
+/// # Panics
+/// If the builder does not support the model's structure (a description bug: the robots here
+/// are all supported, and tests build every one).
+pub fn rapier_physics(model: &Arc<ModelDesc>, params: &PhysParams, profile: Profile) -> Box<dyn Physics> {
+    let config = profile.config(model);
+    Box::new(RapierSim::new(model.clone(), params, config).unwrap_or_else(|e| panic!("{}: {e}", model.name)))
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,119 @@
+//! Cross-family checks of the locomotion envs: stability under randomised dynamics and
+//! bit-identical replays (issue 5, "Tests and measurements").
+
+use std::sync::Arc;
+
+use rand::Rng;
+
+use super::rand_params::{Robot, apply_multipliers, sample_multipliers};
+use super::{CheetahVel, LocoEnv, Profile, RandParams, rapier_physics};
+use crate::model::{PhysParams, robots};
+use crate::seeding::stream;
+use crate::{Env, TaskFamily};
+
+/// Cheetah-vel envs with rand-params-style multipliers on the cheetah's own arrays, so its
+/// dynamics are randomised too.
+fn randomised_cheetahs(profile: Profile) -> Vec<LocoEnv> {
+    let model = Arc::new(robots::half_cheetah());
+    let nominal = PhysParams::nominal(&model);
+    let family = CheetahVel::new(profile);
+    sample_multipliers(&model, 3, 99)
+        .iter()
+        .enumerate()
+        .map(|(task, m)| {
+            let physics = rapier_physics(&model, &apply_multipliers(&nominal, m), profile);
+            let template = family.env(task);
+            LocoEnv::new(physics, template.rules(), super::cheetah_vel::HORIZON)
+        })
+        .collect()
+}
+
+/// 10k random-action env steps spread over `envs`, resetting on done: no NaN, and the largest
+/// |qvel| seen (unclipped) stays below `max_speed`.
+fn assert_stable(name: &str, envs: &mut [LocoEnv], max_speed: f64) {
+    let mut rng = stream(7, &["stability", name]);
+    let per_env = 10_000 / envs.len();
+    let mut fastest = 0.0f64;
+    for env in envs.iter_mut() {
+        env.reset(&mut rng);
+        for _ in 0..per_env {
+            let a: Vec<f64> = (0..env.action_dim()).map(|_| rng.random_range(-1.0..=1.0)).collect();
+            let s = env.step(&a);
+            let p = env.physics();
+            assert!(
+                s.obs.iter().chain(p.qpos()).chain(p.qvel()).all(|x| x.is_finite()),
+                "{name}: non-finite state"
+            );
+            fastest = p.qvel().iter().fold(fastest, |m, v| m.max(v.abs()));
+            if s.terminated || s.truncated {
+                env.reset(&mut rng);
+            }
+        }
+    }
+    assert!(fastest < max_speed, "{name}: |qvel| reached {fastest}");
+}
+
+// Bounds: physics.md §2.3 saw max |qvel| 9.5–85 in 10k flailing steps without health resets
+// (MuJoCo's nominal walker: 65). The walker's joints have armature 0.01 (hopper: 1), so a foot
+// whose mass and inertia drew ×0.3 spins past 100 rad/s for an instant under its gear-100 motor
+// before the joint limit stops it (seen: 108–117); 200 still catches any blow-up.
+#[test]
+fn cheetah_is_stable_with_randomised_dynamics() {
+    assert_stable("cheetah", &mut randomised_cheetahs(Profile::Reference), 100.0);
+}
+
+#[test]
+fn hopper_is_stable_across_tasks() {
+    let f = RandParams::hopper();
+    let mut envs: Vec<LocoEnv> = [0, 13, 27, 39].iter().map(|&t| f.env(t)).collect();
+    assert_stable("hopper", &mut envs, 100.0);
+}
+
+#[test]
+fn walker_is_stable_across_tasks() {
+    let f = RandParams::walker();
+    let mut envs: Vec<LocoEnv> = [0, 13, 27, 39].iter().map(|&t| f.env(t)).collect();
+    assert_stable("walker", &mut envs, 200.0);
+}
+
+#[test]
+fn fast_profile_is_stable() {
+    assert_stable("cheetah-fast", &mut randomised_cheetahs(Profile::Fast), 100.0);
+    let f = RandParams::new(Robot::Walker, Profile::Fast);
+    assert_stable("walker-fast", &mut [f.env(5), f.env(30)], 200.0);
+}
+
+/// Every bit of every observation of a seeded rollout.
+fn trace(family: &dyn TaskFamily, task: usize) -> Vec<u64> {
+    let mut env = family.make_env(task);
+    let mut rng = stream(3, &["replay"]);
+    let mut bits: Vec<u64> = env.reset(&mut rng).iter().map(|x| x.to_bits()).collect();
+    for _ in 0..150 {
+        let a: Vec<f64> = (0..env.action_dim()).map(|_| rng.random_range(-1.0..=1.0)).collect();
+        let s = env.step(&a);
+        bits.extend(s.obs.iter().chain([&s.reward]).map(|x| x.to_bits()));
+        if s.terminated || s.truncated {
+            bits.extend(env.reset(&mut rng).iter().map(|x| x.to_bits()));
+        }
+    }
+    bits
+}
+
+#[test]
+fn replays_are_bit_identical_and_clones_continue_identically() {
+    let fams: [Box<dyn TaskFamily>; 3] =
+        [Box::new(CheetahVel::default()), Box::new(RandParams::hopper()), Box::new(RandParams::walker())];
+    for f in &fams {
+        assert_eq!(trace(f.as_ref(), 11), trace(f.as_ref(), 11), "{}", f.name());
+    }
+    let mut env = RandParams::walker().env(4);
+    env.reset(&mut stream(0, &["clone"]));
+    for _ in 0..5 {
+        env.step(&[0.5, -0.5, 0.2, 0.1, 0.0, -0.3]);
+    }
+    let mut twin = env.clone_box();
+    for _ in 0..20 {
+        let a = [0.2, 0.4, -0.6, 0.8, -1.0, 0.1];
+        assert_eq!(env.step(&a), twin.step(&a));
+    }
+}

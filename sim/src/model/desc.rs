@@ -1,0 +1,335 @@
+//! The project-native robot description: MuJoCo's model vocabulary (bodies, joints, geoms,
+//! motors, options) in plain Rust data, engine-independent (physics.md §1.4, §2.4).
+//!
+//! Conventions follow MJCF with `coordinate="local"` and `angle="radian"`: every body's `pos`/`quat`
+//! is relative to its parent, joint and geom poses are relative to their body, quaternions are
+//! `(w, x, y, z)`. Bodies are listed in MuJoCo's depth-first order, so body `k` of
+//! [`ModelDesc::bodies`] is MuJoCo body id `k + 1` (id 0 is the world), joints and DOFs number in
+//! body order, and geom id 0 is the floor.
+
+/// A 3-vector in `f64`.
+pub type Vec3 = [f64; 3];
+/// A unit quaternion `(w, x, y, z)`.
+pub type Quat = [f64; 4];
+
+/// The identity rotation.
+pub const QUAT_IDENTITY: Quat = [1.0, 0.0, 0.0, 0.0];
+
+/// A whole robot: the world's floor, its bodies, its motors and the simulation options.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelDesc {
+    /// Model name (MJCF `<mujoco model=…>`).
+    pub name: &'static str,
+    /// Physics timestep in seconds (MJCF `<option timestep>`).
+    pub timestep: f64,
+    /// Physics steps per env step (the gym env's `frame_skip`).
+    pub frame_skip: usize,
+    /// Gravity, m/s².
+    pub gravity: Vec3,
+    /// The ground plane at `z = 0` (MuJoCo geom id 0).
+    pub floor: Floor,
+    /// Bodies in MuJoCo's depth-first order (id `k + 1` for entry `k`).
+    pub bodies: Vec<BodyDesc>,
+    /// Motors in MuJoCo's actuator order (the action order).
+    pub motors: Vec<MotorDesc>,
+    /// MJCF `settotalmass`: geom-derived masses and inertias are scaled so the total is this.
+    pub total_mass: Option<f64>,
+}
+
+/// The infinite ground plane.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Floor {
+    /// MuJoCo geom name.
+    pub name: &'static str,
+    /// Contact parameters.
+    pub contact: Contact,
+}
+
+/// A rigid body, its joints to its parent and its geoms.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyDesc {
+    /// MuJoCo body name.
+    pub name: &'static str,
+    /// Parent body id: 0 is the world, `k ≥ 1` is `bodies[k − 1]`.
+    pub parent: usize,
+    /// Body frame position in the parent frame.
+    pub pos: Vec3,
+    /// Body frame orientation in the parent frame.
+    pub quat: Quat,
+    /// Joints, in MJCF order (their DOFs are consecutive in that order).
+    pub joints: Vec<JointDesc>,
+    /// Geoms, in MJCF order; mass and inertia are derived from them (`inertiafromgeom`).
+    pub geoms: Vec<GeomDesc>,
+}
+
+/// Joint type (only the kinds the planar walkers use; free and ball roots come with Ant).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JointKind {
+    /// Prismatic joint along `axis` (one DOF).
+    Slide,
+    /// Revolute joint about `axis` through `pos` (one DOF).
+    Hinge,
+}
+
+/// A one-DOF joint with MuJoCo's passive parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointDesc {
+    /// MuJoCo joint name.
+    pub name: &'static str,
+    /// Slide or hinge.
+    pub kind: JointKind,
+    /// Axis in the body frame (need not be normalised).
+    pub axis: Vec3,
+    /// Anchor in the body frame (hinges rotate about the axis through it).
+    pub pos: Vec3,
+    /// Limits `[lo, hi]` in radians or metres; `None` is unlimited.
+    pub range: Option<[f64; 2]>,
+    /// Viscous damping (N·m·s/rad or N·s/m).
+    pub damping: f64,
+    /// Spring stiffness towards `springref`.
+    pub stiffness: f64,
+    /// Spring rest position.
+    pub springref: f64,
+    /// Armature (reflected rotor inertia added to the DOF's diagonal).
+    pub armature: f64,
+    /// The joint's `ref`: qpos at which the body sits at its model pose (MuJoCo's `qpos0`).
+    pub reference: f64,
+}
+
+impl JointDesc {
+    /// A joint with no limit, damping, spring or armature; set what it has with struct update.
+    pub fn new(name: &'static str, kind: JointKind, axis: Vec3) -> Self {
+        Self {
+            name,
+            kind,
+            axis,
+            pos: [0.0; 3],
+            range: None,
+            damping: 0.0,
+            stiffness: 0.0,
+            springref: 0.0,
+            armature: 0.0,
+            reference: 0.0,
+        }
+    }
+}
+
+/// Geom shape with MuJoCo's `size` semantics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    /// A capsule along the geom frame's z axis: radius and half-length of the cylinder part.
+    Capsule {
+        /// Radius.
+        radius: f64,
+        /// Half-length of the cylinder part.
+        half_length: f64,
+    },
+    /// A sphere.
+    Sphere {
+        /// Radius.
+        radius: f64,
+    },
+}
+
+/// MuJoCo contact parameters of one geom.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Contact {
+    /// `(sliding, torsional, rolling)` friction; a contact uses the element-wise max of its geoms'.
+    pub friction: Vec3,
+    /// `contype` bitmask.
+    pub contype: u32,
+    /// `conaffinity` bitmask.
+    pub conaffinity: u32,
+    /// Contact dimensionality (1 frictionless, 3 with sliding friction); a pair uses the max.
+    pub condim: u32,
+}
+
+/// A collision and mass-carrying shape attached to a body.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GeomDesc {
+    /// MuJoCo geom name.
+    pub name: &'static str,
+    /// Shape and size.
+    pub shape: Shape,
+    /// Geom frame position in the body frame.
+    pub pos: Vec3,
+    /// Geom frame orientation in the body frame.
+    pub quat: Quat,
+    /// Density for `inertiafromgeom` (kg/m³).
+    pub density: f64,
+    /// Contact parameters.
+    pub contact: Contact,
+}
+
+impl GeomDesc {
+    /// MJCF `fromto` capsule: the frame sits at the midpoint with its z axis along `from − to`
+    /// (MuJoCo's `mjuu_z2quat` of that vector), half-length `|to − from| / 2`.
+    pub fn capsule_fromto(name: &'static str, from: Vec3, to: Vec3, radius: f64, contact: Contact) -> Self {
+        let d = [from[0] - to[0], from[1] - to[1], from[2] - to[2]];
+        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let mid = [(from[0] + to[0]) / 2.0, (from[1] + to[1]) / 2.0, (from[2] + to[2]) / 2.0];
+        Self {
+            name,
+            shape: Shape::Capsule { radius, half_length: len / 2.0 },
+            pos: mid,
+            quat: z_to_vec(d),
+            density: 1000.0,
+            contact,
+        }
+    }
+
+    /// MJCF capsule given by `pos`, `axisangle` and `size = (radius, half_length)`.
+    pub fn capsule_axisangle(
+        name: &'static str,
+        pos: Vec3,
+        axis: Vec3,
+        angle: f64,
+        size: [f64; 2],
+        contact: Contact,
+    ) -> Self {
+        Self {
+            name,
+            shape: Shape::Capsule { radius: size[0], half_length: size[1] },
+            pos,
+            quat: axis_angle(axis, angle),
+            density: 1000.0,
+            contact,
+        }
+    }
+}
+
+/// A motor actuator: `force = gear · clip(ctrl, ctrlrange)` on one joint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotorDesc {
+    /// Name of the driven joint.
+    pub joint: &'static str,
+    /// Gear ratio.
+    pub gear: f64,
+    /// Control range.
+    pub ctrlrange: [f64; 2],
+}
+
+/// The quaternion of a rotation by `angle` about `axis` (normalised here).
+pub fn axis_angle(axis: Vec3, angle: f64) -> Quat {
+    let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
+    let (s, c) = (angle / 2.0).sin_cos();
+    [c, s * axis[0] / n, s * axis[1] / n, s * axis[2] / n]
+}
+
+/// MuJoCo's `mjuu_z2quat`: the minimal rotation taking `+z` to the direction of `v`.
+pub fn z_to_vec(v: Vec3) -> Quat {
+    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let v = [v[0] / n, v[1] / n, v[2] / n];
+    let mut axis = [-v[1], v[0], 0.0]; // z × v
+    let s = (axis[0] * axis[0] + axis[1] * axis[1]).sqrt();
+    if s < 1e-10 {
+        axis = [1.0, 0.0, 0.0];
+    } else {
+        axis = [axis[0] / s, axis[1] / s, 0.0];
+    }
+    let ang = s.atan2(v[2]);
+    let (sh, ch) = (ang / 2.0).sin_cos();
+    [ch, sh * axis[0], sh * axis[1], sh * axis[2]]
+}
+
+impl ModelDesc {
+    /// Number of bodies including the world (MuJoCo's `nbody`).
+    pub fn nbody(&self) -> usize {
+        self.bodies.len() + 1
+    }
+
+    /// Number of geoms including the floor (MuJoCo's `ngeom`).
+    pub fn ngeom(&self) -> usize {
+        1 + self.bodies.iter().map(|b| b.geoms.len()).sum::<usize>()
+    }
+
+    /// Number of DOFs (= `nq` for these one-DOF joints; MuJoCo's `nv`).
+    pub fn nv(&self) -> usize {
+        self.bodies.iter().map(|b| b.joints.len()).sum()
+    }
+
+    /// Env dt: `timestep · frame_skip`.
+    pub fn dt(&self) -> f64 {
+        self.timestep * self.frame_skip as f64
+    }
+
+    /// Every joint with its body id, in DOF order.
+    pub fn joints(&self) -> impl Iterator<Item = (usize, &JointDesc)> {
+        self.bodies.iter().enumerate().flat_map(|(k, b)| b.joints.iter().map(move |j| (k + 1, j)))
+    }
+
+    /// Every body geom with its body id, in geom-id order starting at 1.
+    pub fn geoms(&self) -> impl Iterator<Item = (usize, &GeomDesc)> {
+        self.bodies.iter().enumerate().flat_map(|(k, b)| b.geoms.iter().map(move |g| (k + 1, g)))
+    }
+
+    /// The DOF index of joint `name`.
+    pub fn dof_of(&self, name: &str) -> Option<usize> {
+        self.joints().position(|(_, j)| j.name == name)
+    }
+
+    /// MuJoCo's `qpos0`: every joint's `ref`, in DOF order.
+    pub fn qpos0(&self) -> Vec<f64> {
+        self.joints().map(|(_, j)| j.reference).collect()
+    }
+
+    /// The DOF each motor drives, in actuator order.
+    ///
+    /// # Panics
+    /// If a motor names a joint the model lacks (a description bug).
+    pub fn motor_dofs(&self) -> Vec<usize> {
+        self.motors
+            .iter()
+            .map(|m| self.dof_of(m.joint).unwrap_or_else(|| panic!("motor on unknown joint {}", m.joint)))
+            .collect()
+    }
+
+    /// The body id of body `name` (0 is `"world"`).
+    pub fn body_id(&self, name: &str) -> Option<usize> {
+        if name == "world" {
+            return Some(0);
+        }
+        self.bodies.iter().position(|b| b.name == name).map(|k| k + 1)
+    }
+
+    /// Whether MuJoCo would collide geoms `g1` and `g2` (ids, floor = 0): the contype/conaffinity
+    /// OR-rule, never within one body, and never between a body and its parent unless the parent
+    /// is the world (MuJoCo's default `filterparent`).
+    pub fn geoms_collide(&self, g1: usize, g2: usize) -> bool {
+        let info: Vec<(usize, Contact)> = std::iter::once((0, self.floor.contact))
+            .chain(self.geoms().map(|(b, g)| (b, g.contact)))
+            .collect();
+        let ((b1, c1), (b2, c2)) = (info[g1], info[g2]);
+        if b1 == b2 {
+            return false;
+        }
+        let parent = |b: usize| if b == 0 { 0 } else { self.bodies[b - 1].parent };
+        let adjacent = (b1 != 0 && b2 != 0) && (parent(b1) == b2 || parent(b2) == b1);
+        let affinity = (c1.contype & c2.conaffinity) != 0 || (c2.contype & c1.conaffinity) != 0;
+        affinity && !adjacent
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn z_to_vec_matches_mujoco_quaternions() {
+        // MuJoCo 4.0.1 compiled geom_quat of the cheetah torso (fromto −x→+x) and the hopper
+        // foot; a `from − to` along +z gives the identity.
+        let q = z_to_vec([-1.0, 0.0, 0.0]);
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        assert!((q[0] - h).abs() < 1e-15 && (q[2] + h).abs() < 1e-15 && q[1] == 0.0 && q[3] == 0.0);
+        assert_eq!(z_to_vec([0.0, 0.0, 0.4]), QUAT_IDENTITY);
+        let q = z_to_vec([0.0, 0.0, -1.0]);
+        assert!((q[0]).abs() < 1e-15 && (q[1] - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn axis_angle_is_normalised() {
+        let q = axis_angle([0.0, 2.0, 0.0], 0.87);
+        assert!((q.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-15);
+        assert!((q[2] - (0.435f64).sin()).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,45 @@
+//! The engine-independent view of a simulated robot: MuJoCo-layout state in, one env step, state
+//! out (issue 5: "observations and rewards are written once against qpos/qvel/body positions").
+
+use super::desc::{ModelDesc, Vec3};
+
+/// A physics backend running one [`ModelDesc`] with one [`super::PhysParams`].
+///
+/// `qpos`/`qvel` are in MuJoCo's order and sign conventions (joint order of the description;
+/// slides in metres from the model pose plus `ref`, hinges in radians).
+pub trait Physics: Send {
+    /// The description being simulated.
+    fn model(&self) -> &ModelDesc;
+    /// Sets the generalized state; limited joints are clamped into their range first
+    /// (physics.md §2.3: the engines would otherwise start from different postures).
+    fn set_state(&mut self, qpos: &[f64], qvel: &[f64]);
+    /// Holds `ctrl` (one entry per motor, clipped to its control range) for one env step of
+    /// `frame_skip · timestep` seconds.
+    fn step(&mut self, ctrl: &[f64]);
+    /// Generalized positions (length nq).
+    fn qpos(&self) -> &[f64];
+    /// Generalized velocities (length nv).
+    fn qvel(&self) -> &[f64];
+    /// World position of body `body`'s frame origin (MuJoCo `xpos`; id 0 is the world).
+    fn xpos(&self, body: usize) -> Vec3;
+    /// A boxed copy with the same state.
+    fn clone_box(&self) -> Box<dyn Physics>;
+}
+
+impl Clone for Box<dyn Physics> {
+    fn clone(&self) -> Self {
+        self.clone_box()
+    }
+}
+
+/// `qpos` with every limited joint clamped into its range.
+pub fn clamp_to_limits(model: &ModelDesc, qpos: &[f64]) -> Vec<f64> {
+    model
+        .joints()
+        .zip(qpos)
+        .map(|((_, j), &q)| match j.range {
+            Some([lo, hi]) => q.clamp(lo, hi),
+            None => q,
+        })
+        .collect()
+}
