@@ -25,7 +25,8 @@ pub enum Profile {
     /// ([`SimConfig::reference`]): closest to the reference dynamics. The default.
     #[default]
     Reference,
-    /// One rapier step per env step with four solver iterations ([`SimConfig::fast`]).
+    /// One rapier step per env step with two solver iterations ([`SimConfig::fast`]): faster
+    /// than MuJoCo on every family.
     Fast,
 }
 

@@ -36,10 +36,13 @@ impl SimConfig {
         Self { substeps: model.frame_skip, solver_iterations: 1 }
     }
 
-    /// One rapier step per env step with 4 solver iterations (rapier's default): for the walkers
-    /// the same 4 ms internal substep as the reference, at about half the cost.
+    /// One rapier step per env step with 2 solver iterations (TGS substeps of `dt / 2`: 25 ms
+    /// cheetah, 8 ms walkers). Cost is dominated by rapier rebuilding the dense multibody mass
+    /// matrix once per solver iteration, so this is 2.5× (cheetah) to 4× (walker) cheaper than
+    /// [`SimConfig::reference`]; rest poses stay within 5 mm of it and 10k-step random-action
+    /// runs stay stable (tests; numbers in the issue 5 report).
     pub fn fast() -> Self {
-        Self { substeps: 1, solver_iterations: 4 }
+        Self { substeps: 1, solver_iterations: 2 }
     }
 }
 
