@@ -1,1 +1,14 @@
-pub fn x() {}
+//! # omrl-agents — networks and learners for offline meta-RL
+//!
+//! - [`nn`]: shared network pieces on burn (MLPs with the reference inits, the tanh-Gaussian
+//!   policy head, target networks, SafeTensors weights).
+//! - [`sac`]: the SAC behaviour learner and the schedule that turns one SAC run per task into
+//!   checkpoint trajectories (reference-csro.md §2.2, §2.3).
+//!
+//! Determinism: a run is a pure function of its config and seed. Weights are built from data
+//! drawn from explicit [`omrl_sim::seeding`] streams and every noise sample comes from a stream
+//! passed in by the caller; burn's own RNG is never used. Results do not depend on the number of
+//! threads (see `sac::tests` for the check).
+
+pub mod nn;
+pub mod sac;

@@ -1,0 +1,19 @@
+//! Network pieces shared by every agent, on burn's flex (CPU) backend.
+//!
+//! - [`Mlp`] / [`MlpConfig`] / [`MlpInit`]: fully connected networks with the reference's two
+//!   init schemes (pytorch_sac orthogonal, §2.2; rlkit fan-in, §3.2).
+//! - [`TanhGaussian`]: the tanh-squashed Gaussian policy head (§2.2, §3.2).
+//! - [`soft_update`] / [`target_copy`]: target networks (§2.2, §3.3).
+//! - [`save_weights`] / [`load_weights`]: SafeTensors weight files.
+//! - [`init`]: the weight initialisers, all from explicit RNG streams.
+
+pub mod init;
+mod mlp;
+mod store;
+mod tanh_gaussian;
+mod target;
+
+pub use mlp::{Activation, Mlp, MlpConfig, MlpInit};
+pub use store::{WeightsError, load_weights, save_weights};
+pub use tanh_gaussian::{LogStdBound, TanhGaussian, TanhSample, tanh_log_det_jacobian};
+pub use target::{soft_update, target_copy};
