@@ -127,11 +127,11 @@ pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
                     bar.set_prefix(format!("task {task}"));
                     let mut last = 0u64;
                     let mut on_progress = |p: &BehaviourProgress| {
-                        let pos = p.env_steps as u64;
+                        let pos = p.steps_done as u64;
                         bar.set_position(pos);
                         overall.inc(pos.saturating_sub(last));
                         last = pos;
-                        if let Some(r) = p.last_checkpoint_return {
+                        if let Some(r) = p.last_mean_stochastic_return {
                             bar.set_message(format!("return {r:.2}"));
                         }
                     };

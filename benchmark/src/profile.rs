@@ -39,7 +39,12 @@ pub struct Profile {
 impl Profile {
     /// Parses profile TOML; `origin` names the file in errors.
     pub fn parse(text: &str, origin: &str) -> anyhow::Result<Self> {
-        toml::from_str(text).map_err(|e| anyhow::anyhow!("profile {origin}: {e}"))
+        let p: Profile = toml::from_str(text).map_err(|e| anyhow::anyhow!("profile {origin}: {e}"))?;
+        for (group, cfg) in [("point", &p.collect.point), ("locomotion", &p.collect.locomotion)] {
+            cfg.sac.validate().map_err(|e| anyhow::anyhow!("profile {origin}: collect.{group}.sac: {e}"))?;
+            cfg.schedule.validate().map_err(|e| anyhow::anyhow!("profile {origin}: collect.{group}.schedule: {e}"))?;
+        }
+        Ok(p)
     }
 
     /// A built-in profile by name, or a TOML file if `name_or_path` ends in `.toml` or names an
@@ -66,6 +71,8 @@ impl Profile {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use omrl_agents::sac::{SacConfig, ScheduleConfig};
+    use omrl_sim::point_robot::PointRobot;
 
     #[test]
     fn builtin_profiles_parse() {
@@ -77,8 +84,9 @@ mod tests {
     #[test]
     fn paper_profile_is_the_reference_config() {
         let p = Profile::load("paper").unwrap();
-        assert_eq!(p.collect.point, BehaviourConfig::paper_point());
-        assert_eq!(p.collect.locomotion, BehaviourConfig::paper_locomotion());
+        assert_eq!(p.collect.point, BehaviourConfig::paper(&PointRobot::dense()));
+        assert_eq!(p.collect.locomotion.sac, SacConfig::paper());
+        assert_eq!(p.collect.locomotion.schedule, ScheduleConfig::paper_mujoco());
     }
 
     #[test]
@@ -87,6 +95,9 @@ mod tests {
         text = text.replacen("[collect.point.sac]", "[collect.point.sac]\nbatchsize = 3", 1);
         let e = format!("{:#}", Profile::parse(&text, "x.toml").unwrap_err());
         assert!(e.contains("x.toml") && e.contains("batchsize"), "{e}");
+        let bad = BUILTIN[2].1.replacen("eval_frequency = 40", "eval_frequency = 0", 1);
+        let e = format!("{:#}", Profile::parse(&bad, "y.toml").unwrap_err());
+        assert!(e.contains("y.toml") && e.contains("collect.point.schedule"), "{e}");
         let e = format!("{:#}", Profile::load("fastest").unwrap_err());
         assert!(e.contains("fastest") && e.contains("paper"), "{e}");
     }

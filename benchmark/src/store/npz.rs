@@ -65,7 +65,7 @@ mod tests {
         let bytes = task_npz(&d);
         assert_eq!(bytes, task_npz(&d));
         let mut archive = zip::ZipArchive::new(Cursor::new(bytes)).unwrap();
-        let mut names: Vec<String> = archive.file_names().map(str::to_owned).collect();
+        let mut names: Vec<String> = archive.file_names().map(|n| n.unwrap().into_owned()).collect();
         names.sort();
         assert_eq!(names.len(), 10);
         assert!(names.contains(&"dense_rewards.npy".to_owned()));

@@ -355,7 +355,7 @@ impl TaskData {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use omrl_sim::{Step, Trajectory};
 
