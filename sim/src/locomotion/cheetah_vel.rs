@@ -11,7 +11,7 @@ use rand::{Rng, RngCore};
 use rand_distr::StandardNormal;
 
 use super::env::{LocoEnv, TaskRules, sq_norm};
-use super::{Profile, rapier_physics};
+use super::{Backend, Profile, make_physics};
 use crate::model::{ModelDesc, PhysParams, Physics, robots};
 use crate::point_robot::linspace;
 use crate::{Env, TaskFamily, TaskParams, TaskSplit};
@@ -31,7 +31,7 @@ pub struct CheetahVel {
     model: Arc<ModelDesc>,
     params: PhysParams,
     targets: Vec<f64>,
-    profile: Profile,
+    backend: Backend,
 }
 
 impl Default for CheetahVel {
@@ -41,11 +41,11 @@ impl Default for CheetahVel {
 }
 
 impl CheetahVel {
-    /// The family on rapier under `profile`.
-    pub fn new(profile: Profile) -> Self {
+    /// The family on `backend` (a [`Profile`] means rapier under it).
+    pub fn new(backend: impl Into<Backend>) -> Self {
         let model = Arc::new(robots::half_cheetah());
         let params = PhysParams::nominal(&model);
-        Self { model, params, targets: linspace(1.0, 3.0, NUM_TASKS).collect(), profile }
+        Self { model, params, targets: linspace(1.0, 3.0, NUM_TASKS).collect(), backend: backend.into() }
     }
 
     /// Target velocity of task `task`.
@@ -56,7 +56,7 @@ impl CheetahVel {
     /// A concrete env for task `task`.
     pub fn env(&self, task: usize) -> LocoEnv {
         let rules = Arc::new(CheetahRules { target: self.targets[task], dt: self.model.dt() });
-        LocoEnv::new(rapier_physics(&self.model, &self.params, self.profile), rules, HORIZON)
+        LocoEnv::new(make_physics(&self.model, &self.params, self.backend), rules, HORIZON)
     }
 }
 

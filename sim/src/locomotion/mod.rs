@@ -48,14 +48,58 @@ impl Profile {
     }
 }
 
-/// A rapier backend for `model` with `params` under `profile`.
+/// The engine a family's envs run on: rapier under a [`Profile`], or (feature `mujoco`) MuJoCo
+/// itself running the same description.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Backend {
+    /// rapier3d multibodies.
+    Rapier(Profile),
+    /// MuJoCo via pyo3 and PyPI `mujoco` (`scripts/setup-mujoco.sh`).
+    #[cfg(feature = "mujoco")]
+    Mujoco,
+}
+
+impl Default for Backend {
+    fn default() -> Self {
+        Self::Rapier(Profile::Reference)
+    }
+}
+
+impl From<Profile> for Backend {
+    fn from(p: Profile) -> Self {
+        Self::Rapier(p)
+    }
+}
+
+impl Backend {
+    /// `rapier-reference`, `rapier-fast` or `mujoco`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Rapier(Profile::Reference) => "rapier-reference",
+            Self::Rapier(Profile::Fast) => "rapier-fast",
+            #[cfg(feature = "mujoco")]
+            Self::Mujoco => "mujoco",
+        }
+    }
+}
+
+/// The physics of `model` with `params` on `backend`.
 ///
 /// # Panics
-/// If the builder does not support the model's structure (a description bug: the robots here
-/// are all supported, and tests build every one).
-pub fn rapier_physics(model: &Arc<ModelDesc>, params: &PhysParams, profile: Profile) -> Box<dyn Physics> {
-    let config = profile.config(model);
-    Box::new(RapierSim::new(model.clone(), params, config).unwrap_or_else(|e| panic!("{}: {e}", model.name)))
+/// If the rapier builder does not support the model's structure (a description bug: every robot
+/// here is built by the tests), or if MuJoCo is requested but cannot be loaded (check
+/// `model::mujoco_sim::mujoco_version` first).
+pub fn make_physics(model: &Arc<ModelDesc>, params: &PhysParams, backend: Backend) -> Box<dyn Physics> {
+    match backend {
+        Backend::Rapier(profile) => Box::new(
+            RapierSim::new(model.clone(), params, profile.config(model))
+                .unwrap_or_else(|e| panic!("{}: {e}", model.name)),
+        ),
+        #[cfg(feature = "mujoco")]
+        Backend::Mujoco => Box::new(
+            crate::model::mujoco_sim::MujocoSim::new(model.clone(), params).unwrap_or_else(|e| panic!("{e}")),
+        ),
+    }
 }
 
 #[cfg(test)]

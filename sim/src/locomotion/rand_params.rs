@@ -40,7 +40,7 @@ use std::sync::Arc;
 use rand::{Rng, RngCore};
 
 use super::env::{LocoEnv, TaskRules, sq_norm};
-use super::{Profile, rapier_physics};
+use super::{Backend, Profile, make_physics};
 use crate::model::{ModelDesc, PhysParams, Physics, robots};
 use crate::mt19937::Mt19937;
 use crate::{Env, TaskFamily, TaskParams, TaskSplit};
@@ -130,19 +130,20 @@ pub struct RandParams {
     robot: Robot,
     model: Arc<ModelDesc>,
     tasks: Vec<PhysParams>,
-    profile: Profile,
+    backend: Backend,
 }
 
 impl RandParams {
-    /// The family of `robot` on rapier under `profile`, with the reference's 40 tasks.
-    pub fn new(robot: Robot, profile: Profile) -> Self {
+    /// The family of `robot` on `backend` (a [`Profile`] means rapier under it), with the
+    /// reference's 40 tasks.
+    pub fn new(robot: Robot, backend: impl Into<Backend>) -> Self {
         let model = robot.model();
         let nominal = PhysParams::nominal(&model);
         let tasks = sample_multipliers(&model, NUM_TASKS, TASK_SEED)
             .iter()
             .map(|m| apply_multipliers(&nominal, m))
             .collect();
-        Self { robot, model: Arc::new(model), tasks, profile }
+        Self { robot, model: Arc::new(model), tasks, backend: backend.into() }
     }
 
     /// `hopper-rand-params` on the reference profile.
@@ -168,7 +169,7 @@ impl RandParams {
     /// A concrete env for task `task`.
     pub fn env(&self, task: usize) -> LocoEnv {
         let rules = Arc::new(RandParamsRules { robot: self.robot, dt: self.model.dt() });
-        LocoEnv::new(rapier_physics(&self.model, &self.tasks[task], self.profile), rules, HORIZON)
+        LocoEnv::new(make_physics(&self.model, &self.tasks[task], self.backend), rules, HORIZON)
     }
 }
 

@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use rand::Rng;
 
-use super::{CheetahVel, Profile, RandParams, rand_params::Robot};
+use super::{Backend, CheetahVel, Profile, RandParams, rand_params::Robot};
 use crate::seeding::stream;
 use crate::{Env, TaskFamily};
 
@@ -163,20 +163,32 @@ pub fn measure_env_speed(
     EnvSpeed { label: label.to_owned(), steps, resets, seconds, steps_per_sec: steps as f64 / seconds }
 }
 
-/// Every locomotion family under both profiles, labelled `name/profile`, for `omrl bench env`.
+/// Every locomotion family on both rapier profiles, and on MuJoCo when the `mujoco` feature is
+/// on and its venv loads, labelled `name/backend`, for `omrl bench env`.
 pub fn bench_families() -> Vec<(String, Box<dyn TaskFamily>)> {
+    let rapier = [Backend::Rapier(Profile::Reference), Backend::Rapier(Profile::Fast)];
+    let backends = rapier.into_iter().chain(available_mujoco());
     let mut out: Vec<(String, Box<dyn TaskFamily>)> = Vec::new();
-    for p in [Profile::Reference, Profile::Fast] {
+    for b in backends {
         let fams: [Box<dyn TaskFamily>; 3] = [
-            Box::new(CheetahVel::new(p)),
-            Box::new(RandParams::new(Robot::Hopper, p)),
-            Box::new(RandParams::new(Robot::Walker, p)),
+            Box::new(CheetahVel::new(b)),
+            Box::new(RandParams::new(Robot::Hopper, b)),
+            Box::new(RandParams::new(Robot::Walker, b)),
         ];
         for f in fams {
-            out.push((format!("{}/{}", f.name(), p.name()), f));
+            out.push((format!("{}/{}", f.name(), b.name()), f));
         }
     }
     out
+}
+
+/// MuJoCo, when the `mujoco` feature is on and its venv loads.
+fn available_mujoco() -> Option<Backend> {
+    #[cfg(feature = "mujoco")]
+    if crate::model::mujoco_sim::mujoco_version().is_ok() {
+        return Some(Backend::Mujoco);
+    }
+    None
 }
 
 /// The MuJoCo 4.0.1 gymnasium env steps/s per core measured on this machine kind
@@ -222,7 +234,7 @@ mod tests {
     #[test]
     fn speed_measurement_counts_steps() {
         let (label, fam) = bench_families().into_iter().next().unwrap();
-        assert_eq!(label, "cheetah-vel/reference");
+        assert_eq!(label, "cheetah-vel/rapier-reference");
         let s = measure_env_speed(&label, fam.as_ref(), 0, 10, 0);
         assert_eq!(s.steps, 10);
         assert!(s.steps_per_sec > 0.0);

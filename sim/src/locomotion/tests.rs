@@ -6,7 +6,7 @@ use std::sync::Arc;
 use rand::Rng;
 
 use super::rand_params::{Robot, apply_multipliers, sample_multipliers};
-use super::{CheetahVel, LocoEnv, Profile, RandParams, rapier_physics};
+use super::{CheetahVel, LocoEnv, Profile, RandParams, make_physics};
 use crate::model::{PhysParams, robots};
 use crate::seeding::stream;
 use crate::{Env, TaskFamily};
@@ -21,7 +21,7 @@ fn randomised_cheetahs(profile: Profile) -> Vec<LocoEnv> {
         .iter()
         .enumerate()
         .map(|(task, m)| {
-            let physics = rapier_physics(&model, &apply_multipliers(&nominal, m), profile);
+            let physics = make_physics(&model, &apply_multipliers(&nominal, m), profile.into());
             let template = family.env(task);
             LocoEnv::new(physics, template.rules(), super::cheetah_vel::HORIZON)
         })

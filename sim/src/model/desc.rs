@@ -34,6 +34,50 @@ pub struct ModelDesc {
     pub motors: Vec<MotorDesc>,
     /// MJCF `settotalmass`: geom-derived masses and inertias are scaled so the total is this.
     pub total_mass: Option<f64>,
+    /// MuJoCo's integrator and constraint softness in the reference model. Only the MuJoCo
+    /// backend reads them; rapier's contacts and limits are set by its own integration
+    /// parameters (physics.md §2.2, §5).
+    pub mujoco: MjOptions,
+}
+
+/// MuJoCo's numerical integrator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Integrator {
+    /// Semi-implicit Euler (MuJoCo's default; the cheetah).
+    Euler,
+    /// Fourth-order Runge–Kutta (hopper and walker).
+    Rk4,
+}
+
+/// MuJoCo-only solver settings of a reference model (its `<option>` and `<default>` classes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MjOptions {
+    /// `<option integrator>`.
+    pub integrator: Integrator,
+    /// Default geom `solimp`.
+    pub geom_solimp: [f64; 3],
+    /// Default geom `solref`.
+    pub geom_solref: [f64; 2],
+    /// Default geom `margin`.
+    pub geom_margin: f64,
+    /// Default joint `solimplimit`.
+    pub limit_solimp: [f64; 3],
+    /// Default joint `solreflimit`.
+    pub limit_solref: [f64; 2],
+}
+
+impl MjOptions {
+    /// MuJoCo's built-in defaults with the given integrator.
+    pub fn defaults(integrator: Integrator) -> Self {
+        Self {
+            integrator,
+            geom_solimp: [0.9, 0.95, 0.001],
+            geom_solref: [0.02, 1.0],
+            geom_margin: 0.0,
+            limit_solimp: [0.9, 0.95, 0.001],
+            limit_solref: [0.02, 1.0],
+        }
+    }
 }
 
 /// The infinite ground plane.

@@ -6,9 +6,14 @@
 //! - [`params`]: the per-task physical parameters (the arrays rand-params randomises).
 //! - [`physics`]: the engine-independent [`Physics`] trait (MuJoCo-layout qpos/qvel/xpos).
 //! - [`rapier_sim`]: the generic builder onto rapier3d multibodies and its backend.
+//! - [`mjcf`]: the description written as MJCF; `mujoco_sim` (feature `mujoco`) runs it on
+//!   MuJoCo through pyo3.
 
 pub mod desc;
 pub mod inertia;
+pub mod mjcf;
+#[cfg(feature = "mujoco")]
+pub mod mujoco_sim;
 pub mod params;
 pub mod physics;
 pub mod rapier_sim;

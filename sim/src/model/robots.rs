@@ -7,7 +7,8 @@
 //! dynamics depend only on joint anchors and geoms, which are exact. Angles are in radians.
 
 use super::desc::{
-    BodyDesc, Contact, Floor, GeomDesc, JointDesc, JointKind, ModelDesc, MotorDesc, QUAT_IDENTITY, Vec3,
+    BodyDesc, Contact, Floor, GeomDesc, Integrator, JointDesc, JointKind, MjOptions, ModelDesc, MotorDesc,
+    QUAT_IDENTITY, Vec3,
 };
 
 const Y: Vec3 = [0.0, 1.0, 0.0];
@@ -114,6 +115,11 @@ pub fn half_cheetah() -> ModelDesc {
             &[120.0, 90.0, 60.0, 120.0, 60.0, 30.0],
         ),
         total_mass: Some(14.0),
+        mujoco: MjOptions {
+            geom_solimp: [0.0, 0.8, 0.01],
+            limit_solimp: [0.0, 0.8, 0.03],
+            ..MjOptions::defaults(Integrator::Euler)
+        },
     }
 }
 
@@ -224,6 +230,11 @@ pub fn hopper() -> ModelDesc {
         bodies,
         motors: motors(&["thigh_joint", "leg_joint", "foot_joint"], &[200.0; 3]),
         total_mass: None,
+        mujoco: MjOptions {
+            geom_solimp: [0.8, 0.8, 0.01],
+            geom_margin: 0.001,
+            ..MjOptions::defaults(Integrator::Rk4)
+        },
     }
 }
 
@@ -269,6 +280,7 @@ pub fn walker2d() -> ModelDesc {
             &[100.0; 6],
         ),
         total_mass: None,
+        mujoco: MjOptions::defaults(Integrator::Rk4),
     }
 }
 
