@@ -135,7 +135,8 @@ pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
                             bar.set_message(format!("return {r:.2}"));
                         }
                     };
-                    let run = train_behaviour(family.as_ref(), task, &opts.config, opts.seed, &mut on_progress);
+                    let run =
+                        train_behaviour(family.as_ref(), task, &opts.config, opts.seed, &mut on_progress);
                     let mut data = TaskData::new(family.obs_dim(), family.action_dim(), family.is_sparse());
                     for ckpt in &run.checkpoints {
                         for traj in &ckpt.deterministic {

@@ -42,7 +42,9 @@ impl Profile {
         let p: Profile = toml::from_str(text).map_err(|e| anyhow::anyhow!("profile {origin}: {e}"))?;
         for (group, cfg) in [("point", &p.collect.point), ("locomotion", &p.collect.locomotion)] {
             cfg.sac.validate().map_err(|e| anyhow::anyhow!("profile {origin}: collect.{group}.sac: {e}"))?;
-            cfg.schedule.validate().map_err(|e| anyhow::anyhow!("profile {origin}: collect.{group}.schedule: {e}"))?;
+            cfg.schedule
+                .validate()
+                .map_err(|e| anyhow::anyhow!("profile {origin}: collect.{group}.schedule: {e}"))?;
         }
         Ok(p)
     }
@@ -55,11 +57,15 @@ impl Profile {
         }
         let path = Path::new(name_or_path);
         if name_or_path.ends_with(".toml") || path.is_file() {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading profile {}", path.display()))?;
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading profile {}", path.display()))?;
             return Self::parse(&text, &path.display().to_string());
         }
         let known: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
-        bail!("unknown profile `{name_or_path}` (built in: {}; or give a path to a .toml file)", known.join(", "))
+        bail!(
+            "unknown profile `{name_or_path}` (built in: {}; or give a path to a .toml file)",
+            known.join(", ")
+        )
     }
 
     /// The behaviour-data settings for a family (Point-Robot variants use `point`).

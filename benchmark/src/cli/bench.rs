@@ -21,6 +21,36 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// SAC behaviour-learner update time at a profile's Point-Robot config (default: paper,
+    /// 1024x2 nets, batch 1024), with the achieved matmul GFLOP/s.
+    Sac {
+        /// Profiles to measure.
+        #[arg(long, default_values_t = ["paper".to_owned(), "fast".to_owned()])]
+        profile: Vec<String>,
+        /// Timed updates per profile.
+        #[arg(long, default_value_t = 20)]
+        iters: usize,
+        /// Print JSON instead of Markdown.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// One SAC-update measurement.
+#[derive(Debug, Clone, Serialize)]
+pub struct SacSpeed {
+    /// Profile name.
+    pub profile: String,
+    /// Hidden width × depth.
+    pub nets: String,
+    /// Batch size.
+    pub batch: usize,
+    /// Mean milliseconds per update.
+    pub ms_per_update: f64,
+    /// Updates per second.
+    pub updates_per_sec: f64,
+    /// Achieved matmul GFLOP/s.
+    pub gflops: f64,
 }
 
 /// One env-speed measurement.
@@ -70,6 +100,36 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
                 println!("| family | steps | env steps/s |\n|---|---|---|");
                 for r in &rows {
                     println!("| {} | {} | {:.0} |", r.family, r.steps, r.steps_per_sec);
+                }
+            }
+            Ok(())
+        }
+        BenchCommand::Sac { profile, iters, json } => {
+            let mut rows = Vec::new();
+            for name in &profile {
+                let cfg = crate::profile::Profile::load(name)?.collect.point.sac;
+                let b = omrl_agents::sac::bench_update(&cfg, 2, 2, iters);
+                let secs = b.per_update.as_secs_f64();
+                rows.push(SacSpeed {
+                    profile: name.clone(),
+                    nets: format!("{}x{}", cfg.hidden_dim, cfg.hidden_depth),
+                    batch: cfg.batch_size,
+                    ms_per_update: secs * 1e3,
+                    updates_per_sec: 1.0 / secs,
+                    gflops: b.gflops(),
+                });
+            }
+            if json {
+                println!("{}", serde_json::to_string_pretty(&rows)?);
+            } else {
+                println!(
+                    "| profile | nets | batch | ms/update | updates/s | matmul GFLOP/s |\n|---|---|---|---|---|---|"
+                );
+                for r in &rows {
+                    println!(
+                        "| {} | {} | {} | {:.1} | {:.1} | {:.0} |",
+                        r.profile, r.nets, r.batch, r.ms_per_update, r.updates_per_sec, r.gflops
+                    );
                 }
             }
             Ok(())

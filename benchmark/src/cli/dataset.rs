@@ -19,6 +19,10 @@ pub enum DatasetCommand {
         /// Print JSON instead of Markdown.
         #[arg(long)]
         json: bool,
+        /// One row per checkpoint and policy kind, averaged over the tasks, instead of one row
+        /// per task and checkpoint.
+        #[arg(long)]
+        by_checkpoint: bool,
     },
     /// Check the manifest and every task file (checksums, dimensions, flags); exit 1 on a problem.
     Verify {
@@ -42,10 +46,53 @@ struct TaskInspection {
     checkpoints: Vec<CheckpointSummary>,
 }
 
+/// One checkpoint and policy kind, across tasks.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AcrossTasks {
+    /// Checkpoint label.
+    pub checkpoint: u32,
+    /// Deterministic or stochastic episodes.
+    pub deterministic: bool,
+    /// Tasks with this checkpoint.
+    pub tasks: usize,
+    /// Episodes per task (of the first task).
+    pub episodes_per_task: usize,
+    /// Mean over tasks of the task's mean episode return.
+    pub mean_return: f64,
+    /// Lowest task mean.
+    pub worst_task: f64,
+    /// Highest task mean.
+    pub best_task: f64,
+}
+
+fn across_tasks(rows: &[TaskInspection]) -> Vec<AcrossTasks> {
+    let mut groups: std::collections::BTreeMap<(u32, bool), Vec<&CheckpointSummary>> = Default::default();
+    for r in rows {
+        for c in &r.checkpoints {
+            groups.entry((c.checkpoint, c.deterministic)).or_default().push(c);
+        }
+    }
+    groups
+        .into_iter()
+        .map(|((checkpoint, deterministic), cs)| {
+            let means: Vec<f64> = cs.iter().map(|c| c.mean_return).collect();
+            AcrossTasks {
+                checkpoint,
+                deterministic,
+                tasks: cs.len(),
+                episodes_per_task: cs[0].episodes,
+                mean_return: means.iter().sum::<f64>() / means.len() as f64,
+                worst_task: means.iter().copied().fold(f64::INFINITY, f64::min),
+                best_task: means.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            }
+        })
+        .collect()
+}
+
 /// Runs an `omrl dataset` subcommand.
 pub fn run(cmd: DatasetCommand) -> anyhow::Result<()> {
     match cmd {
-        DatasetCommand::Inspect { dir, json } => {
+        DatasetCommand::Inspect { dir, json, by_checkpoint } => {
             let store = Store::open(&dir)?;
             let split = &store.manifest().split;
             let mut rows = Vec::new();
@@ -53,11 +100,35 @@ pub fn run(cmd: DatasetCommand) -> anyhow::Result<()> {
                 let half = if split.test.contains(&task) { "test" } else { "train" };
                 rows.push(TaskInspection { task, split: half, checkpoints: data.summaries() });
             }
+            let m = store.manifest();
+            if by_checkpoint {
+                let summary = across_tasks(&rows);
+                if json {
+                    println!("{}", serde_json::to_string_pretty(&summary)?);
+                    return Ok(());
+                }
+                println!(
+                    "# {} — mean over {} task(s) of each task's mean episode return\n",
+                    m.family,
+                    rows.len()
+                );
+                println!(
+                    "| checkpoint | policy | tasks | episodes/task | mean return | worst task | best task |"
+                );
+                println!("|---|---|---|---|---|---|---|");
+                for c in &summary {
+                    let kind = if c.deterministic { "deterministic" } else { "stochastic" };
+                    println!(
+                        "| {} | {kind} | {} | {} | {:.3} | {:.3} | {:.3} |",
+                        c.checkpoint, c.tasks, c.episodes_per_task, c.mean_return, c.worst_task, c.best_task
+                    );
+                }
+                return Ok(());
+            }
             if json {
                 println!("{}", serde_json::to_string_pretty(&rows)?);
                 return Ok(());
             }
-            let m = store.manifest();
             println!(
                 "# {} — {} task(s), profile `{}`, seed {}, omrl {} ({})\n",
                 m.family,
@@ -67,14 +138,23 @@ pub fn run(cmd: DatasetCommand) -> anyhow::Result<()> {
                 m.omrl_version,
                 m.git_revision
             );
-            println!("| task | split | checkpoint | policy | transitions | episodes | mean return | min | max |");
+            println!(
+                "| task | split | checkpoint | policy | transitions | episodes | mean return | min | max |"
+            );
             println!("|---|---|---|---|---|---|---|---|---|");
             for r in &rows {
                 for c in &r.checkpoints {
                     let kind = if c.deterministic { "deterministic" } else { "stochastic" };
                     println!(
                         "| {} | {} | {} | {kind} | {} | {} | {:.3} | {:.3} | {:.3} |",
-                        r.task, r.split, c.checkpoint, c.transitions, c.episodes, c.mean_return, c.min_return, c.max_return
+                        r.task,
+                        r.split,
+                        c.checkpoint,
+                        c.transitions,
+                        c.episodes,
+                        c.mean_return,
+                        c.min_return,
+                        c.max_return
                     );
                 }
             }
@@ -90,7 +170,11 @@ pub fn run(cmd: DatasetCommand) -> anyhow::Result<()> {
                 dir.display(),
                 tasks.len(),
                 store.manifest().family,
-                if missing > 0 { format!(" ({missing} task(s) of the family not collected)") } else { String::new() }
+                if missing > 0 {
+                    format!(" ({missing} task(s) of the family not collected)")
+                } else {
+                    String::new()
+                }
             );
             Ok(())
         }
@@ -99,7 +183,8 @@ pub fn run(cmd: DatasetCommand) -> anyhow::Result<()> {
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
             for (task, data) in store.verify()? {
                 let path = out.join(format!("task_{task:02}.npz"));
-                write_atomic(&path, &npz::task_npz(&data)).with_context(|| format!("writing {}", path.display()))?;
+                write_atomic(&path, &npz::task_npz(&data))
+                    .with_context(|| format!("writing {}", path.display()))?;
             }
             println!("{}: exported {} task(s) to {}", dir.display(), store.tasks().len(), out.display());
             Ok(())

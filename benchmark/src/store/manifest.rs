@@ -148,14 +148,20 @@ impl Manifest {
             Some(v) if v == u64::from(SCHEMA_VERSION) => {}
             Some(v) => {
                 let found = u32::try_from(v).unwrap_or(u32::MAX);
-                return Err(StoreError::new(path, Problem::SchemaVersion { found, expected: SCHEMA_VERSION }));
+                return Err(StoreError::new(
+                    path,
+                    Problem::SchemaVersion { found, expected: SCHEMA_VERSION },
+                ));
             }
             None => return Err(StoreError::malformed(path, "no integer field `schema_version`")),
         }
         let m: Manifest = serde_json::from_value(value).map_err(|e| StoreError::malformed(path, e))?;
         let expect = sha256_hex(m.unchecked_json().as_bytes());
         if m.checksum != expect {
-            return Err(StoreError::new(path, Problem::Checksum { expected: m.checksum.clone(), found: expect }));
+            return Err(StoreError::new(
+                path,
+                Problem::Checksum { expected: m.checksum.clone(), found: expect },
+            ));
         }
         let family = omrl_sim::family_by_name(&m.family)
             .map_err(|e| StoreError::new(path, Problem::UnknownFamily(format!("field `family`: {e}"))))?;
@@ -169,7 +175,10 @@ impl Manifest {
             if ours == theirs {
                 Ok(())
             } else {
-                Err(StoreError::mismatch(path, format!("field `{name}` is {ours}, but {} has {theirs}", family.name())))
+                Err(StoreError::mismatch(
+                    path,
+                    format!("field `{name}` is {ours}, but {} has {theirs}", family.name()),
+                ))
             }
         };
         field("obs_dim", self.obs_dim, family.obs_dim())?;
@@ -177,7 +186,10 @@ impl Manifest {
         field("horizon", self.horizon, family.horizon())?;
         field("task_params (count)", self.task_params.len(), family.num_tasks())?;
         if self.sparse != family.is_sparse() {
-            return Err(StoreError::mismatch(path, format!("field `sparse` disagrees with {}", family.name())));
+            return Err(StoreError::mismatch(
+                path,
+                format!("field `sparse` disagrees with {}", family.name()),
+            ));
         }
         for (t, params) in self.task_params.iter().enumerate() {
             if *params != family.task_params(t) {
@@ -187,10 +199,15 @@ impl Manifest {
                 ));
             }
         }
-        self.split.validate(family.num_tasks()).map_err(|e| StoreError::mismatch(path, format!("field `split`: {e}")))?;
+        self.split
+            .validate(family.num_tasks())
+            .map_err(|e| StoreError::mismatch(path, format!("field `split`: {e}")))?;
         for f in &self.files {
             if f.task >= family.num_tasks() || f.file != task_file_name(f.task) {
-                return Err(StoreError::mismatch(path, format!("field `files`: bad entry for task {}", f.task)));
+                return Err(StoreError::mismatch(
+                    path,
+                    format!("field `files`: bad entry for task {}", f.task),
+                ));
             }
         }
         Ok(())
@@ -205,7 +222,14 @@ mod tests {
     fn manifest() -> Manifest {
         let g = Generator { profile: "ci".into(), seed: 7, config: serde_json::json!({"a": 1}) };
         let mut m = Manifest::new(&PointRobot::dense(), g);
-        m.set_file(FileEntry { task: 3, file: task_file_name(3), sha256: "00".into(), bytes: 1, transitions: 2, episodes: 1 });
+        m.set_file(FileEntry {
+            task: 3,
+            file: task_file_name(3),
+            sha256: "00".into(),
+            bytes: 1,
+            transitions: 2,
+            episodes: 1,
+        });
         m
     }
 

@@ -31,7 +31,8 @@ pub struct Store {
 fn read_manifest(dir: &Path) -> Result<Manifest, StoreError> {
     let path = dir.join(MANIFEST);
     let bytes = fs::read(&path).map_err(|e| StoreError::io(&path, e))?;
-    let text = String::from_utf8(bytes).map_err(|e| StoreError::malformed(&path, format!("not UTF-8: {e}")))?;
+    let text =
+        String::from_utf8(bytes).map_err(|e| StoreError::malformed(&path, format!("not UTF-8: {e}")))?;
     Manifest::parse(&text, &path)
 }
 
@@ -79,7 +80,11 @@ fn load_entry(dir: &Path, m: &Manifest, entry: &FileEntry) -> Result<TaskData, S
     if bytes.len() as u64 != entry.bytes {
         return Err(StoreError::mismatch(
             &path,
-            format!("the file has {} bytes but the manifest records {} (truncated or replaced)", bytes.len(), entry.bytes),
+            format!(
+                "the file has {} bytes but the manifest records {} (truncated or replaced)",
+                bytes.len(),
+                entry.bytes
+            ),
         ));
     }
     let found = sha256_hex(&bytes);
@@ -94,7 +99,10 @@ fn load_entry(dir: &Path, m: &Manifest, entry: &FileEntry) -> Result<TaskData, S
         generator_sha256: m.generator.fingerprint(),
     };
     if meta != expect {
-        return Err(StoreError::mismatch(&path, format!("file metadata {meta:?} does not match the manifest ({expect:?})")));
+        return Err(StoreError::mismatch(
+            &path,
+            format!("file metadata {meta:?} does not match the manifest ({expect:?})"),
+        ));
     }
     if data.len() != entry.transitions || data.num_episodes() != entry.episodes {
         return Err(StoreError::mismatch(&path, "transition or episode count differs from the manifest"));
@@ -127,7 +135,11 @@ impl StoreWriter {
             if existing.family != family.name() {
                 return Err(StoreError::mismatch(
                     &manifest_path,
-                    format!("this store holds `{}`, not `{}`; use another --out", existing.family, family.name()),
+                    format!(
+                        "this store holds `{}`, not `{}`; use another --out",
+                        existing.family,
+                        family.name()
+                    ),
                 ));
             }
             if existing.generator != generator {
@@ -237,7 +249,8 @@ mod tests {
                 bad[i] ^= 0x01;
                 fs::write(&path, &bad).unwrap();
                 let err = Store::open(dir.path()).and_then(|s| s.verify()).err();
-                let msg = err.unwrap_or_else(|| panic!("flip of byte {i} of {name} not detected")).to_string();
+                let msg =
+                    err.unwrap_or_else(|| panic!("flip of byte {i} of {name} not detected")).to_string();
                 assert!(msg.contains(&name), "byte {i} of {name}: {msg}");
             }
             fs::write(&path, &original).unwrap();
@@ -268,7 +281,8 @@ mod tests {
         assert!(!dir.path().join(".task_07.safetensors.1.tmp").exists());
         let e = StoreWriter::create_or_resume(dir.path(), &PointRobot::dense(), generator(2)).unwrap_err();
         assert!(e.to_string().contains("another profile, config or seed"), "{e}");
-        let e = StoreWriter::create_or_resume(dir.path(), &PointRobot::idaq_setting_a(), generator(1)).unwrap_err();
+        let e = StoreWriter::create_or_resume(dir.path(), &PointRobot::idaq_setting_a(), generator(1))
+            .unwrap_err();
         assert!(e.to_string().contains("holds `point-robot`"), "{e}");
     }
 }

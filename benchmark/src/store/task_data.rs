@@ -226,7 +226,8 @@ impl TaskData {
         let views: Vec<(&str, TensorView<'_>)> = cols
             .iter()
             .map(|c| {
-                let view = TensorView::new(c.kind.dtype(), c.shape.clone(), &c.bytes).expect("shape matches bytes");
+                let view =
+                    TensorView::new(c.kind.dtype(), c.shape.clone(), &c.bytes).expect("shape matches bytes");
                 (c.name, view)
             })
             .collect();
@@ -261,7 +262,9 @@ impl TaskData {
             .copied()
             .unwrap_or(0);
         let column = |name: &str, dtype: Dtype, width: Option<usize>| -> Result<Vec<u8>, StoreError> {
-            let t = st.tensor(name).map_err(|_| StoreError::mismatch(path, format!("missing column `{name}`")))?;
+            let t = st
+                .tensor(name)
+                .map_err(|_| StoreError::mismatch(path, format!("missing column `{name}`")))?;
             let expect_shape: Vec<usize> = match width {
                 Some(w) => vec![n, w],
                 None => vec![n],
@@ -284,7 +287,10 @@ impl TaskData {
                 .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
                 .collect();
             if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-                return Err(StoreError::mismatch(path, format!("column `{name}` has a non-finite value at {i}")));
+                return Err(StoreError::mismatch(
+                    path,
+                    format!("column `{name}` has a non-finite value at {i}"),
+                ));
             }
             Ok(v)
         };
@@ -300,13 +306,19 @@ impl TaskData {
                 .map(|b| match b {
                     0 => Ok(false),
                     1 => Ok(true),
-                    _ => Err(StoreError::mismatch(path, format!("column `{name}` has a non-boolean byte {b}"))),
+                    _ => {
+                        Err(StoreError::mismatch(path, format!("column `{name}` has a non-boolean byte {b}")))
+                    }
                 })
                 .collect()
         };
         let has_dense = st.tensor("dense_rewards").is_ok();
         if has_dense != sparse {
-            let why = if sparse { "the family is sparse but the file has no `dense_rewards`" } else { "the family is dense but the file has `dense_rewards`" };
+            let why = if sparse {
+                "the family is sparse but the file has no `dense_rewards`"
+            } else {
+                "the family is dense but the file has `dense_rewards`"
+            };
             return Err(StoreError::mismatch(path, why));
         }
         let data = TaskData {
@@ -339,15 +351,26 @@ impl TaskData {
                     format!("row {i}: episode boundary and terminated/truncated flags disagree"),
                 ));
             }
-            let expect_ep = if i == 0 { 0 } else { self.episode[i - 1] + u32::from(self.episode[i] != self.episode[i - 1]) };
+            let expect_ep = if i == 0 {
+                0
+            } else {
+                self.episode[i - 1] + u32::from(self.episode[i] != self.episode[i - 1])
+            };
             if self.episode[i] != expect_ep {
-                return Err(StoreError::mismatch(path, format!("row {i}: episode indices are not contiguous")));
+                return Err(StoreError::mismatch(
+                    path,
+                    format!("row {i}: episode indices are not contiguous"),
+                ));
             }
             if i > 0
                 && self.episode[i] == self.episode[i - 1]
-                && (self.checkpoint[i] != self.checkpoint[i - 1] || self.deterministic[i] != self.deterministic[i - 1])
+                && (self.checkpoint[i] != self.checkpoint[i - 1]
+                    || self.deterministic[i] != self.deterministic[i - 1])
             {
-                return Err(StoreError::mismatch(path, format!("row {i}: checkpoint or policy flag changes mid-episode")));
+                return Err(StoreError::mismatch(
+                    path,
+                    format!("row {i}: checkpoint or policy flag changes mid-episode"),
+                ));
             }
         }
         Ok(())
@@ -384,7 +407,12 @@ pub(crate) mod tests {
     }
 
     fn meta() -> TaskFileMeta {
-        TaskFileMeta { schema_version: 1, family: "point-robot".into(), task: 3, generator_sha256: "ab".into() }
+        TaskFileMeta {
+            schema_version: 1,
+            family: "point-robot".into(),
+            task: 3,
+            generator_sha256: "ab".into(),
+        }
     }
 
     #[test]
@@ -393,7 +421,8 @@ pub(crate) mod tests {
             let d = sample(sparse);
             let bytes = d.to_safetensors(&meta());
             assert_eq!(bytes, d.to_safetensors(&meta()));
-            let (back, m) = TaskData::from_safetensors(&bytes, Path::new("t.safetensors"), 2, 2, sparse).unwrap();
+            let (back, m) =
+                TaskData::from_safetensors(&bytes, Path::new("t.safetensors"), 2, 2, sparse).unwrap();
             assert_eq!(back, d);
             assert_eq!(m, meta());
         }
@@ -403,7 +432,10 @@ pub(crate) mod tests {
     fn summaries_group_by_checkpoint_and_policy() {
         let s = sample(false).summaries();
         assert_eq!(s.len(), 3);
-        assert_eq!((s[0].checkpoint, s[0].deterministic, s[0].episodes, s[0].transitions), (2000, false, 1, 3));
+        assert_eq!(
+            (s[0].checkpoint, s[0].deterministic, s[0].episodes, s[0].transitions),
+            (2000, false, 1, 3)
+        );
         assert_eq!(s[0].mean_return, -6.0);
         assert_eq!((s[1].checkpoint, s[1].deterministic), (2000, true));
         assert_eq!(s[1].mean_return, -3.0);
