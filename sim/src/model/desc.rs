@@ -336,14 +336,28 @@ impl ModelDesc {
         self.bodies.iter().position(|b| b.name == name).map(|k| k + 1)
     }
 
+    /// The body id and contact parameters of geom `g` (0 = floor, on the world).
+    ///
+    /// # Panics
+    /// If `g >= ngeom()`.
+    pub fn geom_contact(&self, g: usize) -> (usize, Contact) {
+        if g == 0 {
+            return (0, self.floor.contact);
+        }
+        self.geoms().nth(g - 1).map(|(b, geom)| (b, geom.contact)).expect("geom id out of range")
+    }
+
+    /// Whether a contact between geoms `g1` and `g2` is frictionless: MuJoCo gives a pair the
+    /// larger of the two `condim`s, and `condim` 1 has no friction.
+    pub fn pair_is_frictionless(&self, g1: usize, g2: usize) -> bool {
+        self.geom_contact(g1).1.condim.max(self.geom_contact(g2).1.condim) == 1
+    }
+
     /// Whether MuJoCo would collide geoms `g1` and `g2` (ids, floor = 0): the contype/conaffinity
     /// OR-rule, never within one body, and never between a body and its parent unless the parent
     /// is the world (MuJoCo's default `filterparent`).
     pub fn geoms_collide(&self, g1: usize, g2: usize) -> bool {
-        let info: Vec<(usize, Contact)> = std::iter::once((0, self.floor.contact))
-            .chain(self.geoms().map(|(b, g)| (b, g.contact)))
-            .collect();
-        let ((b1, c1), (b2, c2)) = (info[g1], info[g2]);
+        let ((b1, c1), (b2, c2)) = (self.geom_contact(g1), self.geom_contact(g2));
         if b1 == b2 {
             return false;
         }

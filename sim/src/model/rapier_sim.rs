@@ -9,7 +9,8 @@
 //!   implicit spring (`stiffness`, `springref`).
 //! - Mass: colliders have density 0; each body gets the compiled inertial frame exactly.
 //! - Contacts: sliding friction with the `Max` combine rule (MuJoCo takes the max of the two
-//!   geoms'), and a contact-pair hook implementing MuJoCo's contype/conaffinity OR-rule.
+//!   geoms'), a contact-pair hook implementing MuJoCo's contype/conaffinity OR-rule, and zero
+//!   friction on pairs whose larger `condim` is 1 (the hopper's body–body contacts).
 //! - Motors: `±axis_world · gear · ctrl` on child and parent every substep.
 
 use std::sync::Arc;
@@ -58,17 +59,32 @@ fn pose(p: Vec3, q: Quat) -> Pose {
     Pose::from_parts(v3(p), q4(q))
 }
 
-/// MuJoCo's contype/conaffinity/parent filter as a precomputed geom-pair table.
+/// MuJoCo's contype/conaffinity/parent filter and its frictionless (`condim` 1) pairs, as
+/// precomputed geom-pair tables.
 struct ContactFilter {
     ngeom: usize,
     allowed: Vec<bool>,
+    frictionless: Vec<bool>,
+}
+
+impl ContactFilter {
+    fn pair(&self, colliders: &ColliderSet, c1: ColliderHandle, c2: ColliderHandle) -> usize {
+        colliders[c1].user_data as usize * self.ngeom + colliders[c2].user_data as usize
+    }
 }
 
 impl PhysicsHooks for ContactFilter {
     fn filter_contact_pair(&self, ctx: &PairFilterContext) -> Option<SolverFlags> {
-        let g1 = ctx.colliders[ctx.collider1].user_data as usize;
-        let g2 = ctx.colliders[ctx.collider2].user_data as usize;
-        self.allowed[g1 * self.ngeom + g2].then_some(SolverFlags::COMPUTE_RIGID_IMPULSES)
+        let pair = self.pair(ctx.colliders, ctx.collider1, ctx.collider2);
+        self.allowed[pair].then_some(SolverFlags::COMPUTE_RIGID_IMPULSES)
+    }
+
+    fn modify_solver_contacts(&self, ctx: &mut ContactModificationContext) {
+        if self.frictionless[self.pair(ctx.colliders, ctx.collider1, ctx.collider2)]
+            && let Some(manifold) = ctx.rigid_mut()
+        {
+            *manifold.friction = 0.0;
+        }
     }
 }
 
@@ -189,6 +205,12 @@ impl RapierSim {
                     Shape::Sphere { radius } => ColliderBuilder::ball(radius as f32),
                 };
                 let friction = params.geom_friction[geom_id as usize][0] as f32;
+                // Only condim-1 geoms can form frictionless pairs (the floor has condim 3).
+                let hooks = if g.contact.condim == 1 {
+                    ActiveHooks::FILTER_CONTACT_PAIRS | ActiveHooks::MODIFY_SOLVER_CONTACTS
+                } else {
+                    ActiveHooks::FILTER_CONTACT_PAIRS
+                };
                 w.colliders.insert_with_parent(
                     shape
                         .density(0.0)
@@ -196,7 +218,7 @@ impl RapierSim {
                         .friction(friction)
                         .friction_combine_rule(CoefficientCombineRule::Max)
                         .user_data(geom_id)
-                        .active_hooks(ActiveHooks::FILTER_CONTACT_PAIRS),
+                        .active_hooks(hooks),
                     handle,
                     &mut w.bodies,
                 );
@@ -251,6 +273,8 @@ impl RapierSim {
             .collect();
         let ngeom = model.ngeom();
         let allowed = (0..ngeom * ngeom).map(|i| model.geoms_collide(i / ngeom, i % ngeom)).collect();
+        let frictionless =
+            (0..ngeom * ngeom).map(|i| model.pair_is_frictionless(i / ngeom, i % ngeom)).collect();
         let mut integration = IntegrationParameters {
             dt: (model.dt() / config.substeps as f64) as f32,
             ..IntegrationParameters::default()
@@ -263,7 +287,7 @@ impl RapierSim {
             pipeline: PhysicsPipeline::new(),
             integration,
             substeps: config.substeps,
-            hooks: Arc::new(ContactFilter { ngeom, allowed }),
+            hooks: Arc::new(ContactFilter { ngeom, allowed, frictionless }),
             handles,
             dofs,
             motors,

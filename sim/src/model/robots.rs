@@ -311,5 +311,9 @@ mod tests {
         let h = hopper();
         assert!(h.geoms_collide(0, 1) && h.geoms_collide(2, 4) && h.geoms_collide(1, 3));
         assert!(!h.geoms_collide(1, 2) && !h.geoms_collide(3, 4) && !h.geoms_collide(2, 2));
+        // condim: body geoms 1, floor 3; a pair takes the max.
+        assert!(
+            h.pair_is_frictionless(2, 4) && !h.pair_is_frictionless(0, 4) && !w.pair_is_frictionless(4, 7)
+        );
     }
 }
