@@ -2,6 +2,8 @@
 //!
 //! - [`nn`]: shared network pieces on burn (MLPs with the reference inits, the tanh-Gaussian
 //!   policy head, target networks, SafeTensors weights).
+//! - [`alloc`]: [`alloc::retain_freed_memory`], allocator tuning that binaries should apply
+//!   (large tensors otherwise cost a page-fault storm per allocation).
 //! - [`sac`]: the SAC behaviour learner and the schedule that turns one SAC run per task into
 //!   checkpoint trajectories (reference-csro.md §2.2, §2.3).
 //!
@@ -10,5 +12,6 @@
 //! passed in by the caller; burn's own RNG is never used. Results do not depend on the number of
 //! threads (see `sac::tests` for the check).
 
+pub mod alloc;
 pub mod nn;
 pub mod sac;

@@ -257,24 +257,29 @@ impl SacAgent {
     /// the actor through ã only, and none is computed for the critic weights), then the
     /// temperature step on `E[α·(−log π − H̄)]`, `H̄ = −A`. Returns (actor loss, entropy).
     fn update_actor_and_alpha(&mut self, b: &Batch, rng: &mut impl Rng) -> (f64, f64) {
-        let bs = b.size;
-        let obs = f32_tensor(b.obs.clone(), [bs, self.obs_dim], &self.device);
-        let dist = TanhGaussian::from_output(self.actor.forward(obs.clone()), self.cfg.log_std_bound());
-        let s = dist.rsample(self.noise(bs, rng, &self.device));
-        let frozen = self.critic.clone().no_grad();
-        let (q1, q2) = frozen.forward(obs, s.action);
-        let alpha = self.alpha();
-        let loss = s.log_prob.clone().mul_scalar(alpha).sub(q1.min_pair(q2)).mean();
+        let eps = self.noise(b.size, rng, &self.device);
+        let (loss, log_prob) = self.actor_loss(b, eps);
         let value = f64::from(loss.clone().into_scalar::<f32>());
         let grads = GradientsParams::from_grads(loss.backward(), &self.actor);
         self.actor = self.actor_opt.step(self.cfg.actor_lr, self.actor.clone(), grads);
 
-        let entropy = -f64::from(s.log_prob.inner().mean().into_scalar::<f32>());
+        let entropy = -f64::from(log_prob.inner().mean().into_scalar::<f32>());
         let target_entropy = -(self.action_dim as f64);
         // d/d(log α) of mean(α·(−log π − H̄)) with α = exp(log α).
-        let grad = alpha * (entropy - target_entropy);
+        let grad = self.alpha() * (entropy - target_entropy);
         self.log_alpha = self.alpha_opt.step(self.log_alpha, grad);
         (value, entropy)
+    }
+
+    /// The actor loss `E[α·log π(ã|s) − min Q(s, ã)]` with `ã` from noise `eps`, through a copy
+    /// of the critics whose parameters do not require gradients, and `log π(ã|s)` `[B, 1]`.
+    fn actor_loss(&self, b: &Batch, eps: Tensor<2>) -> (Tensor<1>, Tensor<2>) {
+        let obs = f32_tensor(b.obs.clone(), [b.size, self.obs_dim], &self.device);
+        let dist = TanhGaussian::from_output(self.actor.forward(obs.clone()), self.cfg.log_std_bound());
+        let s = dist.rsample(eps);
+        let (q1, q2) = self.critic.clone().no_grad().forward(obs, s.action);
+        let loss = s.log_prob.clone().mul_scalar(self.alpha()).sub(q1.min_pair(q2)).mean();
+        (loss, s.log_prob)
     }
 }
 
@@ -291,4 +296,36 @@ fn f32_tensor(data: Vec<f32>, shape: [usize; 2], device: &Device) -> Tensor<2> {
 /// A tensor's values on the host.
 fn host(t: Tensor<2>) -> Vec<f32> {
     t.into_data().try_into_vec::<f32>().expect("an f32 tensor")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use omrl_sim::seeding::stream;
+
+    #[test]
+    fn the_actor_loss_gives_no_gradient_to_the_critics() {
+        let cfg = SacConfig::ci();
+        let mut rng = stream(0, &["test", "actor-grads"]);
+        let agent = SacAgent::new(&cfg, 2, 2, &mut rng);
+        let mut buffer = ReplayBuffer::new(2, 2, 64);
+        for k in 0..64 {
+            let x = f64::from(k) / 64.0;
+            buffer.push(&[x, -x], &[0.5, -0.5], -x, &[x, x], false, false);
+        }
+        let batch = buffer.sample(cfg.batch_size, &mut rng);
+        let (loss, _) = agent.actor_loss(&batch, agent.noise(batch.size, &mut rng, &agent.device));
+        let mut grads = loss.backward();
+        assert!(GradientsParams::from_module(&mut grads, &agent.critic).is_empty());
+        assert_eq!(GradientsParams::from_module(&mut grads, &agent.actor).len(), 6);
+    }
+
+    #[test]
+    fn scalar_adam_matches_the_pytorch_rule() {
+        // The first step moves by lr·sign(g) (bias-corrected m/√v = g/|g|), up to ε; the second
+        // value is torch.optim.Adam's, worked by hand.
+        let mut adam = ScalarAdam::new(0.1, [0.9, 0.999]);
+        assert!((adam.step(1.0, 3.0) - 0.9).abs() < 1e-9);
+        assert!((adam.step(0.9, -2.0) - 0.885_547_947).abs() < 1e-9);
+    }
 }

@@ -272,7 +272,8 @@ fn run_episodes(
     rng: &mut impl Rng,
     env_rng: &mut impl Rng,
 ) -> Vec<Trajectory> {
-    let mut envs: Vec<Box<dyn Env>> = (0..n).map(|_| family.make_env(task)).collect();
+    let proto = family.make_env(task);
+    let mut envs: Vec<Box<dyn Env>> = (0..n).map(|_| proto.clone()).collect();
     let mut obs: Vec<Vec<f64>> = envs.iter_mut().map(|e| e.reset(env_rng)).collect();
     let mut trajectories = vec![Trajectory::default(); n];
     let mut running: Vec<usize> = (0..n).collect();
