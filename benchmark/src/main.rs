@@ -36,8 +36,11 @@ enum Command {
         /// Profile name or path to a TOML file.
         name: String,
     },
-    /// List the task families with their dimensions, horizon and what varies across tasks.
+    /// List the task families with their dimensions, timestep, horizon and what varies.
     Envs,
+    /// Inspect one environment (e.g. a seeded rollout as CSV).
+    #[command(subcommand)]
+    Env(cli::env::EnvCommand),
     /// Speed benchmarks; results are printed as Markdown (and JSON with --json).
     #[command(subcommand)]
     Bench(cli::bench::BenchCommand),
@@ -50,6 +53,7 @@ fn main() -> ExitCode {
         Command::Dataset(c) => cli::dataset::run(c),
         Command::Profile { name } => cli::show_profile(&name),
         Command::Envs => cli::list_envs(),
+        Command::Env(c) => cli::env::run(c),
         Command::Bench(c) => cli::bench::run(c),
     };
     match result {

@@ -1,18 +1,17 @@
 //! `omrl bench …`: speed measurements, printed as Markdown (or JSON). Timings live here, never in
 //! tests; ratios are taken against a baseline measured in the same process.
 
-use std::time::Instant;
-
 use clap::Subcommand;
-use rand::Rng;
+use omrl_sim::locomotion::speed::{measure_env_speed, mujoco_anchor};
 use serde::Serialize;
 
 /// `omrl bench` subcommands.
 #[derive(Debug, Subcommand)]
 pub enum BenchCommand {
-    /// Env steps per second under uniform random actions, per family (one core).
+    /// Env steps per second under uniform random actions, task 0, one thread: Point-Robot and
+    /// every locomotion family on each rapier profile (and MuJoCo with `--features mujoco`).
     Env {
-        /// Families to measure (default: all).
+        /// Families (or family/backend labels) to measure (default: all).
         families: Vec<String>,
         /// Env steps per family.
         #[arg(long, default_value_t = 200_000)]
@@ -36,6 +35,21 @@ pub enum BenchCommand {
     },
 }
 
+/// One env-speed row of `omrl bench env`.
+#[derive(Debug, Clone, Serialize)]
+pub struct EnvSpeedRow {
+    /// `family` or `family/backend`.
+    pub label: String,
+    /// Env steps taken.
+    pub steps: usize,
+    /// Env steps per second, resets included.
+    pub steps_per_sec: f64,
+    /// The gymnasium MuJoCo figure for this family on this machine kind (measured-anchors.md).
+    pub gymnasium_mujoco: Option<f64>,
+    /// `steps_per_sec / gymnasium_mujoco`.
+    pub ratio_to_gymnasium: Option<f64>,
+}
+
 /// One SAC-update measurement.
 #[derive(Debug, Clone, Serialize)]
 pub struct SacSpeed {
@@ -53,53 +67,42 @@ pub struct SacSpeed {
     pub gflops: f64,
 }
 
-/// One env-speed measurement.
-#[derive(Debug, Clone, Serialize)]
-pub struct EnvSpeed {
-    /// Family name.
-    pub family: String,
-    /// Env steps taken.
-    pub steps: usize,
-    /// Steps per second (resets included).
-    pub steps_per_sec: f64,
-}
-
-/// Steps task 0 of `family` for `steps` steps with seeded uniform random actions, resetting at
-/// episode ends, and returns the rate.
-pub fn env_speed(family: &str, steps: usize) -> anyhow::Result<EnvSpeed> {
-    let f = omrl_sim::family_by_name(family)?;
-    let mut env = f.make_env(0);
-    let mut rng = omrl_sim::seeding::stream(0, &["bench", "env", family]);
-    let mut action = vec![0.0; f.action_dim()];
-    env.reset(&mut rng);
-    let start = Instant::now();
-    for _ in 0..steps {
-        action.iter_mut().for_each(|a| *a = rng.random_range(-1.0..=1.0));
-        let s = env.step(&action);
-        if s.terminated || s.truncated {
-            env.reset(&mut rng);
-        }
-    }
-    let secs = start.elapsed().as_secs_f64();
-    Ok(EnvSpeed { family: family.to_owned(), steps, steps_per_sec: steps as f64 / secs })
-}
-
 /// Runs an `omrl bench` subcommand.
 pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
     match cmd {
         BenchCommand::Env { families, steps, json } => {
-            let names = if families.is_empty() {
-                omrl_sim::families().iter().map(|f| f.name().to_owned()).collect()
-            } else {
-                families
-            };
-            let rows = names.iter().map(|n| env_speed(n, steps)).collect::<anyhow::Result<Vec<_>>>()?;
+            let mut targets: Vec<(String, Box<dyn omrl_sim::TaskFamily>)> =
+                vec![("point-robot".to_owned(), omrl_sim::family_by_name("point-robot")?)];
+            targets.extend(omrl_sim::locomotion::speed::bench_families());
+            if !families.is_empty() {
+                targets.retain(|(label, _)| {
+                    families.iter().any(|f| label == f || label.starts_with(&format!("{f}/")))
+                });
+            }
+            let rows: Vec<EnvSpeedRow> = targets
+                .iter()
+                .map(|(label, fam)| {
+                    let s = measure_env_speed(label, fam.as_ref(), 0, steps, 0);
+                    let anchor = mujoco_anchor(fam.name());
+                    EnvSpeedRow {
+                        label: s.label,
+                        steps: s.steps,
+                        steps_per_sec: s.steps_per_sec,
+                        gymnasium_mujoco: anchor,
+                        ratio_to_gymnasium: anchor.map(|a| s.steps_per_sec / a),
+                    }
+                })
+                .collect();
             if json {
                 println!("{}", serde_json::to_string_pretty(&rows)?);
             } else {
-                println!("| family | steps | env steps/s |\n|---|---|---|");
+                println!(
+                    "| family/backend | steps | env steps/s | gymnasium MuJoCo (anchor) | ratio |\n|---|---|---|---|---|"
+                );
                 for r in &rows {
-                    println!("| {} | {} | {:.0} |", r.family, r.steps, r.steps_per_sec);
+                    let anchor = r.gymnasium_mujoco.map_or("—".to_owned(), |a| format!("{a:.0}"));
+                    let ratio = r.ratio_to_gymnasium.map_or("—".to_owned(), |x| format!("{x:.2}×"));
+                    println!("| {} | {} | {:.0} | {anchor} | {ratio} |", r.label, r.steps, r.steps_per_sec);
                 }
             }
             Ok(())

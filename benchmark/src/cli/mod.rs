@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod collect;
 pub mod dataset;
+pub mod env;
 
 use crate::profile::Profile;
 
@@ -16,15 +17,16 @@ pub fn show_profile(name: &str) -> anyhow::Result<()> {
 
 /// `omrl envs`: a Markdown table of every task family.
 pub fn list_envs() -> anyhow::Result<()> {
-    println!("| family | obs | act | horizon | train/test | what varies |");
-    println!("|---|---|---|---|---|---|");
+    println!("| family | obs | act | dt | horizon | train/test | what varies |");
+    println!("|---|---|---|---|---|---|---|");
     for f in omrl_sim::families() {
         let s = f.split();
         println!(
-            "| {} | {} | {} | {} | {}/{} | {} |",
+            "| {} | {} | {} | {} | {} | {}/{} | {} |",
             f.name(),
             f.obs_dim(),
             f.action_dim(),
+            f.dt().map_or("—".to_owned(), |dt| format!("{dt}")),
             f.horizon(),
             s.train.len(),
             s.test.len(),
