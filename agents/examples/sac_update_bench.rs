@@ -1,11 +1,16 @@
 //! Times SAC updates at a given config on Point-Robot dimensions (obs 2, action 2).
 //!
 //! `cargo run --release -p omrl-agents --example sac_update_bench -- [paper|fast|ci] [iters]`
+//!
+//! Applies [`omrl_agents::alloc::retain_freed_memory`] unless `OMRL_DEFAULT_MALLOC` is set (to
+//! measure its effect). Use `RAYON_NUM_THREADS` to pick the thread count.
 
 use omrl_agents::sac::{SacConfig, bench_update};
 
 fn main() {
-    omrl_agents::alloc::retain_freed_memory();
+    if std::env::var_os("OMRL_DEFAULT_MALLOC").is_none() {
+        omrl_agents::alloc::retain_freed_memory();
+    }
     let args: Vec<String> = std::env::args().skip(1).collect();
     let cfg = match args.first().map(String::as_str).unwrap_or("paper") {
         "paper" => SacConfig::paper(),

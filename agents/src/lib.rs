@@ -10,7 +10,14 @@
 //! Determinism: a run is a pure function of its config and seed. Weights are built from data
 //! drawn from explicit [`omrl_sim::seeding`] streams and every noise sample comes from a stream
 //! passed in by the caller; burn's own RNG is never used. Results do not depend on the number of
-//! threads (see `sac::tests` for the check).
+//! threads (see `sac::tests` for the check): burn-flex parallelises gemm over output blocks and
+//! elementwise ops over fixed chunks, neither of which changes any sum's order.
+//!
+//! One burn-flex op is *not* thread-count independent: a full reduction (`Tensor::sum`, and
+//! `mean` through it) of a contiguous `f32` tensor with ≥ 4 Mi elements adds 64 Ki-element chunk
+//! sums in rayon's reduction tree, whose shape depends on the pool size and on work stealing, so
+//! its last bit varies between thread counts and even between calls on 2 threads. Reduce such
+//! tensors along a dimension (`sum_dim`, sequential per output) instead.
 
 pub mod alloc;
 pub mod nn;

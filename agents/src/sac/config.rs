@@ -61,8 +61,9 @@ impl SacConfig {
     }
 
     /// The paper's method on smaller networks and batches: 256-wide critics and actor, batch
-    /// 256, everything else as [`SacConfig::paper`]. About 16× less compute per update
-    /// (the 1024² layers dominate); on Point-Robot it reaches the paper config's returns.
+    /// 256, everything else as [`SacConfig::paper`] (same learning rates, temperature, target
+    /// schedule). 64× fewer matmul FLOPs per update. On Point-Robot task 0 its last checkpoint's
+    /// mean stochastic return was −6.8 against the paper config's −6.4 (same seed).
     pub fn fast() -> Self {
         Self { hidden_dim: 256, batch_size: 256, ..Self::paper() }
     }
