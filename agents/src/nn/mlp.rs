@@ -218,6 +218,24 @@ mod tests {
     }
 
     #[test]
+    fn hidden_activation_is_applied() {
+        let dev = Device::flex();
+        let relu = MlpConfig::new(2, &[16], 1);
+        let tanh = relu.clone().with_hidden_activation(Activation::Tanh);
+        let (a, b) = (
+            relu.init(MlpInit::Orthogonal, &mut stream(4, &["m"]), &dev),
+            tanh.init(MlpInit::Orthogonal, &mut stream(4, &["m"]), &dev),
+        );
+        // Same weights; a large input saturates tanh but not ReLU.
+        let x = || Tensor::from_data(TensorData::new(vec![50.0f32, -50.0], [1, 2]), &dev);
+        let w2 = values(b.layers()[1].weight.val());
+        let h = values(Activation::Tanh.apply(b.layers()[0].forward(x())));
+        let expect: f32 = h.iter().zip(&w2).map(|(h, w)| h * w).sum();
+        assert!((values(b.forward(x()))[0] - expect).abs() < 1e-5);
+        assert_ne!(values(a.forward(x())), values(b.forward(x())));
+    }
+
+    #[test]
     fn output_activation_is_applied() {
         let cfg = MlpConfig::new(2, &[16], 4).with_output_activation(Activation::Tanh);
         let net = cfg.init(MlpInit::Orthogonal, &mut stream(3, &["m"]), &Device::flex());
