@@ -47,6 +47,8 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Large tensors otherwise cost a page-fault storm per allocation (results are unaffected).
+    omrl_agents::alloc::retain_freed_memory();
     let args = Args::parse();
     let result = match args.command {
         Command::Collect(a) => cli::collect::run(a),
