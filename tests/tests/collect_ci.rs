@@ -76,7 +76,8 @@ fn resume_skips_finished_tasks_and_redoes_damaged_ones() {
     let store = Store::open(dir.path()).unwrap();
     store.verify().unwrap();
     let after = store_bytes(dir.path());
-    let file = |files: &[(String, Vec<u8>)], name: &str| files.iter().find(|(n, _)| n == name).unwrap().1.clone();
+    let file =
+        |files: &[(String, Vec<u8>)], name: &str| files.iter().find(|(n, _)| n == name).unwrap().1.clone();
     assert_eq!(file(&good, "task_02.safetensors"), file(&after, "task_02.safetensors"));
 }
 
