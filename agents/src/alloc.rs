@@ -4,8 +4,8 @@
 //! buffers (a 1024×1024 `f32` activation is 4 MiB) are returned to the OS when freed and
 //! page-faulted back in on the next allocation; on this project's VMs that costs ~5 ms per
 //! 4 MiB buffer (a `[1024, 4] · [4, 1024]` matmul took 7 ms instead of 0.3 ms). Keeping freed
-//! memory in the heap removes that: the SAC update at the paper config ran ~18% faster in a
-//! side-by-side measurement. Small networks (256-wide) are unaffected.
+//! memory in the heap removes that: the SAC update at the paper config ran 6–15% faster
+//! (mean 11%) in alternating side-by-side runs. Small networks (256-wide) are unaffected.
 
 /// Makes glibc's malloc keep freed memory for reuse: serve blocks up to 32 MiB from the heap
 /// (`M_MMAP_THRESHOLD`) and never trim the heap (`M_TRIM_THRESHOLD = −1`). The process's
