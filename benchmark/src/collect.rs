@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
-use omrl_agents::sac::{BehaviourConfig, BehaviourProgress, train_behaviour};
+use omrl_agents::sac::{BehaviourConfig, BehaviourProgress, BehaviourRun, train_behaviour};
 use omrl_sim::TaskFamily;
 
 use crate::store::{Generator, StoreWriter, TaskData};
@@ -81,6 +81,21 @@ fn bar_style(template: &str) -> ProgressStyle {
     ProgressStyle::with_template(template).expect("valid template").progress_chars("=> ")
 }
 
+/// The store columns of one behaviour run: checkpoint by checkpoint, the deterministic episodes
+/// then the stochastic ones (the reference's `trj_eval*` then `trj_evalsample*` files).
+fn task_data(family: &dyn TaskFamily, run: &BehaviourRun) -> TaskData {
+    let mut data = TaskData::new(family.obs_dim(), family.action_dim(), family.is_sparse());
+    for ckpt in &run.checkpoints {
+        for traj in &ckpt.deterministic {
+            data.push_episode(traj, ckpt.label as u32, true);
+        }
+        for traj in &ckpt.stochastic {
+            data.push_episode(traj, ckpt.label as u32, false);
+        }
+    }
+    data
+}
+
 /// Runs a collection: skips tasks already finished (and verified) in `out`, trains the others up
 /// to `jobs` at a time, and writes each finished task atomically.
 pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
@@ -115,7 +130,7 @@ pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
     let writer = Mutex::new(&mut writer);
     let failed = AtomicBool::new(false);
     let collected = Mutex::new(Vec::new());
-    let errors = Mutex::new(Vec::new());
+    let errors: Mutex<Vec<anyhow::Error>> = Mutex::new(Vec::new());
     let total = queue.lock().expect("unpoisoned").len();
     std::thread::scope(|scope| {
         for _ in 0..opts.jobs.max(1) {
@@ -137,16 +152,15 @@ pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
                     };
                     let run =
                         train_behaviour(family.as_ref(), task, &opts.config, opts.seed, &mut on_progress);
-                    let mut data = TaskData::new(family.obs_dim(), family.action_dim(), family.is_sparse());
-                    for ckpt in &run.checkpoints {
-                        for traj in &ckpt.deterministic {
-                            data.push_episode(traj, ckpt.label as u32, true);
-                        }
-                        for traj in &ckpt.stochastic {
-                            data.push_episode(traj, ckpt.label as u32, false);
-                        }
-                    }
-                    let result = writer.lock().expect("unpoisoned").write_task(task, &data);
+                    let result = if run.checkpoints.is_empty() {
+                        Err(anyhow::anyhow!(
+                            "task {task}: the schedule took no checkpoint (schedule.num_train_steps must exceed \
+                             schedule.num_seed_steps by more than one episode); nothing was written"
+                        ))
+                    } else {
+                        let data = task_data(family.as_ref(), &run);
+                        writer.lock().expect("unpoisoned").write_task(task, &data).map_err(anyhow::Error::from)
+                    };
                     bar.finish_and_clear();
                     match result {
                         Ok(()) => {
@@ -165,7 +179,7 @@ pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
     });
     overall.finish();
     if let Some(e) = errors.into_inner().expect("unpoisoned").into_iter().next() {
-        return Err(e.into());
+        return Err(e);
     }
     let mut collected = collected.into_inner().expect("unpoisoned");
     collected.sort_unstable();

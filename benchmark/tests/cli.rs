@@ -106,3 +106,40 @@ fn bad_input_gets_one_clear_error() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("manifest.json"), "{}", stderr(&o));
 }
+
+#[test]
+fn locomotion_families_collect_with_the_same_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = dir.path().to_str().unwrap();
+    let o =
+        omrl(&["collect", "hopper-rand-params", "--profile", "ci", "--tasks", "1", "--quiet", "--out", s]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = omrl(&["dataset", "verify", s]);
+    assert!(
+        o.status.success() && stdout(&o).contains("1 `hopper-rand-params` task file(s)"),
+        "{}",
+        stdout(&o)
+    );
+}
+
+#[test]
+fn a_schedule_without_checkpoints_is_an_error_not_an_empty_store() {
+    let dir = tempfile::tempdir().unwrap();
+    let ci = fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/profiles/ci.toml")).unwrap();
+    let profile = dir.path().join("short.toml");
+    fs::write(&profile, ci.replacen("num_train_steps = 300", "num_train_steps = 210", 1)).unwrap();
+    let out = dir.path().join("store");
+    let o = omrl(&[
+        "collect",
+        "point-robot",
+        "--profile",
+        profile.to_str().unwrap(),
+        "--tasks",
+        "0",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("took no checkpoint"), "{}", stderr(&o));
+}
