@@ -12,41 +12,6 @@ use super::{Backend, CheetahVel, Profile, RandParams, rand_params::Robot};
 use crate::seeding::stream;
 use crate::{Env, TaskFamily};
 
-/// One line of `omrl envs`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FamilyInfo {
-    /// Registry name.
-    pub name: String,
-    /// Observation dimension.
-    pub obs_dim: usize,
-    /// Action dimension.
-    pub action_dim: usize,
-    /// Seconds per env step (`None` without physics).
-    pub dt: Option<f64>,
-    /// Episode length.
-    pub horizon: usize,
-    /// Number of tasks.
-    pub num_tasks: usize,
-    /// What varies across tasks.
-    pub description: String,
-}
-
-/// The listing of every registered family.
-pub fn family_infos() -> Vec<FamilyInfo> {
-    crate::families()
-        .iter()
-        .map(|f| FamilyInfo {
-            name: f.name().to_owned(),
-            obs_dim: f.obs_dim(),
-            action_dim: f.action_dim(),
-            dt: f.dt(),
-            horizon: f.horizon(),
-            num_tasks: f.num_tasks(),
-            description: f.description().to_owned(),
-        })
-        .collect()
-}
-
 /// One step of a rollout.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RolloutRow {
@@ -222,13 +187,12 @@ mod tests {
     }
 
     #[test]
-    fn listing_includes_locomotion_with_dt() {
-        let infos = family_infos();
-        let c = infos.iter().find(|i| i.name == "cheetah-vel").unwrap();
-        assert_eq!((c.obs_dim, c.action_dim, c.horizon), (20, 6, 200));
-        assert!((c.dt.unwrap() - 0.05).abs() < 1e-12);
-        assert!(infos.iter().any(|i| i.name == "walker-rand-params" && i.obs_dim == 17));
-        assert_eq!(infos.iter().find(|i| i.name == "point-robot").unwrap().dt, None);
+    fn registry_includes_locomotion_with_dt() {
+        let c = crate::family_by_name("cheetah-vel").unwrap();
+        assert_eq!((c.obs_dim(), c.action_dim(), c.horizon()), (20, 6, 200));
+        assert!((c.dt().unwrap() - 0.05).abs() < 1e-12);
+        assert_eq!(crate::family_by_name("walker-rand-params").unwrap().obs_dim(), 17);
+        assert_eq!(crate::family_by_name("point-robot").unwrap().dt(), None);
     }
 
     #[test]
