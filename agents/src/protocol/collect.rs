@@ -1,0 +1,347 @@
+//! Context collectors: how one evaluation run on one task gathers its context and when it
+//! re-infers z (reference-csro.md §4.2–§4.4), and the per-run log they return.
+
+use std::fmt;
+use std::str::FromStr;
+
+use omrl_sim::Env;
+use rand::{Rng, RngCore};
+use serde::{Deserialize, Serialize};
+
+use super::config::{ProtocolConfig, ProtocolError};
+use super::policy::MetaPolicy;
+use crate::backbone::{ContextLayout, TaskBuffer};
+
+/// One reported trajectory of a run: its return and length and what z it was conditioned on
+/// (reference-csro.md §4.1, §4.5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryRecord {
+    /// Undiscounted sum of the env's rewards (§4.1).
+    #[serde(rename = "return")]
+    pub ret: f64,
+    /// Transitions.
+    pub len: usize,
+    /// Rows in the context when the trajectory started.
+    pub context_len: usize,
+    /// Rows z was inferred from; `None` while z is still the prior (§4.1 `clear_z`).
+    pub z_context: Option<usize>,
+    /// The exploration episodes collected before it (Np only, §4.3; empty otherwise).
+    pub exploration: Vec<ExplorationRecord>,
+}
+
+/// One Np exploration episode (reference-csro.md §4.3), all of it appended to the context.
+///
+/// The step counter `num = init_num + t` grows with `t` while the threshold is fixed, so the
+/// random steps are exactly the first `random_steps` steps and the rest are stochastic-policy
+/// steps: the two counts record every step's kind.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExplorationRecord {
+    /// Undiscounted return.
+    #[serde(rename = "return")]
+    pub ret: f64,
+    /// Transitions.
+    pub len: usize,
+    /// Leading steps with a uniform `[−1, 1]^A` action.
+    pub random_steps: usize,
+    /// Rows the policy steps' z was inferred from; `None` for the prior.
+    pub z_context: Option<usize>,
+}
+
+/// Everything one evaluation run on one task reported, in order (reference-csro.md §4.1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeLog {
+    /// The reported trajectories; their lengths sum to at least `num_steps_per_eval`.
+    pub trajectories: Vec<TrajectoryRecord>,
+}
+
+/// How a meta-test protocol gathers its context and when it re-infers z: the seam between the
+/// test loop and each method's context strategy (reference-csro.md §4.2–§4.4; IDAQ's collector
+/// plugs in here too).
+///
+/// One call of [`ContextCollector::run`] is one evaluation run on one task: it starts from the
+/// prior z and an empty context (§4.1 `clear_z`) on an env whose task is already set, and reports
+/// trajectories until their cumulative length reaches `cfg.num_steps_per_eval`.
+pub trait ContextCollector: Sync {
+    /// The name used in RNG stream labels and results (`offline`, `online`, `np`, …).
+    fn name(&self) -> &str;
+
+    /// Runs one evaluation on `env`. `offline` is the task's offline buffer, for collectors that
+    /// read one; every random draw (env resets, random actions, policy noise, offline sampling)
+    /// comes from `rng`. Errors: an invalid `cfg`, or an env or buffer that does not fit the
+    /// policy's context layout.
+    fn run(
+        &self,
+        policy: &dyn MetaPolicy,
+        env: &mut dyn Env,
+        offline: Option<&TaskBuffer>,
+        cfg: &ProtocolConfig,
+        rng: &mut dyn RngCore,
+    ) -> Result<EpisodeLog, ProtocolError>;
+}
+
+/// The context and the z of one run (§4.1): starts empty with the prior.
+struct RunState<'p> {
+    policy: &'p dyn MetaPolicy,
+    layout: ContextLayout,
+    context: Vec<f32>,
+    z: Vec<f32>,
+    z_context: Option<usize>,
+}
+
+impl<'p> RunState<'p> {
+    /// Checks `cfg` and that `env` fits the policy's context layout, and starts from the prior.
+    fn new(policy: &'p dyn MetaPolicy, env: &dyn Env, cfg: &ProtocolConfig) -> Result<Self, ProtocolError> {
+        cfg.validate()?;
+        let layout = policy.context_layout();
+        check_width("the env's observation", layout.obs_dim, env.obs_dim())?;
+        check_width("the env's action", layout.action_dim, env.action_dim())?;
+        Ok(Self { policy, layout, context: Vec::new(), z: policy.prior(), z_context: None })
+    }
+
+    fn rows(&self) -> usize {
+        self.context.len() / self.layout.width()
+    }
+
+    /// `infer_posterior` on the whole accumulated context (§4.1).
+    fn reinfer(&mut self) {
+        self.z = self.policy.infer(&self.context);
+        self.z_context = Some(self.rows());
+    }
+
+    /// The §4.1 posterior update after a reported trajectory: z is re-inferred once the
+    /// `reported` transitions so far reach `num_exp_traj_eval · max_path_length`.
+    fn update_after(&mut self, cfg: &ProtocolConfig, reported: usize) {
+        if reported >= cfg.posterior_threshold() {
+            self.reinfer();
+        }
+    }
+
+    /// One reported trajectory of the deterministic policy under the current z (§4.1), its
+    /// transitions joining the context when `accumulate`, recorded with the `exploration` before it.
+    fn reported_trajectory(
+        &mut self,
+        env: &mut dyn Env,
+        max_len: usize,
+        rng: &mut dyn RngCore,
+        accumulate: bool,
+        exploration: Vec<ExplorationRecord>,
+    ) -> TrajectoryRecord {
+        let (policy, context_len, z) = (self.policy, self.rows(), &self.z);
+        let sink = accumulate.then_some((&self.layout, &mut self.context));
+        let traj = rollout(env, max_len, rng, sink, |_, obs, rng| policy.act(obs, z, true, rng));
+        TrajectoryRecord { ret: traj.ret, len: traj.len, context_len, z_context: self.z_context, exploration }
+    }
+}
+
+/// Calls `trajectory(reported transitions so far)` while the reported transitions are fewer than
+/// `num_steps_per_eval` (§4.1 budget) and logs what it returns.
+fn report_until_budget(
+    cfg: &ProtocolConfig,
+    mut trajectory: impl FnMut(usize) -> TrajectoryRecord,
+) -> EpisodeLog {
+    let (mut total, mut trajectories) = (0, Vec::new());
+    while total < cfg.num_steps_per_eval {
+        let record = trajectory(total);
+        total += record.len;
+        trajectories.push(record);
+    }
+    EpisodeLog { trajectories }
+}
+
+fn check_width(what: &'static str, expected: usize, found: usize) -> Result<(), ProtocolError> {
+    if expected == found { Ok(()) } else { Err(ProtocolError::Dimension { what, expected, found }) }
+}
+
+/// Return and length of one trajectory.
+struct Rollout {
+    ret: f64,
+    len: usize,
+}
+
+/// One trajectory (§4.1): `env.reset()`, then steps until `terminated || truncated` or
+/// `max_len` steps, with actions from `act(t, obs, rng)`. With `sink` every transition is
+/// appended to the context as a row `[s, a, r(, s')]` (raw reward, agent-space action).
+fn rollout(
+    env: &mut dyn Env,
+    max_len: usize,
+    rng: &mut dyn RngCore,
+    mut sink: Option<(&ContextLayout, &mut Vec<f32>)>,
+    mut act: impl FnMut(usize, &[f64], &mut dyn RngCore) -> Vec<f64>,
+) -> Rollout {
+    let to_f32 = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+    let mut obs = env.reset(rng);
+    let mut out = Rollout { ret: 0.0, len: 0 };
+    while out.len < max_len {
+        let action = act(out.len, &obs, rng);
+        let step = env.step(&action);
+        out.ret += step.reward;
+        out.len += 1;
+        if let Some((layout, context)) = sink.as_mut() {
+            layout.push_row(context, &to_f32(&obs), &to_f32(&action), step.reward as f32, &to_f32(&step.obs));
+        }
+        obs = step.obs;
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    out
+}
+
+/// The baselines' online protocol (reference-csro.md §4.2, `collect_online_paths`): every
+/// reported trajectory runs the deterministic policy under the current z and all its transitions
+/// join the context; after a trajectory, once the cumulative count reaches
+/// `num_exp_traj_eval · max_path_length`, z is re-inferred from the whole context.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct OnlineCollector;
+
+impl ContextCollector for OnlineCollector {
+    fn name(&self) -> &str {
+        "online"
+    }
+
+    fn run(
+        &self,
+        policy: &dyn MetaPolicy,
+        env: &mut dyn Env,
+        _offline: Option<&TaskBuffer>,
+        cfg: &ProtocolConfig,
+        rng: &mut dyn RngCore,
+    ) -> Result<EpisodeLog, ProtocolError> {
+        let mut st = RunState::new(policy, env, cfg)?;
+        Ok(report_until_budget(cfg, |total| {
+            let record = st.reported_trajectory(env, cfg.max_path_length, rng, true, Vec::new());
+            st.update_after(cfg, total + record.len);
+            record
+        }))
+    }
+}
+
+/// CSRO's online protocol with the non-prior strategy (reference-csro.md §4.3,
+/// `collect_np_online_paths`). Each iteration: an exploration phase of whole trajectories until
+/// at least `max_path_length` transitions, all appended to the context, whose step `t` takes a
+/// uniform `[−1, 1]^A` action while `(evaluation transitions so far) + t < t_r` and the
+/// stochastic policy under the current z otherwise; then one deterministic evaluation
+/// trajectory, reported and *not* added to the context; then z is re-inferred from the context
+/// once the cumulative evaluation transitions reach `num_exp_traj_eval · max_path_length`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NpCollector;
+
+impl ContextCollector for NpCollector {
+    fn name(&self) -> &str {
+        "np"
+    }
+
+    fn run(
+        &self,
+        policy: &dyn MetaPolicy,
+        env: &mut dyn Env,
+        _offline: Option<&TaskBuffer>,
+        cfg: &ProtocolConfig,
+        rng: &mut dyn RngCore,
+    ) -> Result<EpisodeLog, ProtocolError> {
+        let mut st = RunState::new(policy, env, cfg)?;
+        let (threshold, action_dim) = (cfg.random_step_threshold(), st.layout.action_dim);
+        Ok(report_until_budget(cfg, |total| {
+            let mut exploration = Vec::new();
+            let mut explored = 0;
+            while explored < cfg.max_path_length {
+                let mut random_steps = 0;
+                let z = &st.z;
+                let sink = Some((&st.layout, &mut st.context));
+                let traj = rollout(env, cfg.max_path_length, rng, sink, |t, obs, rng| {
+                    if total + t < threshold {
+                        random_steps += 1;
+                        (0..action_dim).map(|_| rng.random_range(-1.0..1.0)).collect()
+                    } else {
+                        policy.act(obs, z, false, rng)
+                    }
+                });
+                explored += traj.len;
+                let z_context = st.z_context;
+                exploration.push(ExplorationRecord { ret: traj.ret, len: traj.len, random_steps, z_context });
+            }
+            let record = st.reported_trajectory(env, cfg.max_path_length, rng, false, exploration);
+            st.update_after(cfg, total + record.len);
+            record
+        }))
+    }
+}
+
+/// The offline-context protocol (reference-csro.md §4.4, `collect_offline_paths`): before each
+/// reported trajectory, `max_path_length` transitions drawn i.i.d. with replacement from the
+/// task's offline buffer join the context and z is inferred from all of it; the deterministic
+/// trajectory itself is not added.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct OfflineCollector;
+
+impl ContextCollector for OfflineCollector {
+    fn name(&self) -> &str {
+        "offline"
+    }
+
+    fn run(
+        &self,
+        policy: &dyn MetaPolicy,
+        env: &mut dyn Env,
+        offline: Option<&TaskBuffer>,
+        cfg: &ProtocolConfig,
+        mut rng: &mut dyn RngCore,
+    ) -> Result<EpisodeLog, ProtocolError> {
+        let mut st = RunState::new(policy, env, cfg)?;
+        let buffer = offline.ok_or(ProtocolError::MissingOffline)?;
+        check_width("the offline buffer's observation", st.layout.obs_dim, buffer.obs_dim())?;
+        check_width("the offline buffer's action", st.layout.action_dim, buffer.action_dim())?;
+        if buffer.is_empty() {
+            return Err(ProtocolError::EmptyOffline);
+        }
+        Ok(report_until_budget(cfg, |_| {
+            let indices = buffer.sample_indices(cfg.max_path_length, &mut rng);
+            buffer.context_rows(&indices, &st.layout, &mut st.context);
+            st.reinfer();
+            st.reported_trajectory(env, cfg.max_path_length, rng, false, Vec::new())
+        }))
+    }
+}
+
+/// The three meta-test protocols of the reference (reference-csro.md §4.2–§4.4), by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Protocol {
+    /// Context from the task's offline data (§4.4).
+    Offline,
+    /// Context from the reported trajectories themselves (§4.2).
+    Online,
+    /// Context from separate random-then-policy exploration episodes (§4.3).
+    Np,
+}
+
+impl Protocol {
+    /// All three, in the reference's evaluation order (§4.1: online, offline, Np).
+    pub const ALL: [Protocol; 3] = [Protocol::Online, Protocol::Offline, Protocol::Np];
+
+    /// The collector that implements it.
+    pub fn collector(self) -> &'static dyn ContextCollector {
+        match self {
+            Protocol::Offline => &OfflineCollector,
+            Protocol::Online => &OnlineCollector,
+            Protocol::Np => &NpCollector,
+        }
+    }
+}
+
+impl fmt::Display for Protocol {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.collector().name())
+    }
+}
+
+impl FromStr for Protocol {
+    type Err = ProtocolError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Protocol::ALL
+            .into_iter()
+            .find(|p| p.collector().name() == s)
+            .ok_or(ProtocolError::UnknownProtocol(s.into()))
+    }
+}

@@ -1,0 +1,225 @@
+//! Settings of the meta-test protocols and their errors (reference-csro.md §4.1, §5.2).
+
+use serde::{Deserialize, Serialize};
+
+/// Budget, posterior-update threshold, horizon, repeats and random-exploration steps of one
+/// meta-test protocol run (reference-csro.md §4.1–§4.4, values per family in §5.2).
+///
+/// Read from TOML or JSON: unknown keys are rejected; `num_evals` defaults to the reference's 2 and
+/// `random_steps` to the reference's `0.5 · num_steps_per_eval` threshold.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProtocolConfig {
+    /// Budget: reported trajectories are collected while their cumulative transition count is
+    /// below this (§4.1; 400 point, 600 most locomotion, 800 ant).
+    pub num_steps_per_eval: usize,
+    /// z is (re-)inferred after a reported trajectory once the cumulative reported transitions
+    /// reach `num_exp_traj_eval · max_path_length` (§4.1; 1 point, 2 locomotion).
+    pub num_exp_traj_eval: usize,
+    /// Step limit of every trajectory and transitions drawn per offline trajectory (§4.1, §4.4).
+    pub max_path_length: usize,
+    /// Repeats per task, each from a fresh env and its own RNG stream (§4.1 `num_evals`).
+    #[serde(default = "default_num_evals")]
+    pub num_evals: usize,
+    /// Np's random-step threshold t_r: an exploration step is uniformly random while
+    /// `(evaluation transitions so far) + t < t_r` (§4.3). `None` means the reference's
+    /// `0.5 · num_steps_per_eval`.
+    #[serde(default)]
+    pub random_steps: Option<usize>,
+}
+
+fn default_num_evals() -> usize {
+    2
+}
+
+/// The families that use Point-Robot's protocol values (§5.2: every Point-Robot variant).
+const POINT_FAMILIES: [&str; 6] = [
+    "point-robot",
+    "sparse-point-robot",
+    "sparse-point-robot-binary",
+    "sparse-point-robot-idaq-a",
+    "sparse-point-robot-idaq-b",
+    "sparse-point-robot-idaq-c",
+];
+
+/// The 200-step locomotion families with a 600-step budget (§5.2).
+const BUDGET_600_FAMILIES: [&str; 4] =
+    ["cheetah-vel", "humanoid-dir", "hopper-rand-params", "walker-rand-params"];
+
+impl ProtocolConfig {
+    /// The reference values for the family registered as `family` (§5.2): Point-Robot variants
+    /// 400 / 1 / 20, cheetah-vel, humanoid-dir, hopper and walker 600 / 2 / 200, ant-goal
+    /// 800 / 2 / 200 (`num_steps_per_eval` / `num_exp_traj_eval` / `max_path_length`), two
+    /// repeats and the reference's random-step threshold.
+    pub fn reference(family: &str) -> Result<Self, ProtocolError> {
+        let (num_steps_per_eval, num_exp_traj_eval, max_path_length) = if POINT_FAMILIES.contains(&family) {
+            (400, 1, 20)
+        } else if BUDGET_600_FAMILIES.contains(&family) {
+            (600, 2, 200)
+        } else if family == "ant-goal" {
+            (800, 2, 200)
+        } else {
+            let known = [&POINT_FAMILIES[..], &BUDGET_600_FAMILIES[..], &["ant-goal"]].concat().join(", ");
+            return Err(ProtocolError::UnknownFamily { name: family.into(), known });
+        };
+        Ok(Self {
+            num_steps_per_eval,
+            num_exp_traj_eval,
+            max_path_length,
+            num_evals: default_num_evals(),
+            random_steps: None,
+        })
+    }
+
+    /// The Np random-step threshold t_r (§4.3): `random_steps` if set, else the reference's
+    /// `0.5 · num_steps_per_eval`. An integer step count `n` satisfies `n < 0.5·B` exactly when
+    /// `n < ⌈B / 2⌉`, so the rounding up reproduces the reference for odd budgets too.
+    pub fn random_step_threshold(&self) -> usize {
+        self.random_steps.unwrap_or(self.num_steps_per_eval.div_ceil(2))
+    }
+
+    /// The cumulative transition count from which z is re-inferred after a trajectory (§4.1:
+    /// `num_exp_traj_eval · max_path_length`).
+    pub fn posterior_threshold(&self) -> usize {
+        self.num_exp_traj_eval.saturating_mul(self.max_path_length)
+    }
+
+    /// Checks the values a protocol cannot run with; the message names the field.
+    pub fn validate(&self) -> Result<(), ProtocolError> {
+        let positive = [
+            ("num_steps_per_eval", self.num_steps_per_eval),
+            ("max_path_length", self.max_path_length),
+            ("num_evals", self.num_evals),
+        ];
+        if let Some((name, _)) = positive.iter().find(|(_, v)| *v == 0) {
+            return Err(ProtocolError::Config(format!("protocol.{name} must be at least 1")));
+        }
+        if self.posterior_threshold() > self.num_steps_per_eval {
+            return Err(ProtocolError::Config(format!(
+                "protocol.num_exp_traj_eval · max_path_length = {} exceeds num_steps_per_eval = {}, so the \
+                 online protocols would never infer z",
+                self.posterior_threshold(),
+                self.num_steps_per_eval
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Why a protocol could not run (reference-csro.md §4): a bad config, a name nobody knows, data
+/// that does not fit the policy, or a task the family does not have.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ProtocolError {
+    /// A config value the protocol cannot work with; the message names the field.
+    #[error("{0}")]
+    Config(String),
+    /// [`ProtocolConfig::reference`] has no values for this family.
+    #[error("no reference protocol values for task family `{name}` (known: {known})")]
+    UnknownFamily {
+        /// The name asked for.
+        name: String,
+        /// The known names, comma-separated.
+        known: String,
+    },
+    /// A protocol name other than `offline`, `online`, `np`.
+    #[error("unknown protocol `{0}` (known: offline, online, np)")]
+    UnknownProtocol(String),
+    /// The offline protocol was given no offline buffer for the task (§4.4).
+    #[error("the offline protocol needs the task's offline buffer, and none was given")]
+    MissingOffline,
+    /// The offline protocol was given an empty buffer, which it cannot sample from (§4.4).
+    #[error("the task's offline buffer is empty")]
+    EmptyOffline,
+    /// The env or the offline buffer has other dimensions than the policy's context layout.
+    #[error("{what} is {found} wide, but the policy's context layout expects {expected}")]
+    Dimension {
+        /// Which width disagrees, e.g. "the env's observation".
+        what: &'static str,
+        /// The policy's width.
+        expected: usize,
+        /// The env's or buffer's width.
+        found: usize,
+    },
+    /// A task index the family does not have.
+    #[error("task {task} is out of range (the family has {num_tasks} tasks)")]
+    TaskOutOfRange {
+        /// The index asked for.
+        task: usize,
+        /// The family's task count.
+        num_tasks: usize,
+    },
+    /// A run of one task and repeat failed.
+    #[error("task {task}, repeat {repeat}: {source}")]
+    Run {
+        /// The task index.
+        task: usize,
+        /// The repeat index.
+        repeat: usize,
+        /// What went wrong.
+        source: Box<ProtocolError>,
+    },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reference_values_per_family() {
+        let point = ProtocolConfig::reference("point-robot").unwrap();
+        assert_eq!((point.num_steps_per_eval, point.num_exp_traj_eval, point.max_path_length), (400, 1, 20));
+        assert_eq!(
+            (point.num_evals, point.random_step_threshold(), point.posterior_threshold()),
+            (2, 200, 20)
+        );
+        assert_eq!(ProtocolConfig::reference("sparse-point-robot-idaq-b").unwrap(), point);
+        let cheetah = ProtocolConfig::reference("cheetah-vel").unwrap();
+        assert_eq!(
+            (cheetah.num_steps_per_eval, cheetah.num_exp_traj_eval, cheetah.max_path_length),
+            (600, 2, 200)
+        );
+        assert_eq!((cheetah.random_step_threshold(), cheetah.posterior_threshold()), (300, 400));
+        assert_eq!(ProtocolConfig::reference("walker-rand-params").unwrap(), cheetah);
+        let ant = ProtocolConfig::reference("ant-goal").unwrap();
+        assert_eq!((ant.num_steps_per_eval, ant.random_step_threshold()), (800, 400));
+        for name in POINT_FAMILIES.iter().chain(&BUDGET_600_FAMILIES).chain(&["ant-goal"]) {
+            ProtocolConfig::reference(name).unwrap().validate().unwrap();
+        }
+        let e = ProtocolConfig::reference("point-robbot").unwrap_err().to_string();
+        assert!(e.contains("point-robbot") && e.contains("ant-goal"), "{e}");
+    }
+
+    #[test]
+    fn odd_budgets_round_the_threshold_up_and_random_steps_overrides_it() {
+        let odd =
+            ProtocolConfig { num_steps_per_eval: 601, ..ProtocolConfig::reference("cheetah-vel").unwrap() };
+        assert_eq!(odd.random_step_threshold(), 301);
+        let set = ProtocolConfig { random_steps: Some(50), ..odd };
+        assert_eq!(set.random_step_threshold(), 50);
+    }
+
+    #[test]
+    fn reads_toml_with_defaults_and_rejects_unknown_keys() {
+        let text = "num_steps_per_eval = 400\nnum_exp_traj_eval = 1\nmax_path_length = 20";
+        let cfg: ProtocolConfig = toml::from_str(text).unwrap();
+        assert_eq!(cfg, ProtocolConfig::reference("point-robot").unwrap());
+        let with_tr: ProtocolConfig = toml::from_str(&format!("{text}\nrandom_steps = 100")).unwrap();
+        assert_eq!(with_tr.random_step_threshold(), 100);
+        assert!(toml::from_str::<ProtocolConfig>(&format!("{text}\nnum_eval = 3")).is_err());
+        assert!(toml::from_str::<ProtocolConfig>("num_steps_per_eval = 400").is_err());
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let ok = ProtocolConfig::reference("point-robot").unwrap();
+        for (bad, field) in [
+            (ProtocolConfig { num_steps_per_eval: 0, ..ok.clone() }, "num_steps_per_eval"),
+            (ProtocolConfig { max_path_length: 0, ..ok.clone() }, "max_path_length"),
+            (ProtocolConfig { num_evals: 0, ..ok.clone() }, "num_evals"),
+            (ProtocolConfig { num_exp_traj_eval: 21, ..ok.clone() }, "num_exp_traj_eval"),
+        ] {
+            let e = bad.validate().unwrap_err().to_string();
+            assert!(e.contains(field), "{e}");
+        }
+    }
+}

@@ -1,0 +1,34 @@
+//! Meta-test protocols (reference-csro.md §4).
+//!
+//! A trained agent is seen through [`MetaPolicy`]; a [`ContextCollector`] decides how one
+//! evaluation run on one task gathers its context and when it re-infers z; [`evaluate`] runs a
+//! collector on a family's tasks, [`ProtocolConfig::num_evals`] times each, in parallel and
+//! deterministically, and aggregates as the reference does (§4.5).
+//!
+//! The reference's three protocols are [`Protocol::Online`] ([`OnlineCollector`], §4.2),
+//! [`Protocol::Np`] ([`NpCollector`], §4.3) and [`Protocol::Offline`] ([`OfflineCollector`],
+//! §4.4):
+//!
+//! ```text
+//! let cfg = ProtocolConfig::reference(family.name())?;
+//! let np = evaluate(&agent, family, &split.test, Protocol::Np.collector(), &|_| None, &cfg, seed)?;
+//! let off = evaluate(&agent, family, &split.test, Protocol::Offline.collector(),
+//!                    &|t| buffers.get(&t), &cfg, seed)?;
+//! ```
+
+mod collect;
+mod config;
+mod evaluate;
+mod policy;
+#[cfg(test)]
+mod testkit;
+#[cfg(test)]
+mod tests;
+
+pub use collect::{
+    ContextCollector, EpisodeLog, ExplorationRecord, NpCollector, OfflineCollector, OnlineCollector,
+    Protocol, TrajectoryRecord,
+};
+pub use config::{ProtocolConfig, ProtocolError};
+pub use evaluate::{OfflineLookup, ProtocolResult, TaskResult, evaluate};
+pub use policy::MetaPolicy;

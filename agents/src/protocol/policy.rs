@@ -1,0 +1,29 @@
+//! What a test-time protocol needs from a trained offline meta-RL agent
+//! (reference-csro.md §4.1: `clear_z`, `infer_posterior`, deterministic / stochastic actions).
+
+use rand::RngCore;
+
+use crate::backbone::ContextLayout;
+
+/// A trained agent seen from the test protocols: infer a task representation from a context,
+/// and act given it. Implemented by every method's learner; the protocols never see networks.
+pub trait MetaPolicy: Sync {
+    /// The features of one context row.
+    fn context_layout(&self) -> ContextLayout;
+
+    /// Width of the task representation z.
+    fn latent_dim(&self) -> usize;
+
+    /// The prior z used before any posterior update (§4.1 `clear_z`: zeros for CSRO).
+    fn prior(&self) -> Vec<f32> {
+        vec![0.0; self.latent_dim()]
+    }
+
+    /// The posterior z from `context`, row-major `[n, D]` with `D = context_layout().width()`,
+    /// `n ≥ 1` (§3.2 `infer_posterior`: the mean of the per-transition embeddings for CSRO).
+    fn infer(&self, context: &[f32]) -> Vec<f32>;
+
+    /// The action for observation `obs` under task representation `z`: `tanh(μ)` when
+    /// `deterministic`, else a sample of the tanh-Gaussian with noise from `rng` (§3.2).
+    fn act(&self, obs: &[f64], z: &[f32], deterministic: bool, rng: &mut dyn RngCore) -> Vec<f64>;
+}
