@@ -4,6 +4,9 @@
 //!   policy head, target networks, SafeTensors weights).
 //! - [`alloc`]: [`alloc::retain_freed_memory`], allocator tuning that binaries should apply
 //!   (large tensors otherwise cost a page-fault storm per allocation).
+//! - [`backbone`]: the offline meta-RL backbone: buffers, meta-batch sampling (§3).
+//! - [`csro`]: CSRO's encoder losses and training step on the backbone (§3.3).
+//! - [`protocol`]: the meta-test protocols and their context collectors (§4).
 //! - [`sac`]: the SAC behaviour learner and the schedule that turns one SAC run per task into
 //!   checkpoint trajectories (reference-csro.md §2.2, §2.3).
 //!
@@ -20,5 +23,8 @@
 //! tensors along a dimension (`sum_dim`, sequential per output) instead.
 
 pub mod alloc;
+pub mod backbone;
+pub mod csro;
 pub mod nn;
+pub mod protocol;
 pub mod sac;

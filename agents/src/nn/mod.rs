@@ -5,6 +5,7 @@
 //! - [`TanhGaussian`]: the tanh-squashed Gaussian policy head (§2.2, §3.2).
 //! - [`soft_update`] / [`target_copy`]: target networks (§2.2, §3.3).
 //! - [`save_weights`] / [`load_weights`]: SafeTensors weight files.
+//! - [`f32_tensor`] / [`host`] / [`normal_noise`]: host ↔ tensor moves and seeded noise.
 //! - [`init`]: the weight initialisers, all from explicit RNG streams.
 
 pub mod init;
@@ -12,8 +13,10 @@ mod mlp;
 mod store;
 mod tanh_gaussian;
 mod target;
+mod tensor;
 
 pub use mlp::{Activation, Mlp, MlpConfig, MlpInit};
 pub use store::{WeightsError, load_weights, save_weights};
-pub use tanh_gaussian::{LogStdBound, TanhGaussian, TanhSample, tanh_log_det_jacobian};
+pub use tanh_gaussian::{LogStdBound, TanhCorrection, TanhGaussian, TanhSample, tanh_log_det_jacobian};
 pub use target::{soft_update, target_copy};
+pub use tensor::{f32_tensor, host, normal, normal_noise, scalar, uniform_noise};

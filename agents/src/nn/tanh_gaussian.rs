@@ -5,7 +5,10 @@ use std::f64::consts::{LN_2, PI};
 
 use burn::tensor::Tensor;
 use burn::tensor::activation::softplus;
+use rand::Rng;
 use serde::{Deserialize, Serialize};
+
+use super::tensor::{host, normal};
 
 /// How the raw log-σ half of a policy network's output is mapped into its allowed range.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -80,14 +83,53 @@ impl TanhGaussian {
     /// Reparameterised sample `u = μ + σ·ε` with caller-supplied standard-normal noise `eps`
     /// (`[B, A]`, drawn from an explicit stream), `a = tanh(u)`, and
     /// `log π(a) = Σ [log N(u; μ, σ) − log|d tanh(u)/du|]`, the correction computed stably as
-    /// [`tanh_log_det_jacobian`]. Since `(u − μ)/σ = ε`, `log N(u; μ, σ) = −ε²/2 − log σ − ½ log 2π`,
-    /// which has the same gradients as PyTorch's `Normal.log_prob(rsample())`.
+    /// [`tanh_log_det_jacobian`] (pytorch_sac's `SquashedNormal`). Since `(u − μ)/σ = ε`,
+    /// `log N(u; μ, σ) = −ε²/2 − log σ − ½ log 2π`, which has the same gradients as PyTorch's
+    /// `Normal.log_prob(rsample())`.
     pub fn rsample(&self, eps: Tensor<2>) -> TanhSample {
+        self.rsample_with(eps, TanhCorrection::Exact)
+    }
+
+    /// Actions on the host, row-major `[B, A]`: `tanh(μ)` if `deterministic`, else
+    /// `tanh(μ + σ·ε)` with ε drawn row by row from `rng`, clamped to `[−1, 1]` (pytorch_sac's
+    /// `act`, rlkit's `get_action`).
+    pub fn host_actions(&self, deterministic: bool, rng: &mut (impl Rng + ?Sized)) -> Vec<f64> {
+        let mean = host(self.mean.clone());
+        let std = host(self.log_std.clone().exp());
+        mean.iter()
+            .zip(&std)
+            .map(|(&m, &s)| {
+                let u = if deterministic { f64::from(m) } else { f64::from(m) + f64::from(s) * normal(rng) };
+                u.tanh().clamp(-1.0, 1.0)
+            })
+            .collect()
+    }
+
+    /// [`TanhGaussian::rsample`] with the tanh correction term chosen by `correction`.
+    pub fn rsample_with(&self, eps: Tensor<2>, correction: TanhCorrection) -> TanhSample {
         let u = self.mean.clone().add(self.log_std.clone().exp().mul(eps.clone()));
         let gauss = eps.square().mul_scalar(-0.5).sub(self.log_std.clone()).sub_scalar(0.5 * (2.0 * PI).ln());
-        let log_prob = gauss.sub(tanh_log_det_jacobian(u.clone())).sum_dim(1);
-        TanhSample { action: u.tanh(), log_prob }
+        let action = u.clone().tanh();
+        let log_det = match correction {
+            TanhCorrection::Exact => tanh_log_det_jacobian(u),
+            TanhCorrection::Epsilon(e) => action.clone().square().neg().add_scalar(1.0 + e).log(),
+        };
+        TanhSample { action, log_prob: gauss.sub(log_det).sum_dim(1) }
     }
+}
+
+/// How [`TanhGaussian::rsample_with`] computes the `log|d tanh(u)/du|` term of `log π`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TanhCorrection {
+    /// The exact, finite-everywhere form (pytorch_sac's `TanhTransform`, §2.2).
+    Exact,
+    /// rlkit's `TanhNormal.log_prob`: `log(1 − tanh²(u) + ε)` with ε = 1e-6 in CSRO (§3.2).
+    Epsilon(f64),
+}
+
+impl TanhCorrection {
+    /// CSRO's rlkit policy (reference-csro.md §3.2).
+    pub const RLKIT: Self = Self::Epsilon(1e-6);
 }
 
 /// `log(1 − tanh²(u)) = 2·(log 2 − u − softplus(−2u))`, the tanh change-of-variables term as
@@ -159,5 +201,22 @@ mod tests {
         for (d, m) in vals(dist.deterministic()).iter().zip(&mu) {
             assert!((d - m.tanh()).abs() < 1e-6);
         }
+    }
+
+    #[test]
+    fn rlkit_correction_adds_epsilon_inside_the_log() {
+        let dist = TanhGaussian::from_output(t2(vec![0.2, 3.0, -0.5, 0.0], 1, 4), LogStdBound::CSRO);
+        let eps = t2(vec![0.4, 2.0], 1, 2);
+        let exact = vals(dist.rsample(eps.clone()).log_prob)[0];
+        let rlkit = dist.rsample_with(eps, TanhCorrection::RLKIT);
+        let a = vals(rlkit.action);
+        // Same Gaussian part; only the correction term differs, by log(1 − a² + 1e-6) vs log(1 − a²).
+        let shift: f64 = a
+            .iter()
+            .map(|&x| (1.0 - f64::from(x).powi(2)).ln() - (1.0 - f64::from(x).powi(2) + 1e-6).ln())
+            .sum();
+        let got = f64::from(vals(rlkit.log_prob)[0]) - f64::from(exact);
+        assert!((got - shift).abs() < 1e-3, "{got} vs {shift}");
+        assert!(shift < -1e-3, "the saturated dimension must feel ε: {shift}");
     }
 }

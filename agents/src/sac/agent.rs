@@ -3,13 +3,12 @@
 
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Tensor};
 use rand::Rng;
-use rand_distr::StandardNormal;
 
 use super::buffer::{Batch, ReplayBuffer};
 use super::config::{ADAM_EPS, SacConfig};
-use crate::nn::{Mlp, MlpConfig, MlpInit, TanhGaussian, soft_update, target_copy};
+use crate::nn::{Mlp, MlpConfig, MlpInit, TanhGaussian, f32_tensor, normal_noise, soft_update, target_copy};
 
 /// Twin Q networks on `[s, a]` (pytorch_sac's `DoubleQCritic`, §2.2).
 #[derive(Module, Debug)]
@@ -185,15 +184,7 @@ impl SacAgent {
         let device = self.device.clone().inner();
         let x = f32_tensor(obs.iter().map(|&v| v as f32).collect(), [n, self.obs_dim], &device);
         let dist = TanhGaussian::from_output(self.actor.valid().forward(x), self.cfg.log_std_bound());
-        let mean = host(dist.mean);
-        let std = host(dist.log_std.exp());
-        mean.iter()
-            .zip(&std)
-            .map(|(&m, &s)| {
-                let u = if deterministic { f64::from(m) } else { f64::from(m) + f64::from(s) * normal(rng) };
-                u.tanh().clamp(-1.0, 1.0)
-            })
-            .collect()
+        dist.host_actions(deterministic, rng)
     }
 
     /// One SAC update on a minibatch of `batch_size` transitions from `buffer` (§2.2): critic
@@ -224,8 +215,7 @@ impl SacAgent {
 
     /// Noise `[B, A]` from `rng`.
     fn noise(&self, rows: usize, rng: &mut impl Rng, device: &Device) -> Tensor<2> {
-        let eps = (0..rows * self.action_dim).map(|_| normal(rng) as f32).collect();
-        f32_tensor(eps, [rows, self.action_dim], device)
+        normal_noise(rows, self.action_dim, rng, device)
     }
 
     /// Critic step on `y = r + not_done_no_max·γ·(min Q̄(s', a') − α·log π(a'|s'))`, `a' ~ π(s')`.
@@ -281,21 +271,6 @@ impl SacAgent {
         let loss = s.log_prob.clone().mul_scalar(self.alpha()).sub(q1.min_pair(q2)).mean();
         (loss, s.log_prob)
     }
-}
-
-/// A standard-normal draw.
-fn normal(rng: &mut impl Rng) -> f64 {
-    rng.sample(StandardNormal)
-}
-
-/// A 2-D `f32` tensor from row-major data.
-fn f32_tensor(data: Vec<f32>, shape: [usize; 2], device: &Device) -> Tensor<2> {
-    Tensor::from_data(TensorData::new(data, shape), device)
-}
-
-/// A tensor's values on the host.
-fn host(t: Tensor<2>) -> Vec<f32> {
-    t.into_data().try_into_vec::<f32>().expect("an f32 tensor")
 }
 
 #[cfg(test)]

@@ -1,0 +1,242 @@
+//! Per-task offline buffers and the meta-batch sampling of the offline meta-RL backbone
+//! (reference-csro.md §3.1, `MultiTaskReplayBuffer`, `sample_sac`, `sample_context`).
+
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+/// Which features a context transition carries (reference-csro.md §3.1, §6 item 6).
+///
+/// The reference uses `[s, a, r]` for point, cheetah, ant and humanoid and `[s, a, r, s']` for
+/// hopper and walker (`use_next_obs_in_context`); the paper's Figure 2 says `[s, a, r, s']`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContextLayout {
+    /// Observation width `O`.
+    pub obs_dim: usize,
+    /// Action width `A`.
+    pub action_dim: usize,
+    /// Whether `s'` follows `[s, a, r]`.
+    pub with_next_obs: bool,
+}
+
+impl ContextLayout {
+    /// Width `D` of one context row: `O + A + 1`, plus `O` with `s'`.
+    pub fn width(&self) -> usize {
+        self.obs_dim + self.action_dim + 1 + if self.with_next_obs { self.obs_dim } else { 0 }
+    }
+
+    /// Appends one transition as a context row `[s, a, r(, s')]` (raw reward, agent-space action,
+    /// §3.1 "Rewards in context are raw").
+    pub fn push_row(&self, out: &mut Vec<f32>, obs: &[f32], action: &[f32], reward: f32, next_obs: &[f32]) {
+        debug_assert_eq!(
+            (obs.len(), action.len(), next_obs.len()),
+            (self.obs_dim, self.action_dim, self.obs_dim)
+        );
+        out.extend_from_slice(obs);
+        out.extend_from_slice(action);
+        out.push(reward);
+        if self.with_next_obs {
+            out.extend_from_slice(next_obs);
+        }
+    }
+}
+
+/// One task's offline transitions as the backbone trains on them (§3.1): row-major `f32`
+/// columns and a terminal flag per row.
+///
+/// The reference marks `terminal = 1` on the last row of every stored trajectory, time-limit ends
+/// included (§2.5, §6 item 16); [`TaskBuffer::push_episode`] takes the flag per row so the
+/// loader decides (`terminal_on_timeout`).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TaskBuffer {
+    obs_dim: usize,
+    action_dim: usize,
+    obs: Vec<f32>,
+    actions: Vec<f32>,
+    rewards: Vec<f32>,
+    next_obs: Vec<f32>,
+    terminals: Vec<f32>,
+}
+
+impl TaskBuffer {
+    /// An empty buffer for `obs_dim`-wide observations and `action_dim`-wide actions.
+    pub fn new(obs_dim: usize, action_dim: usize) -> Self {
+        Self { obs_dim, action_dim, ..Self::default() }
+    }
+
+    /// Observation width.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// Action width.
+    pub fn action_dim(&self) -> usize {
+        self.action_dim
+    }
+
+    /// Number of transitions.
+    pub fn len(&self) -> usize {
+        self.rewards.len()
+    }
+
+    /// Whether the buffer holds no transition.
+    pub fn is_empty(&self) -> bool {
+        self.rewards.is_empty()
+    }
+
+    /// Appends one transition.
+    pub fn push(&mut self, obs: &[f32], action: &[f32], reward: f32, next_obs: &[f32], terminal: bool) {
+        assert_eq!(obs.len(), self.obs_dim, "observation width");
+        assert_eq!(action.len(), self.action_dim, "action width");
+        assert_eq!(next_obs.len(), self.obs_dim, "next-observation width");
+        self.obs.extend_from_slice(obs);
+        self.actions.extend_from_slice(action);
+        self.rewards.push(reward);
+        self.next_obs.extend_from_slice(next_obs);
+        self.terminals.push(if terminal { 1.0 } else { 0.0 });
+    }
+
+    /// Observation of row `i`.
+    pub fn obs(&self, i: usize) -> &[f32] {
+        &self.obs[i * self.obs_dim..(i + 1) * self.obs_dim]
+    }
+
+    /// Action of row `i`.
+    pub fn action(&self, i: usize) -> &[f32] {
+        &self.actions[i * self.action_dim..(i + 1) * self.action_dim]
+    }
+
+    /// Reward of row `i`.
+    pub fn reward(&self, i: usize) -> f32 {
+        self.rewards[i]
+    }
+
+    /// Next observation of row `i`.
+    pub fn next_obs(&self, i: usize) -> &[f32] {
+        &self.next_obs[i * self.obs_dim..(i + 1) * self.obs_dim]
+    }
+
+    /// Terminal flag of row `i` (1.0 or 0.0).
+    pub fn terminal(&self, i: usize) -> f32 {
+        self.terminals[i]
+    }
+
+    /// `n` row indices i.i.d. uniform with replacement (`random_batch`, §3.1).
+    ///
+    /// # Panics
+    /// If the buffer is empty.
+    pub fn sample_indices(&self, n: usize, rng: &mut impl Rng) -> Vec<usize> {
+        assert!(!self.is_empty(), "cannot sample from an empty task buffer");
+        (0..n).map(|_| rng.random_range(0..self.len())).collect()
+    }
+
+    /// Appends the context rows of `indices` to `out` in `layout`.
+    pub fn context_rows(&self, indices: &[usize], layout: &ContextLayout, out: &mut Vec<f32>) {
+        for &i in indices {
+            layout.push_row(out, self.obs(i), self.action(i), self.reward(i), self.next_obs(i));
+        }
+    }
+}
+
+/// SAC transitions of a meta-batch, task-major: rows `t·B .. (t+1)·B` belong to task `t` (§3.1
+/// `sample_sac`, shapes `(T, B, ·)` flattened to `(T·B, ·)`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SacBatch {
+    /// Tasks T.
+    pub tasks: usize,
+    /// Transitions per task B.
+    pub per_task: usize,
+    /// `[T·B, O]`.
+    pub obs: Vec<f32>,
+    /// `[T·B, A]`.
+    pub actions: Vec<f32>,
+    /// `[T·B]`, raw rewards.
+    pub rewards: Vec<f32>,
+    /// `[T·B, O]`.
+    pub next_obs: Vec<f32>,
+    /// `[T·B]`, 1.0 where the stored row is terminal.
+    pub terminals: Vec<f32>,
+}
+
+/// Draws `per_task` transitions with replacement from each of `buffers`, in order (§3.1).
+pub fn sample_sac(buffers: &[&TaskBuffer], per_task: usize, rng: &mut impl Rng) -> SacBatch {
+    let first = buffers.first().expect("a meta-batch needs at least one task");
+    let (o, a) = (first.obs_dim, first.action_dim);
+    let rows = buffers.len() * per_task;
+    let mut b = SacBatch {
+        tasks: buffers.len(),
+        per_task,
+        obs: Vec::with_capacity(rows * o),
+        actions: Vec::with_capacity(rows * a),
+        rewards: Vec::with_capacity(rows),
+        next_obs: Vec::with_capacity(rows * o),
+        terminals: Vec::with_capacity(rows),
+    };
+    for buf in buffers {
+        for i in buf.sample_indices(per_task, rng) {
+            b.obs.extend_from_slice(buf.obs(i));
+            b.actions.extend_from_slice(buf.action(i));
+            b.rewards.push(buf.reward(i));
+            b.next_obs.extend_from_slice(buf.next_obs(i));
+            b.terminals.push(buf.terminal(i));
+        }
+    }
+    b
+}
+
+/// Context of `per_task` independent transitions from each of `buffers` (§3.1 `sample_context`:
+/// not a contiguous trajectory), as `[T·N, D]` rows in `layout`.
+pub fn sample_context(
+    buffers: &[&TaskBuffer],
+    per_task: usize,
+    layout: &ContextLayout,
+    rng: &mut impl Rng,
+) -> Vec<f32> {
+    let mut out = Vec::with_capacity(buffers.len() * per_task * layout.width());
+    for buf in buffers {
+        buf.context_rows(&buf.sample_indices(per_task, rng), layout, &mut out);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use omrl_sim::seeding::stream;
+
+    fn buffer(offset: f32) -> TaskBuffer {
+        let mut b = TaskBuffer::new(2, 1);
+        for k in 0..5 {
+            let x = offset + k as f32;
+            b.push(&[x, -x], &[0.5], x * 10.0, &[x + 0.5, -x], k == 4);
+        }
+        b
+    }
+
+    #[test]
+    fn sac_batch_is_task_major_and_rows_stay_together() {
+        let (a, b) = (buffer(0.0), buffer(100.0));
+        let batch = sample_sac(&[&a, &b], 3, &mut stream(0, &["t"]));
+        assert_eq!((batch.tasks, batch.per_task, batch.rewards.len()), (2, 3, 6));
+        for r in 0..6 {
+            let x = batch.obs[2 * r];
+            assert!((r < 3) == (x < 50.0), "row {r} from the wrong task");
+            assert_eq!(batch.rewards[r], x * 10.0);
+            assert_eq!(batch.next_obs[2 * r], x + 0.5);
+            assert_eq!(batch.terminals[r], if x % 100.0 == 4.0 { 1.0 } else { 0.0 });
+        }
+    }
+
+    #[test]
+    fn context_rows_follow_the_layout() {
+        let a = buffer(0.0);
+        let mut out = Vec::new();
+        let sar = ContextLayout { obs_dim: 2, action_dim: 1, with_next_obs: false };
+        a.context_rows(&[3], &sar, &mut out);
+        assert_eq!(out, vec![3.0, -3.0, 0.5, 30.0]);
+        let sars = ContextLayout { with_next_obs: true, ..sar };
+        assert_eq!(sars.width(), 6);
+        let ctx = sample_context(&[&a, &a], 4, &sars, &mut stream(1, &["c"]));
+        assert_eq!(ctx.len(), 2 * 4 * 6);
+    }
+}

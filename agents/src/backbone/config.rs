@@ -1,0 +1,336 @@
+//! Hyper-parameters of offline meta-training on the common backbone (reference-csro.md §3.4,
+//! §3.5, §5.1, §5.2), with the paper-vs-code options of §6 items 6–10.
+
+use serde::{Deserialize, Serialize};
+
+/// The BRAC behaviour-regularisation part of the backbone (reference-csro.md §3.3 steps 4, 5,
+/// 14, 15; §6 items 11–14).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BracConfig {
+    /// Regularise the policy by `α·D̂_KL` (`use_brac`; off for Point-Robot). When off, omrl skips
+    /// the dual critic and α work entirely; the reference computes them every step and throws
+    /// them away (§6 item 12), which changes no result.
+    pub use_brac: bool,
+    /// Dual-critic Adam steps per training step (`c_iter`, 3); the 2nd and later each use a
+    /// freshly sampled SAC batch.
+    pub c_iter: usize,
+    /// Adam learning rate of the dual critic (`c_lr`, 1e-4).
+    pub c_lr: f64,
+    /// Weight of the dual critic's output-magnitude penalty (the reference's "gradient
+    /// penalty", §6 item 11; 5).
+    pub penalty_weight: f64,
+    /// Initial raw α (`alpha_init`: 50 cheetah/hopper/walker, 500 ant/humanoid).
+    pub alpha_init: f64,
+    /// Upper clip of α when read (`alpha_max`: 2000, 1e4 hopper/walker).
+    pub alpha_max: f64,
+    /// SGD learning rate of the raw α (`alpha_lr`, 1).
+    pub alpha_lr: f64,
+    /// Divergence the α update aims at (`target_divergence`, 0.05).
+    pub target_divergence: f64,
+}
+
+/// The variational family of CSRO's CLUB network `q_ψ(z | s, a)` (reference-csro.md §3.3 step 7,
+/// §6 item 7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClubVariance {
+    /// The code: tanh on all 2L outputs, mean = first half ∈ [−1, 1], variance =
+    /// softplus(second half) ∈ [0.313, 1.313].
+    Reference,
+    /// The CLUB paper's estimator (Cheng et al. 2020), which the CSRO paper cites: linear mean,
+    /// log-variance = tanh(second half), variance = exp(log-variance).
+    Standard,
+}
+
+/// How the distance-metric (DML) loss averages its pair terms (reference-csro.md §3.3 step 10,
+/// §6 item 9).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DmlAveraging {
+    /// The code: `pos/(n_pos + 1e-3) + neg/(n_neg + 1e-3)`.
+    Separate,
+    /// The FOCAL paper's form, one mean over all pairs: `(pos + neg)/(n_pos + n_neg)`.
+    Joint,
+}
+
+/// CSRO's encoder objective (reference-csro.md §3.3 steps 7–10, §5.2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CsroObjective {
+    /// Train q_ψ and add the minMI (CLUB) term to the encoder loss (`use_club`).
+    pub use_club: bool,
+    /// Add the FOCAL distance-metric term (`use_FOCAL_cl`, the paper's maxMI).
+    pub use_dml: bool,
+    /// λ, weight of the minMI term (`club_loss_weight`: point 25, cheetah 10, ant/humanoid 50,
+    /// hopper/walker 25).
+    pub club_loss_weight: f64,
+    /// Weight of q_ψ's NLL (`club_model_loss_weight`, 10).
+    pub club_model_loss_weight: f64,
+    /// Weight of the DML term (`z_loss_weight`, 10).
+    pub z_loss_weight: f64,
+    /// q_ψ's variational family.
+    pub club_variance: ClubVariance,
+    /// DML pair averaging.
+    pub dml_averaging: DmlAveraging,
+}
+
+/// Everything that defines offline meta-training on one family (reference-csro.md §3, §5).
+///
+/// Read from TOML profiles as overrides of [`MetaConfig::reference`], so unknown keys are
+/// rejected; [`MetaConfig::validate`] checks ranges.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetaConfig {
+    /// Tasks per meta-batch T (`meta_batch`: 16, ant 10), drawn without replacement.
+    pub meta_batch: usize,
+    /// SAC transitions per task B (`batch_size`, 256).
+    pub batch_size: usize,
+    /// Context transitions per task N (`embedding_batch_size`: point 1024, cheetah 100, ant 512,
+    /// others 256).
+    pub embedding_batch_size: usize,
+    /// Context rows are `[s, a, r, s']` instead of `[s, a, r]` (`use_next_obs_in_context`: true
+    /// for hopper and walker only; the paper's Figure 2 always uses s', §6 item 6).
+    pub use_next_obs_in_context: bool,
+    /// Mark the last stored row of every episode terminal, time-limit ends included, as the
+    /// reference's loader does (§2.5, §6 item 16); `false` marks only true terminations.
+    pub terminal_on_timeout: bool,
+    /// Checkpoint labels the training data is drawn from, as Python's `range(start, stop, step)`
+    /// (`train_epoch` / `eval_epoch`, §2.5). Only stochastic episodes are used (`sample = 1`).
+    pub checkpoints: [u32; 3],
+    /// Episodes used per checkpoint (`n_trj`, 50), the first ones stored.
+    pub episodes_per_checkpoint: usize,
+    /// Width L of z (`latent_size`: 20, walker 40).
+    pub latent_size: usize,
+    /// Hidden width of Q1, Q2, V, V̄, the policy and the dual critic (`net_size`, 256).
+    pub net_size: usize,
+    /// Hidden width of the encoder and q_ψ (200).
+    pub encoder_size: usize,
+    /// Hidden layers of every network (3).
+    pub hidden_layers: usize,
+    /// Discount γ (0.99, point 0.9).
+    pub discount: f64,
+    /// Reward scale ρ in the Q target (5, point 100); the entropy temperature is 1.
+    pub reward_scale: f64,
+    /// Polyak rate of the target V (`soft_target_tau`, 0.005).
+    pub soft_target_tau: f64,
+    /// Adam learning rate of the policy (3e-4).
+    pub policy_lr: f64,
+    /// Adam learning rate of Q1 and Q2 (3e-4).
+    pub qf_lr: f64,
+    /// Adam learning rate of V (3e-4).
+    pub vf_lr: f64,
+    /// Adam learning rate of the encoder and q_ψ (`context_lr`, 3e-4).
+    pub context_lr: f64,
+    /// Weight of `mean(μ²)` in the policy loss (1e-3).
+    pub policy_mean_reg_weight: f64,
+    /// Weight of `mean(log σ²)` in the policy loss (1e-3).
+    pub policy_std_reg_weight: f64,
+    /// Subtract `log π` in the V target and add it to the policy loss (`max_entropy`, true).
+    pub max_entropy: bool,
+    /// Feed the un-detached z to Q1 and Q2 so the Bellman error trains the encoder
+    /// (`allow_backward_z`, false; §3.3 step 3).
+    pub allow_backward_z: bool,
+    /// Behaviour regularisation.
+    pub brac: BracConfig,
+    /// CSRO's encoder objective.
+    pub csro: CsroObjective,
+    /// Outer-loop iterations (`num_iterations`: point 65, others 105).
+    pub num_iterations: usize,
+    /// Training steps per iteration (`num_train_steps_per_itr`: 1000, ant 2000).
+    pub num_train_steps_per_itr: usize,
+}
+
+/// The MuJoCo-family defaults of `configs/default.py` with the CSRO per-env values of §5.2
+/// applied by [`MetaConfig::reference`].
+fn mujoco_default() -> MetaConfig {
+    MetaConfig {
+        meta_batch: 16,
+        batch_size: 256,
+        embedding_batch_size: 256,
+        use_next_obs_in_context: false,
+        terminal_on_timeout: true,
+        checkpoints: [50_000, 1_000_000, 50_000],
+        episodes_per_checkpoint: 50,
+        latent_size: 20,
+        net_size: 256,
+        encoder_size: 200,
+        hidden_layers: 3,
+        discount: 0.99,
+        reward_scale: 5.0,
+        soft_target_tau: 0.005,
+        policy_lr: 3e-4,
+        qf_lr: 3e-4,
+        vf_lr: 3e-4,
+        context_lr: 3e-4,
+        policy_mean_reg_weight: 1e-3,
+        policy_std_reg_weight: 1e-3,
+        max_entropy: true,
+        allow_backward_z: false,
+        brac: BracConfig {
+            use_brac: true,
+            c_iter: 3,
+            c_lr: 1e-4,
+            penalty_weight: 5.0,
+            alpha_init: 500.0,
+            alpha_max: 2000.0,
+            alpha_lr: 1.0,
+            target_divergence: 0.05,
+        },
+        csro: CsroObjective {
+            use_club: true,
+            use_dml: true,
+            club_loss_weight: 10.0,
+            club_model_loss_weight: 10.0,
+            z_loss_weight: 10.0,
+            club_variance: ClubVariance::Reference,
+            dml_averaging: DmlAveraging::Separate,
+        },
+        num_iterations: 105,
+        num_train_steps_per_itr: 1000,
+    }
+}
+
+impl MetaConfig {
+    /// The reference CSRO configuration of `family` (reference-csro.md §5.2, `configs/*.json`
+    /// over `configs/default.py`), or `None` for a family the reference has no config for.
+    /// The point-robot variants (sparse, IDAQ settings) use point-robot's.
+    pub fn reference(family: &str) -> Option<Self> {
+        let mut c = mujoco_default();
+        match family {
+            f if f.contains("point-robot") => {
+                c.embedding_batch_size = 1024;
+                c.checkpoints = [2200, 5000, 200];
+                c.discount = 0.9;
+                c.reward_scale = 100.0;
+                c.brac.use_brac = false;
+                c.csro.club_loss_weight = 25.0;
+                c.num_iterations = 65;
+            }
+            "cheetah-vel" => {
+                c.embedding_batch_size = 100;
+                c.checkpoints = [100_000, 1_000_000, 50_000];
+                c.brac.alpha_init = 50.0;
+            }
+            "ant-goal" => {
+                c.meta_batch = 10;
+                c.embedding_batch_size = 512;
+                c.checkpoints = [100_000, 1_000_000, 50_000];
+                c.csro.club_loss_weight = 50.0;
+                c.num_train_steps_per_itr = 2000;
+            }
+            "humanoid-dir" => c.csro.club_loss_weight = 50.0,
+            "hopper-rand-params" | "walker-rand-params" => {
+                c.use_next_obs_in_context = true;
+                c.brac.alpha_init = 50.0;
+                c.brac.alpha_max = 1e4;
+                c.csro.club_loss_weight = 25.0;
+                if family == "walker-rand-params" {
+                    c.latent_size = 40;
+                }
+            }
+            _ => return None,
+        }
+        Some(c)
+    }
+
+    /// Checks every field's range; the message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("meta_batch", self.meta_batch),
+            ("batch_size", self.batch_size),
+            ("embedding_batch_size", self.embedding_batch_size),
+            ("episodes_per_checkpoint", self.episodes_per_checkpoint),
+            ("latent_size", self.latent_size),
+            ("net_size", self.net_size),
+            ("encoder_size", self.encoder_size),
+            ("hidden_layers", self.hidden_layers),
+            ("num_iterations", self.num_iterations),
+            ("num_train_steps_per_itr", self.num_train_steps_per_itr),
+        ];
+        if let Some((name, _)) = positive.iter().find(|(_, v)| *v == 0) {
+            return Err(format!("`{name}` must be positive"));
+        }
+        let [start, stop, step] = self.checkpoints;
+        if step == 0 || start >= stop {
+            return Err(format!(
+                "`checkpoints` = {:?} is an empty range(start, stop, step)",
+                self.checkpoints
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.discount) {
+            return Err(format!("`discount` = {} is outside [0, 1]", self.discount));
+        }
+        if !(0.0..=1.0).contains(&self.soft_target_tau) {
+            return Err(format!("`soft_target_tau` = {} is outside [0, 1]", self.soft_target_tau));
+        }
+        let rates = [
+            ("policy_lr", self.policy_lr),
+            ("qf_lr", self.qf_lr),
+            ("vf_lr", self.vf_lr),
+            ("context_lr", self.context_lr),
+            ("brac.c_lr", self.brac.c_lr),
+        ];
+        if let Some((name, v)) = rates.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
+            return Err(format!("`{name}` = {v} must be a positive learning rate"));
+        }
+        if self.brac.use_brac && self.brac.c_iter == 0 {
+            return Err("`brac.c_iter` must be positive when `brac.use_brac` is on".into());
+        }
+        if self.brac.alpha_max < 0.0 {
+            return Err(format!("`brac.alpha_max` = {} must be ≥ 0", self.brac.alpha_max));
+        }
+        Ok(())
+    }
+
+    /// The checkpoint labels selected by [`MetaConfig::checkpoints`], in order.
+    pub fn checkpoint_labels(&self) -> Vec<u32> {
+        let [start, stop, step] = self.checkpoints;
+        (start..stop).step_by(step.max(1) as usize).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reference_values_follow_the_config_table() {
+        let point = MetaConfig::reference("point-robot").unwrap();
+        assert_eq!(
+            (point.embedding_batch_size, point.num_iterations, point.brac.use_brac),
+            (1024, 65, false)
+        );
+        assert_eq!(point.checkpoint_labels(), (2200..5000).step_by(200).collect::<Vec<_>>());
+        assert_eq!(point.checkpoint_labels().len(), 14);
+        let ant = MetaConfig::reference("ant-goal").unwrap();
+        assert_eq!(
+            (ant.meta_batch, ant.num_train_steps_per_itr, ant.csro.club_loss_weight),
+            (10, 2000, 50.0)
+        );
+        let walker = MetaConfig::reference("walker-rand-params").unwrap();
+        assert_eq!(
+            (walker.latent_size, walker.use_next_obs_in_context, walker.brac.alpha_max),
+            (40, true, 1e4)
+        );
+        assert_eq!(MetaConfig::reference("cheetah-vel").unwrap().checkpoint_labels().len(), 18);
+        assert_eq!(MetaConfig::reference("hopper-rand-params").unwrap().checkpoint_labels().len(), 19);
+        assert!(MetaConfig::reference("cartpole").is_none());
+        for c in [point, ant, walker] {
+            c.validate().unwrap();
+        }
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let mut c = MetaConfig::reference("cheetah-vel").unwrap();
+        c.embedding_batch_size = 0;
+        assert!(c.validate().unwrap_err().contains("embedding_batch_size"));
+        let mut c = MetaConfig::reference("cheetah-vel").unwrap();
+        c.checkpoints = [10, 5, 1];
+        assert!(c.validate().unwrap_err().contains("checkpoints"));
+        let mut c = MetaConfig::reference("cheetah-vel").unwrap();
+        c.brac.c_lr = -1.0;
+        assert!(c.validate().unwrap_err().contains("brac.c_lr"));
+    }
+}

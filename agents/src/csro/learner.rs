@@ -1,0 +1,556 @@
+//! The CSRO learner: its networks and one training step, exactly in the order of
+//! reference-csro.md §3.3 (`CSROSoftActorCritic._take_step`). Read [`CsroLearner::train_step`]
+//! top to bottom next to the spec; each block is labelled with its step number.
+
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Tensor};
+use rand::Rng;
+use rand::RngCore;
+use rand::seq::index;
+
+use super::losses::{club_moments, club_nll, dml, min_mi};
+use crate::backbone::brac::{kl_dual_estimate, output_penalty, read_alpha};
+use crate::backbone::{ContextLayout, MetaConfig, TaskBuffer, sample_context, sample_sac};
+use crate::nn::{
+    Activation, LogStdBound, Mlp, MlpConfig, MlpInit, TanhCorrection, TanhGaussian, f32_tensor, host,
+    normal_noise, scalar, soft_update, target_copy, uniform_noise,
+};
+use crate::protocol::MetaPolicy;
+
+/// Adam's ε: PyTorch's default (burn's is 1e-5); betas are PyTorch's defaults (§3.4).
+const ADAM_EPS: f32 = 1e-8;
+
+/// rlkit's policy-head init bound (`TanhGaussianPolicy`, `init_w = 1e-3`, §3.2).
+const POLICY_INIT: MlpInit = MlpInit::FanIn { last_layer_bound: 1e-3 };
+
+/// Twin Q networks on `[s, a, z]` (§3.2), one optimiser state per parameter.
+#[derive(Module, Debug)]
+pub struct Critics {
+    /// Q1.
+    pub q1: Mlp,
+    /// Q2.
+    pub q2: Mlp,
+}
+
+impl Critics {
+    /// `(Q1, Q2)` of the rows `[s, a, z]`.
+    pub fn forward(&self, x: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
+        (self.q1.forward(x.clone()), self.q2.forward(x))
+    }
+}
+
+/// Every trained network of CSRO (§3.2). The target V lives beside it in [`CsroLearner`].
+#[derive(Module, Debug)]
+pub struct CsroModel {
+    /// Context encoder φ: one transition → L, tanh output.
+    pub encoder: Mlp,
+    /// CLUB network q_ψ: `[s, a]` → 2L.
+    pub club: Mlp,
+    /// Q1 and Q2 on `[s, a, z]`.
+    pub critics: Critics,
+    /// V on `[s, z]`.
+    pub v: Mlp,
+    /// Tanh-Gaussian policy on `[s, z]` → `[μ | log σ]`.
+    pub policy: Mlp,
+    /// BRAC dual critic c on `[s, a, z]` (logit).
+    pub dual: Mlp,
+}
+
+impl CsroModel {
+    /// Fresh networks with rlkit's init (§3.2), drawn from `rng` in field order.
+    pub fn new(cfg: &MetaConfig, layout: &ContextLayout, rng: &mut impl Rng, device: &Device) -> Self {
+        let (o, a, l) = (layout.obs_dim, layout.action_dim, cfg.latent_size);
+        let enc = vec![cfg.encoder_size; cfg.hidden_layers];
+        let net = vec![cfg.net_size; cfg.hidden_layers];
+        let encoder = MlpConfig::new(layout.width(), &enc, l).with_output_activation(Activation::Tanh);
+        Self {
+            encoder: encoder.init(MlpInit::RLKIT, rng, device),
+            club: MlpConfig::new(o + a, &enc, 2 * l).init(MlpInit::RLKIT, rng, device),
+            critics: Critics {
+                q1: MlpConfig::new(o + a + l, &net, 1).init(MlpInit::RLKIT, rng, device),
+                q2: MlpConfig::new(o + a + l, &net, 1).init(MlpInit::RLKIT, rng, device),
+            },
+            v: MlpConfig::new(o + l, &net, 1).init(MlpInit::RLKIT, rng, device),
+            policy: MlpConfig::new(o + l, &net, 2 * a).init(POLICY_INIT, rng, device),
+            dual: MlpConfig::new(o + a + l, &net, 1).init(MlpInit::RLKIT, rng, device),
+        }
+    }
+}
+
+/// Mean, standard deviation, max and min of a logged quantity (rlkit's `create_stats_ordered_dict`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Summary {
+    /// Mean.
+    pub mean: f64,
+    /// Population standard deviation (NumPy's `np.std`).
+    pub std: f64,
+    /// Largest value.
+    pub max: f64,
+    /// Smallest value.
+    pub min: f64,
+}
+
+impl Summary {
+    /// The summary of `values` (non-empty).
+    pub fn of(values: &[f32]) -> Self {
+        let n = values.len() as f64;
+        let mean = values.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
+        let var = values.iter().map(|&v| (f64::from(v) - mean).powi(2)).sum::<f64>() / n;
+        let (mut max, mut min) = (f64::NEG_INFINITY, f64::INFINITY);
+        for &v in values {
+            max = max.max(f64::from(v));
+            min = min.min(f64::from(v));
+        }
+        Self { mean, std: var.sqrt(), max, min }
+    }
+}
+
+/// The diagnostics of one training step, the reference's `progress.csv` training columns
+/// (§4.6 items 1–4). Absent entries are the ones the reference does not log for the config.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StepStats {
+    /// z of the first meta-batch task (`Z mean train*`).
+    pub z_mean_train: Vec<f32>,
+    /// Mean over latent dims of the unbiased std of that task's embeddings (`Z variance train`).
+    pub z_variance_train: f64,
+    /// Index of the first meta-batch task (`task idx`).
+    pub task_idx: usize,
+    /// q_ψ's weighted NLL (`Club model Loss`), when CLUB is on.
+    pub club_model_loss: Option<f64>,
+    /// λ·minMI (`Club Loss`), when CLUB is on.
+    pub club_loss: Option<f64>,
+    /// 10·DML (`Z Loss`), when DML is on.
+    pub z_loss: Option<f64>,
+    /// `QF Loss`.
+    pub qf_loss: f64,
+    /// `VF Loss`.
+    pub vf_loss: f64,
+    /// `Policy Loss`.
+    pub policy_loss: f64,
+    /// The last dual-critic loss of the step (`Dual Critic Loss`), when BRAC is on.
+    pub dual_critic_loss: Option<f64>,
+    /// `Q Predictions` (Q1 on the batch).
+    pub q_predictions: Summary,
+    /// `V Predictions`.
+    pub v_predictions: Summary,
+    /// `Log Pis`.
+    pub log_pis: Summary,
+    /// `Policy mu`.
+    pub policy_mu: Summary,
+    /// `Policy log std`.
+    pub policy_log_std: Summary,
+    /// α as read (clipped), before this step's update.
+    pub alpha: f64,
+    /// `div_estimate` (D̂ for the policy), when BRAC is on.
+    pub div_estimate: Option<Summary>,
+}
+
+/// CSRO's networks, optimiser state, BRAC α and step counter (§3.2–§3.4).
+///
+/// One Adam state per parameter serves every network; each network steps with its own learning
+/// rate, which is what the reference's separate `torch.optim.Adam` objects do.
+pub struct CsroLearner {
+    cfg: MetaConfig,
+    layout: ContextLayout,
+    device: Device,
+    model: CsroModel,
+    v_target: Mlp,
+    optim: ModuleOptimizer,
+    alpha_raw: f64,
+    steps: u64,
+}
+
+impl std::fmt::Debug for CsroLearner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CsroLearner")
+            .field("layout", &self.layout)
+            .field("steps", &self.steps)
+            .field("alpha_raw", &self.alpha_raw)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Adam as the reference configures it (§3.4).
+pub(crate) fn adam() -> ModuleOptimizer {
+    AdamConfig::new().with_epsilon(ADAM_EPS).init()
+}
+
+/// Concatenates row blocks column-wise.
+fn cat(parts: Vec<Tensor<2>>) -> Tensor<2> {
+    Tensor::cat(parts, 1)
+}
+
+/// `z` `[T, L]` repeated for each of the `b` rows of its task: `[T·B, L]`, task-major (§3.2).
+fn broadcast_z(z: Tensor<2>, b: usize) -> Tensor<2> {
+    let [t, l] = z.dims();
+    z.unsqueeze_dim::<3>(1).repeat_dim(1, b).reshape([t * b, l])
+}
+
+impl CsroLearner {
+    /// A fresh learner for data in `layout`; weights from `rng` (§3.2), target V a copy of V.
+    ///
+    /// # Panics
+    /// If `cfg` fails [`MetaConfig::validate`] or disagrees with `layout` about s' in contexts.
+    pub fn new(cfg: &MetaConfig, layout: ContextLayout, rng: &mut impl Rng) -> Self {
+        if let Err(e) = cfg.validate() {
+            panic!("invalid meta-training config: {e}");
+        }
+        assert_eq!(layout.with_next_obs, cfg.use_next_obs_in_context, "context layout and config disagree");
+        let device = Device::flex().autodiff();
+        let model = CsroModel::new(cfg, &layout, rng, &device);
+        Self {
+            v_target: target_copy(&model.v),
+            cfg: cfg.clone(),
+            layout,
+            device,
+            model,
+            optim: adam(),
+            alpha_raw: cfg.brac.alpha_init,
+            steps: 0,
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &MetaConfig {
+        &self.cfg
+    }
+
+    /// The context layout.
+    pub fn layout(&self) -> ContextLayout {
+        self.layout
+    }
+
+    /// Training steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The raw (unclipped) BRAC α variable.
+    pub fn alpha_raw(&self) -> f64 {
+        self.alpha_raw
+    }
+
+    /// The networks.
+    pub fn model(&self) -> &CsroModel {
+        &self.model
+    }
+
+    /// The target V.
+    pub fn v_target(&self) -> &Mlp {
+        &self.v_target
+    }
+
+    /// Reassembles a learner from saved parts (see `csro::checkpoint`).
+    pub(crate) fn from_parts(
+        cfg: &MetaConfig,
+        layout: ContextLayout,
+        parts: (CsroModel, Mlp, ModuleOptimizer),
+        alpha_raw: f64,
+        steps: u64,
+    ) -> Self {
+        let (model, v_target, optim) = parts;
+        Self {
+            cfg: cfg.clone(),
+            layout,
+            device: Device::flex().autodiff(),
+            model,
+            v_target,
+            optim,
+            alpha_raw,
+            steps,
+        }
+    }
+
+    /// The optimiser state (for checkpoints).
+    pub(crate) fn optimizer(&self) -> &ModuleOptimizer {
+        &self.optim
+    }
+
+    /// A policy on the plain device for the test protocols (§4).
+    pub fn eval_policy(&self) -> CsroPolicy {
+        CsroPolicy {
+            encoder: self.model.encoder.valid(),
+            policy: self.model.policy.valid(),
+            layout: self.layout,
+            latent: self.cfg.latent_size,
+        }
+    }
+
+    /// The policy's tanh-Gaussian on rows `[s, z]`.
+    fn policy_dist(&self, policy: &Mlp, obs: Tensor<2>, z: Tensor<2>) -> TanhGaussian {
+        TanhGaussian::from_output(policy.forward(cat(vec![obs, z])), LogStdBound::CSRO)
+    }
+
+    /// One training step on a meta-batch of `meta_batch` distinct tasks drawn from `train`
+    /// (the train tasks' buffers, indexed 0..), every random number from `rng` in this order:
+    /// task indices, SAC batch, context, policy noise, then per dual-critic step (a fresh SAC
+    /// batch and policy noise from the second on) the interpolation weights.
+    /// Returns the step's diagnostics when `want_stats` (they cost host reads).
+    ///
+    /// # Panics
+    /// If `train` has fewer tasks than `meta_batch` or a buffer is empty.
+    pub fn train_step(
+        &mut self,
+        train: &[TaskBuffer],
+        rng: &mut impl Rng,
+        want_stats: bool,
+    ) -> Option<StepStats> {
+        let cfg = self.cfg.clone();
+        let (t, b, n) = (cfg.meta_batch, cfg.batch_size, cfg.embedding_batch_size);
+        let (o, a) = (self.layout.obs_dim, self.layout.action_dim);
+        let dev = self.device.clone();
+        let plain = dev.clone().inner();
+        assert!(train.len() >= t, "{} train tasks cannot fill a meta-batch of {t}", train.len());
+
+        // 1. Meta-batch of T distinct tasks (`mb_replace = False`), SAC batch and context.
+        let task_ids = index::sample(rng, train.len(), t).into_vec();
+        let buffers: Vec<&TaskBuffer> = task_ids.iter().map(|&i| &train[i]).collect();
+        let batch = sample_sac(&buffers, b, rng);
+        let context = sample_context(&buffers, n, &self.layout, rng);
+        let rows = t * b;
+        let obs = f32_tensor(batch.obs.clone(), [rows, o], &dev);
+        let actions = f32_tensor(batch.actions.clone(), [rows, a], &dev);
+        let next_obs = f32_tensor(batch.next_obs.clone(), [rows, o], &plain);
+        let ctx = f32_tensor(context, [t * n, self.layout.width()], &dev);
+
+        // 2. z = mean_n φ(C) per task, broadcast to the SAC rows; the policy sees sg(z).
+        let embeddings = self.model.encoder.forward(ctx.clone());
+        let z = embeddings.clone().reshape([t, n, cfg.latent_size]).mean_dim(1).reshape([t, cfg.latent_size]);
+        let z_b = broadcast_z(z.clone(), b);
+        let z_sg = z_b.clone().detach();
+        let eps = normal_noise(rows, a, rng, &dev);
+        let dist = self.policy_dist(&self.model.policy, obs.clone(), z_sg.clone());
+        let sample = dist.rsample_with(eps, TanhCorrection::RLKIT);
+
+        // 4. Dual critic: c_iter Adam steps on −mean D̂(s, sg ã, a, sg z) + penalty, the 2nd and
+        //    later on fresh SAC batches with fresh policy samples (same context and z).
+        let mut dual_loss_value = None;
+        if cfg.brac.use_brac {
+            for k in 0..cfg.brac.c_iter {
+                let (s_k, a_k, ap_k) = if k == 0 {
+                    (obs.clone(), actions.clone(), sample.action.clone().detach())
+                } else {
+                    let fresh = sample_sac(&buffers, b, rng);
+                    let s_k = f32_tensor(fresh.obs, [rows, o], &dev);
+                    let a_k = f32_tensor(fresh.actions, [rows, a], &dev);
+                    let eps = normal_noise(rows, a, rng, &plain);
+                    let policy = self.model.policy.valid();
+                    let d = self.policy_dist(&policy, s_k.clone().inner(), z_sg.clone().inner());
+                    let ap = Tensor::from_inner(d.rsample_with(eps, TanhCorrection::RLKIT).action);
+                    (s_k, a_k, ap)
+                };
+                let mix = uniform_noise(rows, 1, rng, &dev);
+                let a_int = ap_k.clone().add(a_k.clone().sub(ap_k.clone()).mul(mix));
+                let c = &self.model.dual;
+                let c_b = c.forward(cat(vec![s_k.clone(), a_k, z_sg.clone()]));
+                let c_p = c.forward(cat(vec![s_k.clone(), ap_k, z_sg.clone()]));
+                let c_int = c.forward(cat(vec![s_k, a_int, z_sg.clone()]));
+                let loss = kl_dual_estimate(c_b, c_p)
+                    .mean()
+                    .neg()
+                    .add(output_penalty(c_int, cfg.brac.penalty_weight));
+                if want_stats {
+                    dual_loss_value = Some(scalar(loss.clone().inner()));
+                }
+                let grads = GradientsParams::from_grads(loss.backward(), &self.model.dual);
+                self.model.dual = self.optim.step(cfg.brac.c_lr, self.model.dual.clone(), grads);
+            }
+        }
+
+        // 5. D̂ for the policy with the updated c, through ã only.
+        let div = cfg.brac.use_brac.then(|| {
+            let c = self.model.dual.clone().no_grad();
+            let c_b = c.forward(cat(vec![obs.clone(), actions.clone(), z_sg.clone()]));
+            let c_p = c.forward(cat(vec![obs.clone(), sample.action.clone(), z_sg.clone()]));
+            kl_dual_estimate(c_b, c_p)
+        });
+
+        // 6. V target V̄(s', z) without gradient (value penalty off in every config, §6 item 14).
+        let v_next = self.v_target.forward(cat(vec![next_obs, z_sg.clone().inner()]));
+
+        // 7. q_ψ step on its NLL of the detached embeddings.
+        let ctx_sa = ctx.clone().narrow(1, 0, o + a);
+        let mut club_model_loss = None;
+        if cfg.csro.use_club {
+            let (m, v) = club_moments(self.model.club.forward(ctx_sa.clone()), cfg.csro.club_variance);
+            let loss =
+                club_nll(embeddings.clone().detach(), m, v).mul_scalar(cfg.csro.club_model_loss_weight);
+            if want_stats {
+                club_model_loss = Some(scalar(loss.clone().inner()));
+            }
+            let grads = GradientsParams::from_grads(loss.backward(), &self.model.club);
+            self.model.club = self.optim.step(cfg.context_lr, self.model.club.clone(), grads);
+        }
+
+        // 8–10. Encoder loss λ·minMI (with the updated q_ψ as constants) + 10·DML on z.
+        let mut encoder_loss: Option<Tensor<1>> = None;
+        let mut club_loss = None;
+        let mut z_loss = None;
+        if cfg.csro.use_club {
+            let club = self.model.club.valid();
+            let (m, v) = club_moments(club.forward(ctx_sa.inner()), cfg.csro.club_variance);
+            let term = min_mi(embeddings.clone(), Tensor::from_inner(m), Tensor::from_inner(v), t)
+                .mul_scalar(cfg.csro.club_loss_weight);
+            if want_stats {
+                club_loss = Some(scalar(term.clone().inner()));
+            }
+            encoder_loss = Some(term);
+        }
+        if cfg.csro.use_dml {
+            let term = dml(z.clone(), &task_ids, cfg.csro.dml_averaging).mul_scalar(cfg.csro.z_loss_weight);
+            if want_stats {
+                z_loss = Some(scalar(term.clone().inner()));
+            }
+            encoder_loss = Some(match encoder_loss {
+                Some(l) => l.add(term),
+                None => term,
+            });
+        }
+
+        // 11. Q step on y = ρr + (1 − d)γV̄(s', z); Q sees z itself only with allow_backward_z.
+        //     One backward of (Q loss + encoder loss) gives Q1/Q2 their Bellman gradients and the
+        //     encoder its own (plus the Bellman one when z is not detached); then Q1, Q2, encoder.
+        let rewards = f32_tensor(batch.rewards.clone(), [rows, 1], &plain);
+        let not_done = f32_tensor(batch.terminals.iter().map(|d| 1.0 - d).collect(), [rows, 1], &plain);
+        let y = rewards.mul_scalar(cfg.reward_scale).add(not_done.mul(v_next).mul_scalar(cfg.discount));
+        let z_q = if cfg.allow_backward_z { z_b } else { z_sg.clone() };
+        let (q1, q2) = self.model.critics.forward(cat(vec![obs.clone(), actions.clone(), z_q]));
+        let y = Tensor::from_inner(y);
+        let qf_loss = q1.clone().sub(y.clone()).square().mean().add(q2.sub(y).square().mean());
+        let qf_loss_value = want_stats.then(|| scalar(qf_loss.clone().inner()));
+        let q_predictions = want_stats.then(|| Summary::of(&host(q1.inner())));
+        let total = match encoder_loss {
+            Some(l) => qf_loss.add(l),
+            None => qf_loss,
+        };
+        let mut grads = total.backward();
+        let critic_grads = GradientsParams::from_module(&mut grads, &self.model.critics);
+        let encoder_grads = GradientsParams::from_module(&mut grads, &self.model.encoder);
+        self.model.critics = self.optim.step(cfg.qf_lr, self.model.critics.clone(), critic_grads);
+        self.model.encoder = self.optim.step(cfg.context_lr, self.model.encoder.clone(), encoder_grads);
+
+        // 12. Q_new = min(Q1, Q2)(s, ã, sg z) with the updated Q networks.
+        let (n1, n2) = self.model.critics.clone().no_grad().forward(cat(vec![
+            obs.clone(),
+            sample.action.clone(),
+            z_sg.clone(),
+        ]));
+        let q_new = n1.min_pair(n2);
+
+        // 13. V step on MSE(V(s, sg z), sg(Q_new − log π)); 14. policy step on
+        //     log π − Q_new (+ sg α·D̂) + 1e-3·mean(μ²) + 1e-3·mean(log σ²). The two losses share no
+        //     parameters, so one backward serves both; the soft update of V̄ follows the V step.
+        let v_pred = self.model.v.forward(cat(vec![obs, z_sg]));
+        let v_target =
+            if cfg.max_entropy { q_new.clone().sub(sample.log_prob.clone()) } else { q_new.clone() };
+        let vf_loss = v_pred.clone().sub(v_target.detach()).square().mean();
+        let alpha = read_alpha(self.alpha_raw, cfg.brac.alpha_max);
+        let mut actor = if cfg.max_entropy { sample.log_prob.clone().sub(q_new) } else { q_new.neg() };
+        if let Some(d) = &div {
+            actor = actor.add(d.clone().mul_scalar(alpha));
+        }
+        let reg = dist
+            .mean
+            .clone()
+            .square()
+            .mean()
+            .mul_scalar(cfg.policy_mean_reg_weight)
+            .add(dist.log_std.clone().square().mean().mul_scalar(cfg.policy_std_reg_weight));
+        let policy_loss = actor.mean().add(reg);
+        let stats_values = want_stats.then(|| {
+            (
+                scalar(vf_loss.clone().inner()),
+                scalar(policy_loss.clone().inner()),
+                Summary::of(&host(v_pred.inner())),
+                Summary::of(&host(sample.log_prob.clone().inner())),
+                Summary::of(&host(dist.mean.clone().inner())),
+                Summary::of(&host(dist.log_std.clone().inner())),
+            )
+        });
+        let mut grads = vf_loss.add(policy_loss).backward();
+        let v_grads = GradientsParams::from_module(&mut grads, &self.model.v);
+        let policy_grads = GradientsParams::from_module(&mut grads, &self.model.policy);
+        self.model.v = self.optim.step(cfg.vf_lr, self.model.v.clone(), v_grads);
+        self.v_target = soft_update(self.v_target.clone(), &self.model.v, cfg.soft_target_tau);
+        self.model.policy = self.optim.step(cfg.policy_lr, self.model.policy.clone(), policy_grads);
+
+        // 15. α ← α + α_lr·mean(D̂ − target), raw (clipped only when read).
+        let div_values = div.map(|d| host(d.inner()));
+        if let Some(d) = &div_values {
+            let mean = d.iter().map(|&v| f64::from(v)).sum::<f64>() / d.len() as f64;
+            self.alpha_raw += cfg.brac.alpha_lr * (mean - cfg.brac.target_divergence);
+        }
+        self.steps += 1;
+
+        let (vf_loss, policy_loss, v_predictions, log_pis, policy_mu, policy_log_std) = stats_values?;
+        let first = host(embeddings.inner().narrow(0, 0, n));
+        let l = cfg.latent_size;
+        let z_mean_train: Vec<f32> =
+            (0..l).map(|j| (0..n).map(|i| first[i * l + j]).sum::<f32>() / n as f32).collect();
+        let z_variance_train = (0..l)
+            .map(|j| {
+                let m = f64::from(z_mean_train[j]);
+                let ss: f64 = (0..n).map(|i| (f64::from(first[i * l + j]) - m).powi(2)).sum();
+                (ss / (n.max(2) - 1) as f64).sqrt()
+            })
+            .sum::<f64>()
+            / l as f64;
+        Some(StepStats {
+            z_mean_train,
+            z_variance_train,
+            task_idx: task_ids[0],
+            club_model_loss,
+            club_loss,
+            z_loss,
+            qf_loss: qf_loss_value.expect("computed with the stats"),
+            vf_loss,
+            policy_loss,
+            dual_critic_loss: dual_loss_value,
+            q_predictions: q_predictions.expect("computed with the stats"),
+            v_predictions,
+            log_pis,
+            policy_mu,
+            policy_log_std,
+            alpha,
+            div_estimate: div_values.map(|d| Summary::of(&d)),
+        })
+    }
+}
+
+/// CSRO's test-time agent (§3.2 `infer_posterior`, §4.1): z = mean of the embeddings of the
+/// context, prior z = 0, actions from the tanh-Gaussian policy on `[s, z]`.
+#[derive(Debug, Clone)]
+pub struct CsroPolicy {
+    encoder: Mlp,
+    policy: Mlp,
+    layout: ContextLayout,
+    latent: usize,
+}
+
+impl MetaPolicy for CsroPolicy {
+    fn context_layout(&self) -> ContextLayout {
+        self.layout
+    }
+
+    fn latent_dim(&self) -> usize {
+        self.latent
+    }
+
+    fn infer(&self, context: &[f32]) -> Vec<f32> {
+        let width = self.layout.width();
+        assert!(
+            !context.is_empty() && context.len().is_multiple_of(width),
+            "context must be [n ≥ 1, {width}]"
+        );
+        let x = f32_tensor(context.to_vec(), [context.len() / width, width], &Device::flex());
+        host(self.encoder.forward(x).mean_dim(0))
+    }
+
+    fn act(&self, obs: &[f64], z: &[f32], deterministic: bool, rng: &mut dyn RngCore) -> Vec<f64> {
+        let mut row: Vec<f32> = obs.iter().map(|&v| v as f32).collect();
+        row.extend_from_slice(z);
+        let x = f32_tensor(row, [1, obs.len() + z.len()], &Device::flex());
+        TanhGaussian::from_output(self.policy.forward(x), LogStdBound::CSRO).host_actions(deterministic, rng)
+    }
+}

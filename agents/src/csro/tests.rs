@@ -1,0 +1,146 @@
+//! Cross-module checks of the CSRO learner: determinism, exact resume, thread independence and
+//! that each switch of §3.3 does what it says.
+
+use super::*;
+use crate::backbone::{ContextLayout, MetaConfig, TaskBuffer};
+use crate::nn::host;
+use crate::protocol::MetaPolicy;
+use omrl_sim::seeding::stream;
+use rand::Rng;
+
+fn tiny(family: &str) -> MetaConfig {
+    let mut c = MetaConfig::reference(family).unwrap();
+    c.meta_batch = 3;
+    c.batch_size = 8;
+    c.embedding_batch_size = 16;
+    c.latent_size = 4;
+    c.net_size = 16;
+    c.encoder_size = 12;
+    c.hidden_layers = 2;
+    c
+}
+
+/// Five tasks of a 2-D point-like system whose reward depends on the task.
+fn data(layout: &ContextLayout) -> Vec<TaskBuffer> {
+    let mut rng = stream(0, &["csro-test-data"]);
+    (0..5)
+        .map(|task| {
+            let mut b = TaskBuffer::new(layout.obs_dim, layout.action_dim);
+            for k in 0..40 {
+                let s: Vec<f32> = (0..layout.obs_dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let a: Vec<f32> = (0..layout.action_dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let next: Vec<f32> = s.iter().zip(a.iter().cycle()).map(|(x, u)| x + 0.1 * u).collect();
+                let r = -(next[0] - task as f32 * 0.2).abs();
+                b.push(&s, &a, r, &next, k % 20 == 19);
+            }
+            b
+        })
+        .collect()
+}
+
+fn layout(cfg: &MetaConfig) -> ContextLayout {
+    ContextLayout { obs_dim: 2, action_dim: 2, with_next_obs: cfg.use_next_obs_in_context }
+}
+
+fn run(cfg: &MetaConfig, steps: u64) -> (CsroLearner, Vec<StepStats>) {
+    let l = layout(cfg);
+    let buffers = data(&l);
+    let mut learner = CsroLearner::new(cfg, l, &mut stream(1, &["init"]));
+    let stats = (0..steps)
+        .filter_map(|s| learner.train_step(&buffers, &mut stream(1, &["step", &s.to_string()]), true))
+        .collect();
+    (learner, stats)
+}
+
+/// Everything observable about a learner's networks: the policy's actions and z for fixed inputs.
+fn fingerprint(learner: &CsroLearner) -> Vec<f32> {
+    let policy = learner.eval_policy();
+    let width = policy.context_layout().width();
+    let ctx: Vec<f32> = (0..3 * width).map(|i| (i as f32 * 0.37).sin()).collect();
+    let z = policy.infer(&ctx);
+    let mut out = z.clone();
+    out.extend(policy.act(&[0.3, -0.2], &z, true, &mut stream(0, &["fp"])).iter().map(|&x| x as f32));
+    let v = learner.v_target().layers()[0].weight.val();
+    out.extend(host(v).into_iter().take(8));
+    out
+}
+
+#[test]
+fn training_is_deterministic_and_finite() {
+    for family in ["point-robot", "cheetah-vel", "walker-rand-params"] {
+        let cfg = tiny(family);
+        let (a, sa) = run(&cfg, 3);
+        let (b, sb) = run(&cfg, 3);
+        assert_eq!(sa, sb, "{family}");
+        assert_eq!(fingerprint(&a), fingerprint(&b));
+        for s in &sa {
+            assert!(s.qf_loss.is_finite() && s.vf_loss.is_finite() && s.policy_loss.is_finite(), "{s:?}");
+            assert_eq!(s.club_loss.is_some(), cfg.csro.use_club);
+            assert_eq!(s.dual_critic_loss.is_some(), cfg.brac.use_brac, "{family}");
+            assert_eq!(s.div_estimate.is_some(), cfg.brac.use_brac);
+        }
+    }
+}
+
+#[test]
+fn brac_moves_alpha_and_point_robot_leaves_it_alone() {
+    let (point, _) = run(&tiny("point-robot"), 2);
+    assert_eq!(point.alpha_raw(), tiny("point-robot").brac.alpha_init);
+    let (cheetah, stats) = run(&tiny("cheetah-vel"), 2);
+    let d = stats[1].div_estimate.unwrap().mean;
+    assert!(cheetah.alpha_raw() != 50.0 && d.is_finite());
+}
+
+#[test]
+fn resuming_from_a_checkpoint_gives_the_same_bits() {
+    let cfg = tiny("cheetah-vel");
+    let (straight, _) = run(&cfg, 4);
+    let l = layout(&cfg);
+    let buffers = data(&l);
+    let mut first = CsroLearner::new(&cfg, l, &mut stream(1, &["init"]));
+    for s in 0..2u64 {
+        first.train_step(&buffers, &mut stream(1, &["step", &s.to_string()]), false);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    save_learner(&first, dir.path()).unwrap();
+    drop(first);
+    let mut resumed = load_learner(dir.path(), &cfg).unwrap();
+    assert_eq!(resumed.steps(), 2);
+    for s in 2..4u64 {
+        resumed.train_step(&buffers, &mut stream(1, &["step", &s.to_string()]), false);
+    }
+    assert_eq!(fingerprint(&resumed), fingerprint(&straight));
+    assert_eq!(resumed.alpha_raw(), straight.alpha_raw());
+    let mut other = cfg.clone();
+    other.discount = 0.5;
+    let err = load_learner(dir.path(), &other).unwrap_err().to_string();
+    assert!(err.contains("learner.json") && err.contains("different"), "{err}");
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let cfg = tiny("cheetah-vel");
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let a = one.install(|| fingerprint(&run(&cfg, 2).0));
+    let b = two.install(|| fingerprint(&run(&cfg, 2).0));
+    assert_eq!(a, b);
+}
+
+#[test]
+fn the_encoder_learns_only_from_its_switches() {
+    let mut cfg = tiny("point-robot");
+    cfg.csro.use_club = false;
+    cfg.csro.use_dml = false;
+    let encoder_weights = |l: &CsroLearner| host(l.model().encoder.layers()[0].weight.val());
+    let init = CsroLearner::new(&cfg, layout(&cfg), &mut stream(1, &["init"]));
+    let (frozen, _) = run(&cfg, 2);
+    assert_eq!(encoder_weights(&frozen), encoder_weights(&init), "no encoder loss, no Bellman gradient");
+    cfg.allow_backward_z = true;
+    let (bellman, _) = run(&cfg, 2);
+    assert_ne!(
+        encoder_weights(&bellman),
+        encoder_weights(&init),
+        "allow_backward_z trains φ by the TD error"
+    );
+}
