@@ -4,6 +4,8 @@
 //!   writes, verification, NumPy export).
 //! - [`profile`]: experiment profiles (`paper`, `fast`, `ci`) as TOML.
 //! - [`collect`]: `omrl collect` — behaviour-policy training and data dumping for every task.
+//! - [`train`]: `omrl train` / `omrl eval` — offline meta-training runs, checkpoints, evaluation.
+//! - [`report`]: `omrl report` — results beside the paper's, curves and provenance of runs.
 //! - [`atomic`], [`provenance`]: atomic file writes; version and git revision of results.
 
 pub mod atomic;
@@ -11,4 +13,6 @@ pub mod cli;
 pub mod collect;
 pub mod profile;
 pub mod provenance;
+pub mod report;
 pub mod store;
+pub mod train;

@@ -41,6 +41,22 @@ enum Command {
     /// Inspect one environment (e.g. a seeded rollout as CSV).
     #[command(subcommand)]
     Env(cli::env::EnvCommand),
+    /// Train an offline meta-RL method on a dataset store (checkpoints every iteration, --resume).
+    ///
+    /// Follows the reference's outer loop (reference-csro.md §3.5): iterations of training steps
+    /// (§3.3), an evaluation of the online, offline and Np protocols on the test tasks after each
+    /// (§4), and a checkpoint after each: Ctrl-C or kill -9 loses at most the current iteration,
+    /// and `--resume` ends with the same bits as an uninterrupted run. Writes RUN/run.json,
+    /// RUN/progress.csv (the reference's columns), RUN/progress.jsonl and RUN/checkpoint/.
+    ///
+    /// Example: omrl train --data data/point-robot --profile fast --seed 0 --out runs/csro-s0
+    #[command(verbatim_doc_comment)]
+    Train(cli::train::TrainArgs),
+    /// Evaluate a trained run under one test protocol; writes `RUN/eval/<protocol>-<tasks>.json`.
+    Eval(cli::train::EvalArgs),
+    /// Report on a run, or aggregate seeds of one experiment: RUN/report.md, report.json,
+    /// report.csv, curves.svg and (with `omrl eval` results) adaptation.svg.
+    Report(cli::report::ReportArgs),
     /// Speed benchmarks; results are printed as Markdown (and JSON with --json).
     #[command(subcommand)]
     Bench(cli::bench::BenchCommand),
@@ -57,6 +73,9 @@ fn main() -> ExitCode {
         Command::Envs => cli::list_envs(),
         Command::Env(c) => cli::env::run(c),
         Command::Bench(c) => cli::bench::run(c),
+        Command::Report(a) => cli::report::run(a),
+        Command::Train(a) => cli::train::run_train(a),
+        Command::Eval(a) => cli::train::run_eval(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,11 +1,21 @@
 //! Experiment profiles: named TOML files in `benchmark/profiles/` (embedded in the binary) or any
 //! TOML file given by path. `paper` holds the reference values, `fast` a documented reduction for
 //! a laptop, `ci` a seconds-long smoke configuration. Unknown keys are rejected with their name.
+//!
+//! Meta-training and evaluation settings are written as *overrides* of the reference values
+//! ([`MetaConfig::reference`], [`ProtocolConfig::reference`]): a table `[train.GROUP]` applies
+//! to a group (`point` for the Point-Robot variants, `locomotion` for the rest) and
+//! `[train.FAMILY]` to one family after it; `[eval.*]` likewise. An empty profile section means
+//! the reference configuration.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::{Context, bail};
+use omrl_agents::backbone::MetaConfig;
+use omrl_agents::protocol::ProtocolConfig;
 use omrl_agents::sac::BehaviourConfig;
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 /// The profiles shipped with omrl: (name, TOML text).
@@ -34,12 +44,88 @@ pub struct Profile {
     pub description: String,
     /// `omrl collect` settings.
     pub collect: CollectProfile,
+    /// Overrides of the reference meta-training config, by group or family name.
+    #[serde(default)]
+    pub train: BTreeMap<String, toml::Table>,
+    /// Overrides of the reference test-protocol config, by group or family name.
+    #[serde(default)]
+    pub eval: BTreeMap<String, toml::Table>,
+    /// Outer-loop settings of `omrl train`.
+    #[serde(default)]
+    pub trainer: TrainerProfile,
+}
+
+/// Outer-loop settings of `omrl train` that are not part of the method's config.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainerProfile {
+    /// Evaluate every this many iterations (the reference: every one, §3.5); the last iteration
+    /// is always evaluated.
+    pub eval_every: usize,
+}
+
+impl Default for TrainerProfile {
+    fn default() -> Self {
+        Self { eval_every: 1 }
+    }
+}
+
+/// The group a family's overrides start from.
+fn group_of(family: &str) -> &'static str {
+    if family.contains("point-robot") { "point" } else { "locomotion" }
+}
+
+/// Applies `overrides` onto `value` key by key, recursing into tables.
+fn merge(value: &mut toml::Table, overrides: &toml::Table) {
+    for (key, v) in overrides {
+        match (value.get_mut(key), v) {
+            (Some(toml::Value::Table(inner)), toml::Value::Table(o)) => merge(inner, o),
+            _ => {
+                value.insert(key.clone(), v.clone());
+            }
+        }
+    }
+}
+
+/// `base` with the profile's `[section.GROUP]` then `[section.FAMILY]` overrides applied.
+fn resolve<T: Serialize + DeserializeOwned>(
+    base: &T,
+    tables: &BTreeMap<String, toml::Table>,
+    section: &str,
+    family: &str,
+) -> anyhow::Result<T> {
+    let mut value = toml::Table::try_from(base).context("serialising the reference config")?;
+    let mut applied = Vec::new();
+    for key in [group_of(family), family] {
+        if let Some(o) = tables.get(key) {
+            merge(&mut value, o);
+            applied.push(format!("[{section}.{key}]"));
+        }
+    }
+    T::deserialize(value).map_err(|e| anyhow::anyhow!("{}: {e}", applied.join(" + ")))
 }
 
 impl Profile {
     /// Parses profile TOML; `origin` names the file in errors.
     pub fn parse(text: &str, origin: &str) -> anyhow::Result<Self> {
         let p: Profile = toml::from_str(text).map_err(|e| anyhow::anyhow!("profile {origin}: {e}"))?;
+        if p.trainer.eval_every == 0 {
+            bail!("profile {origin}: trainer.eval_every must be positive");
+        }
+        for (section, tables) in [("train", &p.train), ("eval", &p.eval)] {
+            for key in tables.keys() {
+                if key != "point" && key != "locomotion" && omrl_sim::family_by_name(key).is_err() {
+                    bail!("profile {origin}: [{section}.{key}]: not `point`, `locomotion` or a family name");
+                }
+            }
+        }
+        for family in omrl_sim::families() {
+            let name = family.name();
+            if MetaConfig::reference(name).is_some() {
+                p.meta_config(name).map_err(|e| anyhow::anyhow!("profile {origin}: {e:#}"))?;
+                p.protocol_config(name).map_err(|e| anyhow::anyhow!("profile {origin}: {e:#}"))?;
+            }
+        }
         for (group, cfg) in [("point", &p.collect.point), ("locomotion", &p.collect.locomotion)] {
             cfg.sac.validate().map_err(|e| anyhow::anyhow!("profile {origin}: collect.{group}.sac: {e}"))?;
             cfg.schedule
@@ -70,7 +156,27 @@ impl Profile {
 
     /// The behaviour-data settings for a family (Point-Robot variants use `point`).
     pub fn collect_for(&self, family: &str) -> &BehaviourConfig {
-        if family.contains("point-robot") { &self.collect.point } else { &self.collect.locomotion }
+        if group_of(family) == "point" { &self.collect.point } else { &self.collect.locomotion }
+    }
+
+    /// The meta-training config of `family`: the reference's with this profile's overrides,
+    /// validated.
+    pub fn meta_config(&self, family: &str) -> anyhow::Result<MetaConfig> {
+        let Some(base) = MetaConfig::reference(family) else {
+            bail!("family `{family}` has no reference meta-training config");
+        };
+        let cfg = resolve(&base, &self.train, "train", family)?;
+        cfg.validate().map_err(|e| anyhow::anyhow!("train config of {family}: {e}"))?;
+        Ok(cfg)
+    }
+
+    /// The test-protocol config of `family`: the reference's with this profile's overrides,
+    /// validated.
+    pub fn protocol_config(&self, family: &str) -> anyhow::Result<ProtocolConfig> {
+        let base = ProtocolConfig::reference(family)?;
+        let cfg = resolve(&base, &self.eval, "eval", family)?;
+        cfg.validate().map_err(|e| anyhow::anyhow!("eval config of {family}: {e}"))?;
+        Ok(cfg)
     }
 }
 
@@ -93,6 +199,24 @@ mod tests {
         assert_eq!(p.collect.point, BehaviourConfig::paper(&PointRobot::dense()));
         assert_eq!(p.collect.locomotion.sac, SacConfig::paper());
         assert_eq!(p.collect.locomotion.schedule, ScheduleConfig::paper_mujoco());
+        for family in ["point-robot", "cheetah-vel", "walker-rand-params"] {
+            assert_eq!(p.meta_config(family).unwrap(), MetaConfig::reference(family).unwrap());
+            assert_eq!(p.protocol_config(family).unwrap(), ProtocolConfig::reference(family).unwrap());
+        }
+    }
+
+    #[test]
+    fn overrides_apply_group_then_family() {
+        let text = format!(
+            "{}\n[train.locomotion]\nnum_iterations = 7\n[train.locomotion.brac]\nc_iter = 1\n\
+             [train.hopper-rand-params]\nnum_iterations = 9\n",
+            BUILTIN[0].1
+        );
+        let p = Profile::parse(&text, "o.toml").unwrap();
+        let cheetah = p.meta_config("cheetah-vel").unwrap();
+        assert_eq!((cheetah.num_iterations, cheetah.brac.c_iter, cheetah.brac.alpha_init), (7, 1, 50.0));
+        assert_eq!(p.meta_config("hopper-rand-params").unwrap().num_iterations, 9);
+        assert_eq!(p.meta_config("point-robot").unwrap(), MetaConfig::reference("point-robot").unwrap());
     }
 
     #[test]
@@ -104,6 +228,13 @@ mod tests {
         let bad = BUILTIN[2].1.replacen("eval_frequency = 40", "eval_frequency = 0", 1);
         let e = format!("{:#}", Profile::parse(&bad, "y.toml").unwrap_err());
         assert!(e.contains("y.toml") && e.contains("collect.point.schedule"), "{e}");
+        // The paper profile has no [train.*] tables (it is the reference), so they can be added.
+        let bad = format!("{}\n[train.point]\nmeta_bach = 3\n", BUILTIN[0].1);
+        let e = format!("{:#}", Profile::parse(&bad, "z.toml").unwrap_err());
+        assert!(e.contains("z.toml") && e.contains("[train.point]") && e.contains("meta_bach"), "{e}");
+        let bad = format!("{}\n[eval.cartpole]\nnum_evals = 3\n", BUILTIN[0].1);
+        let e = format!("{:#}", Profile::parse(&bad, "w.toml").unwrap_err());
+        assert!(e.contains("eval.cartpole"), "{e}");
         let e = format!("{:#}", Profile::load("fastest").unwrap_err());
         assert!(e.contains("fastest") && e.contains("paper"), "{e}");
     }

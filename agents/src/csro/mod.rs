@@ -1,6 +1,7 @@
 //! CSRO (Context Shift Reduction for OMRL, NeurIPS 2023) on the common backbone
 //! (reference-csro.md §3).
 
+pub mod bench;
 mod checkpoint;
 mod learner;
 pub mod losses;

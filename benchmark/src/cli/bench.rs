@@ -33,6 +33,53 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// CSRO training-step time at a profile's meta-training config on synthetic data of each
+    /// family's dimensions (default: the paper's point-robot and cheetah-vel configs), with the
+    /// peak resident memory of each measurement.
+    Csro {
+        /// Families to measure.
+        #[arg(long = "env", default_values_t = ["point-robot".to_owned(), "cheetah-vel".to_owned()])]
+        families: Vec<String>,
+        /// Profile whose meta-training config is timed.
+        #[arg(long, default_value = "paper")]
+        profile: String,
+        /// Timed steps per family (after 2 warm-up steps).
+        #[arg(long, default_value_t = 10)]
+        steps: usize,
+        /// Print JSON instead of Markdown.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// One CSRO-step measurement of `omrl bench csro`.
+#[derive(Debug, Clone, Serialize)]
+pub struct CsroSpeed {
+    /// Family.
+    pub family: String,
+    /// Profile.
+    pub profile: String,
+    /// `T×B, N, BRAC on/off`.
+    pub shape: String,
+    /// Mean seconds per training step.
+    pub s_per_step: f64,
+    /// Fastest step.
+    pub min_s_per_step: f64,
+    /// Peak resident memory during the measurement, MiB (Linux; `None` elsewhere).
+    pub peak_rss_mib: Option<f64>,
+}
+
+/// Resets the kernel's peak-RSS counter of this process (Linux `clear_refs` 5).
+fn reset_peak_rss() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
+/// This process's peak resident memory since the last reset, MiB.
+fn peak_rss_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
 }
 
 /// One env-speed row of `omrl bench env`.
@@ -103,6 +150,56 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
                     let anchor = r.gymnasium_mujoco.map_or("—".to_owned(), |a| format!("{a:.0}"));
                     let ratio = r.ratio_to_gymnasium.map_or("—".to_owned(), |x| format!("{x:.2}×"));
                     println!("| {} | {} | {:.0} | {anchor} | {ratio} |", r.label, r.steps, r.steps_per_sec);
+                }
+            }
+            Ok(())
+        }
+        BenchCommand::Csro { families, profile, steps, json } => {
+            let p = crate::profile::Profile::load(&profile)?;
+            let mut rows = Vec::new();
+            for name in &families {
+                let family = omrl_sim::family_by_name(name)?;
+                let cfg = p.meta_config(name)?;
+                let layout = omrl_agents::backbone::ContextLayout {
+                    obs_dim: family.obs_dim(),
+                    action_dim: family.action_dim(),
+                    with_next_obs: cfg.use_next_obs_in_context,
+                };
+                let train = omrl_agents::csro::bench::synthetic_buffers(&layout, 30, 20_000, 0);
+                reset_peak_rss();
+                let b = omrl_agents::csro::bench::bench_steps(&cfg, layout, &train, 2, steps);
+                rows.push(CsroSpeed {
+                    family: name.clone(),
+                    profile: profile.clone(),
+                    shape: format!(
+                        "T {} × B {}, N {}, BRAC {}",
+                        cfg.meta_batch,
+                        cfg.batch_size,
+                        cfg.embedding_batch_size,
+                        if cfg.brac.use_brac { "on" } else { "off" }
+                    ),
+                    s_per_step: b.mean_s,
+                    min_s_per_step: b.min_s,
+                    peak_rss_mib: peak_rss_mib(),
+                });
+            }
+            if json {
+                println!("{}", serde_json::to_string_pretty(&rows)?);
+            } else {
+                println!(
+                    "| family | profile | shape | s/step | fastest | steps/s | peak RSS (MiB) |\n|---|---|---|---|---|---|---|"
+                );
+                for r in &rows {
+                    let rss = r.peak_rss_mib.map_or("—".to_owned(), |m| format!("{m:.0}"));
+                    println!(
+                        "| {} | {} | {} | {:.3} | {:.3} | {:.2} | {rss} |",
+                        r.family,
+                        r.profile,
+                        r.shape,
+                        r.s_per_step,
+                        r.min_s_per_step,
+                        1.0 / r.s_per_step
+                    );
                 }
             }
             Ok(())

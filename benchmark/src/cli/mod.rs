@@ -5,6 +5,8 @@ pub mod bench;
 pub mod collect;
 pub mod dataset;
 pub mod env;
+pub mod report;
+pub mod train;
 
 use crate::profile::Profile;
 

@@ -1,0 +1,137 @@
+//! `omrl train …` and `omrl eval RUN …`.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use omrl_agents::protocol::Protocol;
+use omrl_sim::seeding::stream;
+use rand::RngCore;
+
+use crate::atomic::write_atomic;
+use crate::train::{EVAL_DIR, RunSpec, TrainOptions, evaluate_protocol, load_checkpoint, reopen, train};
+
+/// Arguments of `omrl train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Dataset store written by `omrl collect` (its family is the run's family).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Run directory (must be new or empty unless --resume).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Expected task family; an error if the store holds another.
+    #[arg(long = "env")]
+    pub family: Option<String>,
+    /// Offline meta-RL method (known: csro).
+    #[arg(long, default_value = "csro")]
+    pub method: String,
+    /// Run seed: weights, every training step's sampling and every evaluation derive from it.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Profile: paper (the reference's config), fast (≤ 10 min on Point-Robot), ci (seconds), or a
+    /// path to a TOML file.
+    #[arg(long, default_value = "paper")]
+    pub profile: String,
+    /// Continue the run in --out from its last checkpoint (same bits as an uninterrupted run).
+    #[arg(long)]
+    pub resume: bool,
+    /// Stop after this many iterations in total; `--resume` later continues.
+    #[arg(long)]
+    pub max_iterations: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Runs `omrl train`.
+pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
+    let opts = TrainOptions {
+        data: a.data,
+        family: a.family,
+        method: a.method,
+        seed: a.seed,
+        profile: a.profile,
+        out: a.out.clone(),
+        resume: a.resume,
+        max_iterations: a.max_iterations,
+        progress: !a.quiet,
+    };
+    let report = train(&opts)?;
+    let last = report.records.iter().rev().find_map(|r| r.eval.as_ref());
+    eprintln!(
+        "{} of {} iterations done → {}",
+        report.iterations_done,
+        report.iterations_planned,
+        a.out.display()
+    );
+    if let Some(e) = last {
+        eprintln!(
+            "last evaluation (test tasks): online {:.3}, offline {:.3}, np {:.3}",
+            e.online.average_return, e.offline.average_return, e.np.average_return
+        );
+    }
+    Ok(())
+}
+
+/// Which tasks `omrl eval` scores.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TaskSet {
+    /// The 10 test tasks (the reported metric, §4.1).
+    Test,
+    /// The 30 train tasks.
+    Train,
+}
+
+/// Arguments of `omrl eval`.
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// Run directory written by `omrl train`.
+    pub run: PathBuf,
+    /// Test protocol: offline (context from the task's offline data, §4.4), online (prior z and
+    /// the agent's own trajectories, §4.2) or np (CSRO's non-prior collection, §4.3).
+    #[arg(long)]
+    pub protocol: Protocol,
+    /// Tasks to evaluate.
+    #[arg(long, value_enum, default_value = "test")]
+    pub tasks: TaskSet,
+    /// Dataset store, if it moved since training (must be the same data).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Evaluation seed (default: derived from the run seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
+/// Runs `omrl eval`: scores the run's latest checkpoint, writes `RUN/eval/<protocol>-<tasks>.json`.
+pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
+    let spec = RunSpec::read(&a.run)?;
+    let inputs = reopen(&spec, a.data.as_deref())?;
+    let (learner, records) = load_checkpoint(&a.run, &spec)?
+        .with_context(|| format!("run {} has no checkpoint yet", a.run.display()))?;
+    let tasks = match a.tasks {
+        TaskSet::Test => inputs.data.test_tasks.clone(),
+        TaskSet::Train => inputs.data.train_tasks.clone(),
+    };
+    let seed = a.seed.unwrap_or_else(|| stream(spec.seed, &["csro", "eval-command"]).next_u64());
+    let result = evaluate_protocol(&learner.eval_policy(), &inputs, &spec, a.protocol, &tasks, seed)?;
+    let name = format!("{}-{}.json", a.protocol, if a.tasks == TaskSet::Test { "test" } else { "train" });
+    let dir = a.run.join(EVAL_DIR);
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    write_atomic(&dir.join(&name), serde_json::to_string_pretty(&result)?.as_bytes())?;
+    println!("| task | final return | returns of the reported trajectories |");
+    println!("|---|---|---|");
+    for t in &result.tasks {
+        let curve: Vec<String> = t.all_returns.iter().map(|r| format!("{r:.2}")).collect();
+        println!("| {} | {:.3} | {} |", t.task, t.final_return, curve.join(" "));
+    }
+    println!(
+        "\n{} protocol, {} tasks, after {} iterations: average final return {:.3} → {}",
+        a.protocol,
+        tasks.len(),
+        records.len(),
+        result.average_return,
+        dir.join(&name).display()
+    );
+    Ok(())
+}

@@ -1,0 +1,17 @@
+//! Offline meta-training runs: the dataset selection (§2.5), the outer loop with per-iteration
+//! evaluation and checkpoints (§3.5), and what a run directory holds (§4.6).
+//!
+//! A run directory `RUN/` holds `run.json` ([`RunSpec`]), `progress.csv` / `progress.jsonl`
+//! (one [`IterationRecord`] per iteration), `checkpoint/` (the latest learner and trainer
+//! state, replaced atomically after every iteration) and `eval/` (results of `omrl eval`).
+
+pub mod data;
+mod record;
+mod run;
+mod spec;
+
+pub use record::{IterationEval, IterationRecord, ProtocolSummary, progress_csv, progress_jsonl};
+pub use run::{
+    METHODS, RunInputs, TrainOptions, TrainReport, evaluate_protocol, load_checkpoint, reopen, train,
+};
+pub use spec::{CHECKPOINT, EVAL_DIR, PROGRESS_CSV, PROGRESS_JSONL, RUN_FILE, RUN_SCHEMA_VERSION, RunSpec};

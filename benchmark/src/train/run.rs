@@ -1,0 +1,348 @@
+//! The outer loop of offline meta-training (reference-csro.md §3.5): iterations of training
+//! steps, an evaluation under the three protocols every `eval_every` iterations (§4.1), and a
+//! checkpoint after every iteration, from which `--resume` continues with the same bits.
+//!
+//! Random streams, all under the run seed: `csro/init` (weights), `csro/step/<k>` for global
+//! training step k, and `csro/eval/<iteration>` for the seed of that iteration's evaluation.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use omrl_agents::backbone::{ContextLayout, TaskBuffer};
+use omrl_agents::csro::{CsroLearner, load_learner, save_learner};
+use omrl_agents::protocol::{MetaPolicy, Protocol, ProtocolResult, evaluate};
+use omrl_sim::TaskFamily;
+use omrl_sim::seeding::stream;
+use rand::RngCore;
+use serde::{Deserialize, Serialize};
+
+use super::data::{self, MetaData};
+use super::record::{IterationEval, IterationRecord, ProtocolSummary, progress_csv, progress_jsonl};
+use super::spec::{CHECKPOINT, PROGRESS_CSV, PROGRESS_JSONL, RUN_FILE, RUN_SCHEMA_VERSION, RunSpec};
+use crate::atomic::write_atomic;
+use crate::profile::Profile;
+use crate::provenance::{GIT_REVISION, OMRL_VERSION};
+use crate::store::Store;
+
+/// The methods `omrl train` knows.
+pub const METHODS: &[&str] = &["csro"];
+
+/// What `omrl train` was asked to do.
+#[derive(Debug, Clone)]
+pub struct TrainOptions {
+    /// Dataset store directory.
+    pub data: PathBuf,
+    /// The family the caller expects the store to hold (`--env`), if given.
+    pub family: Option<String>,
+    /// Method name.
+    pub method: String,
+    /// Run seed.
+    pub seed: u64,
+    /// Profile name or path.
+    pub profile: String,
+    /// Run directory.
+    pub out: PathBuf,
+    /// Continue an existing run.
+    pub resume: bool,
+    /// Stop after this many iterations in total (the rest stays for a later `--resume`).
+    pub max_iterations: Option<usize>,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+/// The trainer's state saved beside the learner in every checkpoint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TrainerState {
+    iterations_done: usize,
+    records: Vec<IterationRecord>,
+}
+
+const TRAINER_STATE: &str = "trainer.json";
+
+/// How a run ended.
+#[derive(Debug, Clone)]
+pub struct TrainReport {
+    /// Iterations finished (in total, over all sittings).
+    pub iterations_done: usize,
+    /// Iterations the config asks for.
+    pub iterations_planned: usize,
+    /// Every iteration's record.
+    pub records: Vec<IterationRecord>,
+}
+
+/// The family, store and data of a run, as `omrl train` and `omrl eval` both need them.
+pub struct RunInputs {
+    /// The store's family.
+    pub family: Box<dyn TaskFamily>,
+    /// The selected data.
+    pub data: MetaData,
+    /// The context layout the config implies.
+    pub layout: ContextLayout,
+}
+
+/// Opens the store of `spec`-to-be and selects its data.
+fn open_inputs(store: &Store, cfg: &omrl_agents::backbone::MetaConfig) -> anyhow::Result<RunInputs> {
+    let m = store.manifest();
+    let family = omrl_sim::family_by_name(&m.family)?;
+    let data = data::load(store, cfg)?;
+    let layout = ContextLayout {
+        obs_dim: m.obs_dim,
+        action_dim: m.action_dim,
+        with_next_obs: cfg.use_next_obs_in_context,
+    };
+    Ok(RunInputs { family, data, layout })
+}
+
+/// Re-opens the inputs of an existing run (for `omrl eval`), from `data` or the run's own
+/// data directory, checking it is the same dataset.
+pub fn reopen(spec: &RunSpec, data: Option<&Path>) -> anyhow::Result<RunInputs> {
+    let dir = data.map_or_else(|| PathBuf::from(&spec.data_dir), Path::to_path_buf);
+    let store = Store::open(&dir)?;
+    if store.manifest().checksum != spec.data_checksum {
+        bail!("dataset {} is not the one the run was trained on (manifest checksum differs)", dir.display());
+    }
+    open_inputs(&store, &spec.config)
+}
+
+/// Loads the latest checkpoint of `run`, restoring an interrupted checkpoint swap first.
+pub fn load_checkpoint(
+    run: &Path,
+    spec: &RunSpec,
+) -> anyhow::Result<Option<(CsroLearner, Vec<IterationRecord>)>> {
+    let dir = run.join(CHECKPOINT);
+    let old = run.join(format!("{CHECKPOINT}.old"));
+    if !dir.exists() && old.exists() {
+        fs::rename(&old, &dir).with_context(|| format!("restoring {}", old.display()))?;
+    }
+    if !dir.exists() {
+        return Ok(None);
+    }
+    let path = dir.join(TRAINER_STATE);
+    let text = fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let state: TrainerState =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let learner = load_learner(&dir, &spec.config)?;
+    let expected = state.iterations_done as u64 * spec.config.num_train_steps_per_itr as u64;
+    if learner.steps() != expected || state.records.len() != state.iterations_done {
+        bail!(
+            "checkpoint {} is inconsistent: {} steps for {} iterations",
+            dir.display(),
+            learner.steps(),
+            state.iterations_done
+        );
+    }
+    Ok(Some((learner, state.records)))
+}
+
+/// Writes the checkpoint atomically (a complete new directory replaces the old one), then the
+/// progress files from the same records.
+fn save_checkpoint(run: &Path, learner: &CsroLearner, records: &[IterationRecord]) -> anyhow::Result<()> {
+    let tmp = run.join(format!("{CHECKPOINT}.tmp"));
+    let dir = run.join(CHECKPOINT);
+    let old = run.join(format!("{CHECKPOINT}.old"));
+    if tmp.exists() {
+        fs::remove_dir_all(&tmp).with_context(|| format!("removing {}", tmp.display()))?;
+    }
+    fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+    save_learner(learner, &tmp)?;
+    let state = TrainerState { iterations_done: records.len(), records: records.to_vec() };
+    let json = serde_json::to_vec_pretty(&state)?;
+    fs::write(tmp.join(TRAINER_STATE), json).with_context(|| format!("writing {}", tmp.display()))?;
+    sync_dir(&tmp)?;
+    if dir.exists() {
+        fs::rename(&dir, &old).with_context(|| format!("moving {} aside", dir.display()))?;
+    }
+    fs::rename(&tmp, &dir).with_context(|| format!("publishing {}", dir.display()))?;
+    if old.exists() {
+        fs::remove_dir_all(&old).with_context(|| format!("removing {}", old.display()))?;
+    }
+    write_atomic(&run.join(PROGRESS_CSV), progress_csv(records).as_bytes())
+        .with_context(|| format!("writing {}", run.join(PROGRESS_CSV).display()))?;
+    write_atomic(&run.join(PROGRESS_JSONL), progress_jsonl(records).as_bytes())
+        .with_context(|| format!("writing {}", run.join(PROGRESS_JSONL).display()))?;
+    Ok(())
+}
+
+/// Flushes a directory's files to disk so a rename publishes complete files.
+fn sync_dir(dir: &Path) -> anyhow::Result<()> {
+    for entry in fs::read_dir(dir)? {
+        fs::File::open(entry?.path())?.sync_all()?;
+    }
+    Ok(())
+}
+
+/// Runs `protocol` on `tasks` of the run's family with the learner's current policy.
+pub fn evaluate_protocol(
+    policy: &dyn MetaPolicy,
+    inputs: &RunInputs,
+    spec: &RunSpec,
+    protocol: Protocol,
+    tasks: &[usize],
+    seed: u64,
+) -> anyhow::Result<ProtocolResult> {
+    let train_index: std::collections::BTreeMap<usize, &TaskBuffer> =
+        inputs.data.train_tasks.iter().copied().zip(&inputs.data.train).collect();
+    let lookup = |task: usize| inputs.data.test.get(&task).or_else(|| train_index.get(&task).copied());
+    Ok(evaluate(policy, inputs.family.as_ref(), tasks, protocol.collector(), &lookup, &spec.protocol, seed)?)
+}
+
+/// The evaluation of one iteration: the three protocols on the test tasks, in the reference's
+/// order (§4.1).
+fn evaluate_iteration(
+    learner: &CsroLearner,
+    inputs: &RunInputs,
+    spec: &RunSpec,
+    it: usize,
+) -> anyhow::Result<IterationEval> {
+    let seed = stream(spec.seed, &["csro", "eval", &it.to_string()]).next_u64();
+    let policy = learner.eval_policy();
+    let run = |p: Protocol| -> anyhow::Result<ProtocolSummary> {
+        Ok(ProtocolSummary::from(&evaluate_protocol(
+            &policy,
+            inputs,
+            spec,
+            p,
+            &inputs.data.test_tasks,
+            seed,
+        )?))
+    };
+    Ok(IterationEval {
+        online: run(Protocol::Online)?,
+        offline: run(Protocol::Offline)?,
+        np: run(Protocol::Np)?,
+    })
+}
+
+/// `omrl train`: starts or resumes a run and trains until the config's iteration count (or
+/// `max_iterations`).
+pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
+    if !METHODS.contains(&opts.method.as_str()) {
+        bail!("unknown method `{}` (known: {})", opts.method, METHODS.join(", "));
+    }
+    let store = Store::open(&opts.data)?;
+    let m = store.manifest();
+    if let Some(f) = &opts.family
+        && f != &m.family
+    {
+        bail!("--env {f}, but dataset {} holds `{}`", opts.data.display(), m.family);
+    }
+    let profile = Profile::load(&opts.profile)?;
+    let config = profile.meta_config(&m.family)?;
+    let inputs = open_inputs(&store, &config)?;
+    let spec = RunSpec {
+        schema_version: RUN_SCHEMA_VERSION,
+        family: m.family.clone(),
+        method: opts.method.clone(),
+        seed: opts.seed,
+        profile: opts.profile.clone(),
+        protocol: profile.protocol_config(&m.family)?,
+        trainer: profile.trainer.clone(),
+        config,
+        data_dir: opts.data.display().to_string(),
+        data_checksum: m.checksum.clone(),
+        data_profile: m.generator.profile.clone(),
+        data: inputs.data.summary.clone(),
+        omrl_version: OMRL_VERSION.to_owned(),
+        git_revision: GIT_REVISION.to_owned(),
+    };
+    if inputs.data.train.len() < spec.config.meta_batch {
+        bail!(
+            "dataset {} has {} train tasks, fewer than meta_batch = {}",
+            opts.data.display(),
+            inputs.data.train.len(),
+            spec.config.meta_batch
+        );
+    }
+    let run = &opts.out;
+    let (mut learner, mut records) = if opts.resume && run.join(RUN_FILE).exists() {
+        let saved = RunSpec::read(run)?;
+        if !saved.same_run(&spec) {
+            bail!(
+                "{} describes a different run (family, method, seed, profile configs or data differ); use a new --out",
+                run.join(RUN_FILE).display()
+            );
+        }
+        match load_checkpoint(run, &saved)? {
+            Some(state) => state,
+            None => (
+                CsroLearner::new(&spec.config, inputs.layout, &mut stream(spec.seed, &["csro", "init"])),
+                Vec::new(),
+            ),
+        }
+    } else {
+        if run.exists() && fs::read_dir(run)?.next().is_some() {
+            bail!(
+                "run directory {} is not empty; pass --resume to continue it, or choose a new --out",
+                run.display()
+            );
+        }
+        fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
+        write_atomic(&run.join(RUN_FILE), serde_json::to_string_pretty(&spec)?.as_bytes())?;
+        (CsroLearner::new(&spec.config, inputs.layout, &mut stream(spec.seed, &["csro", "init"])), Vec::new())
+    };
+
+    let planned = spec.config.num_iterations;
+    let stop = opts.max_iterations.map_or(planned, |m| m.min(planned));
+    let steps_per = spec.config.num_train_steps_per_itr;
+    let bar = progress_bar(opts.progress, (planned * steps_per) as u64, records.len() * steps_per);
+    for it in records.len()..stop {
+        bar.set_message(last_eval_message(it, planned, &records));
+        let start = Instant::now();
+        let mut first = None;
+        for k in 0..steps_per {
+            let global = learner.steps();
+            let mut rng = stream(spec.seed, &["csro", "step", &global.to_string()]);
+            let stats = learner.train_step(&inputs.data.train, &mut rng, k == 0);
+            first = first.or(stats);
+            bar.inc(1);
+        }
+        let train_time_s = start.elapsed().as_secs_f64();
+        let start = Instant::now();
+        let due = (it + 1) % spec.trainer.eval_every == 0 || it + 1 == planned;
+        let eval = if due { Some(evaluate_iteration(&learner, &inputs, &spec, it)?) } else { None };
+        records.push(IterationRecord {
+            epoch: it,
+            train_steps: learner.steps(),
+            stats: first.expect("the first step of an iteration returns its stats"),
+            eval,
+            train_time_s,
+            eval_time_s: start.elapsed().as_secs_f64(),
+        });
+        save_checkpoint(run, &learner, &records)?;
+    }
+    bar.finish_with_message(last_eval_message(records.len(), planned, &records));
+    Ok(TrainReport { iterations_done: records.len(), iterations_planned: planned, records })
+}
+
+/// An indicatif bar over training steps, hidden when not wanted.
+fn progress_bar(show: bool, total: u64, done: usize) -> ProgressBar {
+    if !show {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{wide_bar}] {pos}/{len} steps {per_sec} ETA {eta} {msg}",
+        )
+        .expect("a valid template"),
+    );
+    bar.set_position(done as u64);
+    bar.reset_eta();
+    bar
+}
+
+/// `iteration k/N · online … offline … np …` from the latest evaluated record.
+fn last_eval_message(it: usize, planned: usize, records: &[IterationRecord]) -> String {
+    let last = records.iter().rev().find_map(|r| r.eval.as_ref());
+    let eval = last.map_or(String::new(), |e| {
+        format!(
+            " · online {:.2} offline {:.2} np {:.2}",
+            e.online.average_return, e.offline.average_return, e.np.average_return
+        )
+    });
+    format!("iteration {it}/{planned}{eval}")
+}

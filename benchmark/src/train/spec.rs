@@ -1,0 +1,89 @@
+//! `RUN/run.json`: what a training run is (family, method, seed, profile, the resolved configs,
+//! the dataset it read) and where it came from. A run is a pure function of this record.
+
+use std::path::Path;
+
+use anyhow::Context;
+use omrl_agents::backbone::MetaConfig;
+use omrl_agents::protocol::ProtocolConfig;
+use serde::{Deserialize, Serialize};
+
+use super::data::DataSummary;
+use crate::profile::TrainerProfile;
+
+/// Version of the run directory layout.
+pub const RUN_SCHEMA_VERSION: u32 = 1;
+
+/// The run record, written once when a run starts and checked on `--resume`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// [`RUN_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Task family.
+    pub family: String,
+    /// Method name (`csro`).
+    pub method: String,
+    /// Run seed: every random stream of training and evaluation derives from it.
+    pub seed: u64,
+    /// Profile name or path the configs were resolved from.
+    pub profile: String,
+    /// Meta-training config.
+    pub config: MetaConfig,
+    /// Test-protocol config.
+    pub protocol: ProtocolConfig,
+    /// Outer-loop settings.
+    pub trainer: TrainerProfile,
+    /// Dataset directory as given.
+    pub data_dir: String,
+    /// Checksum of the dataset manifest (ties the run to the exact data).
+    pub data_checksum: String,
+    /// Profile that generated the dataset.
+    pub data_profile: String,
+    /// What was selected from the dataset.
+    pub data: DataSummary,
+    /// omrl version that started the run.
+    pub omrl_version: String,
+    /// Git revision that started the run.
+    pub git_revision: String,
+}
+
+impl RunSpec {
+    /// The fields that must agree for a run to be resumed: everything but provenance and the
+    /// data path (the data itself is pinned by its checksum).
+    pub fn same_run(&self, other: &RunSpec) -> bool {
+        let strip = |s: &RunSpec| RunSpec {
+            omrl_version: String::new(),
+            git_revision: String::new(),
+            data_dir: String::new(),
+            ..s.clone()
+        };
+        strip(self) == strip(other)
+    }
+
+    /// Reads `RUN/run.json`.
+    pub fn read(run: &Path) -> anyhow::Result<Self> {
+        let path = run.join(RUN_FILE);
+        let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+        let spec: RunSpec =
+            serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        anyhow::ensure!(
+            spec.schema_version == RUN_SCHEMA_VERSION,
+            "{}: schema version {} (this omrl reads {RUN_SCHEMA_VERSION})",
+            path.display(),
+            spec.schema_version
+        );
+        Ok(spec)
+    }
+}
+
+/// The run record's file name inside a run directory.
+pub const RUN_FILE: &str = "run.json";
+/// Per-iteration records as the reference's CSV columns.
+pub const PROGRESS_CSV: &str = "progress.csv";
+/// Per-iteration records as JSON lines ([`super::IterationRecord`]).
+pub const PROGRESS_JSONL: &str = "progress.jsonl";
+/// The latest checkpoint directory.
+pub const CHECKPOINT: &str = "checkpoint";
+/// Directory of `omrl eval` results, `EVAL_DIR/<protocol>-<tasks>.json`.
+pub const EVAL_DIR: &str = "eval";
