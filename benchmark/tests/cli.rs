@@ -143,3 +143,124 @@ fn a_schedule_without_checkpoints_is_an_error_not_an_empty_store() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("took no checkpoint"), "{}", stderr(&o));
 }
+
+/// A ci store of all 40 Point-Robot tasks (the trainer needs the 30 train and 10 test tasks).
+fn collect_ci_all(out: &Path) {
+    let o = omrl(&[
+        "collect",
+        "point-robot",
+        "--profile",
+        "ci",
+        "--jobs",
+        "2",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// progress.jsonl without the wall-time fields.
+fn timeless_progress(run: &Path) -> Vec<serde_json::Value> {
+    fs::read_to_string(run.join("progress.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            let o = v.as_object_mut().unwrap();
+            o.remove("train_time_s");
+            o.remove("eval_time_s");
+            v
+        })
+        .collect()
+}
+
+#[test]
+fn train_killed_with_sigkill_resumes_to_the_same_bits() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = dir.path().join("store");
+    collect_ci_all(&store);
+    // The ci profile with 6 iterations of 20 steps, so the kill lands mid-run.
+    let ci = include_str!("../profiles/ci.toml");
+    let text = ci.replacen(
+        "num_iterations = 2\nnum_train_steps_per_itr = 4",
+        "num_iterations = 6\nnum_train_steps_per_itr = 20",
+        1,
+    );
+    assert_ne!(text, ci);
+    let profile = dir.path().join("long.toml");
+    fs::write(&profile, text).unwrap();
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "train",
+            "--data",
+            store.to_str().unwrap(),
+            "--profile",
+            profile.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let straight = dir.path().join("straight");
+    let o = Command::new(env!("CARGO_BIN_EXE_omrl")).args(args(&straight)).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    let killed = dir.path().join("killed");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_omrl")).args(args(&killed)).spawn().unwrap();
+    let progress = killed.join("progress.jsonl");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while fs::read_to_string(&progress).map_or(0, |t| t.lines().count()) < 2 {
+        assert!(std::time::Instant::now() < deadline, "no checkpoint within 2 minutes");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let done = timeless_progress(&killed).len();
+    assert!(done < 6, "the run finished before the kill; make it longer");
+
+    // Without --resume the non-empty directory is refused; with it the run completes.
+    let o = Command::new(env!("CARGO_BIN_EXE_omrl")).args(args(&killed)).output().unwrap();
+    assert!(!o.status.success() && stderr(&o).contains("--resume"), "{}", stderr(&o));
+    let mut resume = args(&killed);
+    resume.push("--resume".into());
+    let o = Command::new(env!("CARGO_BIN_EXE_omrl")).args(&resume).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(timeless_progress(&killed), timeless_progress(&straight));
+
+    // eval writes its result file; report renders the run.
+    let k = killed.to_str().unwrap();
+    let o = omrl(&["eval", k, "--protocol", "np"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let result: serde_json::Value =
+        serde_json::from_slice(&fs::read(killed.join("eval/np-test.json")).unwrap()).unwrap();
+    assert_eq!(result["tasks"].as_array().unwrap().len(), 10);
+    let o = omrl(&["report", k]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(killed.join("report.md").is_file() && killed.join("curves.svg").is_file());
+}
+
+#[test]
+fn train_and_eval_reject_bad_input_clearly() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = dir.path().join("store");
+    collect_ci_all(&store);
+    let s = store.to_str().unwrap();
+    let out = dir.path().join("run");
+    let o = dir.path().join("o");
+    let r = out.to_str().unwrap();
+    let cases: [(Vec<&str>, &str); 4] = [
+        (vec!["train", "--data", s, "--method", "pearl", "--out", r], "unknown method `pearl`"),
+        (vec!["train", "--data", s, "--env", "cheetah-vel", "--out", r], "holds `point-robot`"),
+        (vec!["train", "--data", o.to_str().unwrap(), "--out", r], "manifest.json"),
+        (vec!["eval", o.to_str().unwrap(), "--protocol", "np"], "run.json"),
+    ];
+    for (args, expect) in cases {
+        let o = omrl(&args);
+        assert!(!o.status.success() && stderr(&o).contains(expect), "{args:?}: {}", stderr(&o));
+    }
+    let o = omrl(&["eval", r, "--protocol", "npp"]);
+    assert!(!o.status.success() && stderr(&o).contains("npp"), "{}", stderr(&o));
+}

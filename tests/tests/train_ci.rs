@@ -1,0 +1,124 @@
+//! End-to-end CSRO training with the `ci` profile on a `ci` Point-Robot store: the insta
+//! snapshot of a run (losses and returns, rounded), exact resume, and `omrl eval`'s protocols.
+
+use std::path::{Path, PathBuf};
+
+use omrl_agents::protocol::Protocol;
+use omrl_bench::collect::{CollectOptions, collect};
+use omrl_bench::profile::Profile;
+use omrl_bench::train::{
+    IterationRecord, RunSpec, TrainOptions, evaluate_protocol, load_checkpoint, reopen, train,
+};
+
+fn store(dir: &Path, family: &str) -> PathBuf {
+    let out = dir.join(format!("data-{family}"));
+    let profile = Profile::load("ci").unwrap();
+    collect(&CollectOptions {
+        family: family.into(),
+        out: out.clone(),
+        profile_name: "ci".into(),
+        config: profile.collect_for(family).clone(),
+        tasks: None,
+        jobs: 2,
+        seed: 0,
+        progress: false,
+    })
+    .unwrap();
+    out
+}
+
+fn options(data: &Path, out: &Path, seed: u64) -> TrainOptions {
+    TrainOptions {
+        data: data.to_path_buf(),
+        family: None,
+        method: "csro".into(),
+        seed,
+        profile: "ci".into(),
+        out: out.to_path_buf(),
+        resume: false,
+        max_iterations: None,
+        progress: false,
+    }
+}
+
+/// The records with wall times zeroed: what must be a pure function of (config, seed).
+fn timeless(records: &[IterationRecord]) -> Vec<IterationRecord> {
+    records.iter().map(|r| IterationRecord { train_time_s: 0.0, eval_time_s: 0.0, ..r.clone() }).collect()
+}
+
+/// Rounds every float in `v` to 5 significant digits, so snapshots hold across last-bit
+/// differences between CPUs and math libraries.
+fn rounded(v: serde_json::Value) -> serde_json::Value {
+    use serde_json::Value;
+    match v {
+        Value::Number(n) if n.is_f64() => {
+            let x = n.as_f64().unwrap();
+            let r = if x == 0.0 { 0.0 } else { format!("{x:.4e}").parse::<f64>().unwrap() };
+            serde_json::json!(r)
+        }
+        Value::Array(a) => Value::Array(a.into_iter().map(rounded).collect()),
+        Value::Object(o) => Value::Object(o.into_iter().map(|(k, v)| (k, rounded(v))).collect()),
+        other => other,
+    }
+}
+
+#[test]
+fn ci_point_robot_run_snapshot_and_exact_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = store(dir.path(), "point-robot");
+    let straight = train(&options(&data, &dir.path().join("straight"), 0)).unwrap();
+    assert_eq!(straight.iterations_done, 2);
+    let snapshot: Vec<serde_json::Value> = timeless(&straight.records)
+        .iter()
+        .map(|r| {
+            let mut v = serde_json::to_value(r).unwrap();
+            let o = v.as_object_mut().unwrap();
+            o.remove("train_time_s");
+            o.remove("eval_time_s");
+            rounded(v)
+        })
+        .collect();
+    insta::assert_json_snapshot!("ci_point_robot_csro_run", snapshot);
+
+    // One iteration, stop, resume: the same records and the same final policy.
+    let run = dir.path().join("interrupted");
+    let first = train(&TrainOptions { max_iterations: Some(1), ..options(&data, &run, 0) }).unwrap();
+    assert_eq!(first.iterations_done, 1);
+    let resumed = train(&TrainOptions { resume: true, ..options(&data, &run, 0) }).unwrap();
+    assert_eq!(timeless(&resumed.records), timeless(&straight.records));
+
+    // Another seed is another run, and resuming under it is refused.
+    let err = train(&TrainOptions { resume: true, ..options(&data, &run, 1) }).unwrap_err().to_string();
+    assert!(err.contains("run.json") && err.contains("different run"), "{err}");
+    let other = train(&options(&data, &dir.path().join("seed1"), 1)).unwrap();
+    assert_ne!(timeless(&other.records), timeless(&straight.records));
+
+    // `omrl eval`'s path: every protocol on test and train tasks from the checkpoint.
+    let spec = RunSpec::read(&run).unwrap();
+    let inputs = reopen(&spec, None).unwrap();
+    let (learner, _) = load_checkpoint(&run, &spec).unwrap().unwrap();
+    let policy = learner.eval_policy();
+    for protocol in Protocol::ALL {
+        for tasks in [&inputs.data.test_tasks, &inputs.data.train_tasks] {
+            let r = evaluate_protocol(&policy, &inputs, &spec, protocol, tasks, 5).unwrap();
+            assert_eq!(r.tasks.len(), tasks.len());
+            assert!(
+                r.average_return.is_finite() && r.average_return < 0.0,
+                "{protocol}: {}",
+                r.average_return
+            );
+        }
+    }
+}
+
+#[test]
+fn ci_cheetah_run_with_brac_trains_and_evaluates() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = store(dir.path(), "cheetah-vel");
+    let report = train(&options(&data, &dir.path().join("run"), 0)).unwrap();
+    let last = report.records.last().unwrap();
+    assert!(last.stats.dual_critic_loss.is_some() && last.stats.div_estimate.is_some());
+    let eval = last.eval.as_ref().unwrap();
+    assert_eq!(eval.np.per_task.len(), 10);
+    assert!(eval.offline.average_return.is_finite());
+}
