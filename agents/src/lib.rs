@@ -5,7 +5,8 @@
 //! - [`alloc`]: [`alloc::retain_freed_memory`], allocator tuning that binaries should apply
 //!   (large tensors otherwise cost a page-fault storm per allocation).
 //! - [`backbone`]: the offline meta-RL backbone: buffers, meta-batch sampling (§3).
-//! - [`csro`]: CSRO's encoder losses and training step on the backbone (§3.3).
+//! - [`methods`]: the method seam ([`methods::Method`]) and the registry: CSRO, its ablation,
+//!   FOCAL, OffPearl (baselines.md §0).
 //! - [`protocol`]: the meta-test protocols and their context collectors (§4).
 //! - [`sac`]: the SAC behaviour learner and the schedule that turns one SAC run per task into
 //!   checkpoint trajectories (reference-csro.md §2.2, §2.3).
@@ -24,7 +25,7 @@
 
 pub mod alloc;
 pub mod backbone;
-pub mod csro;
+pub mod methods;
 pub mod nn;
 pub mod protocol;
 pub mod sac;

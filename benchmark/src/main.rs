@@ -38,6 +38,8 @@ enum Command {
     },
     /// List the task families with their dimensions, timestep, horizon and what varies.
     Envs,
+    /// List the offline meta-RL methods (`omrl train --method NAME`).
+    Methods,
     /// Inspect one environment (e.g. a seeded rollout as CSV).
     #[command(subcommand)]
     Env(cli::env::EnvCommand),
@@ -71,6 +73,7 @@ fn main() -> ExitCode {
         Command::Dataset(c) => cli::dataset::run(c),
         Command::Profile { name } => cli::show_profile(&name),
         Command::Envs => cli::list_envs(),
+        Command::Methods => cli::list_methods(),
         Command::Env(c) => cli::env::run(c),
         Command::Bench(c) => cli::bench::run(c),
         Command::Report(a) => cli::report::run(a),

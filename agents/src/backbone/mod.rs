@@ -1,10 +1,19 @@
 //! The common offline meta-RL backbone every method trains on (reference-csro.md §3): per-task
-//! offline buffers and meta-batch sampling (§3.1), the hyper-parameters (§3.4, §5), and BRAC's
-//! pieces (§3.3 steps 4, 5, 14, 15).
+//! offline buffers and meta-batch sampling (§3.1), the hyper-parameters (§3.4, §5), BRAC's
+//! pieces (§3.3 steps 4, 5, 14, 15), and [`MetaLearner`]: one training step in §3.3 order with a
+//! [`crate::methods::Method`] plugged in, with exact checkpoints.
 
+pub mod bench;
 pub mod brac;
 mod buffer;
+mod checkpoint;
 mod config;
+mod learner;
 
 pub use buffer::{ContextLayout, SacBatch, TaskBuffer, sample_context, sample_sac};
+pub use checkpoint::{CheckpointError, load_learner, load_module, save_learner, save_module};
 pub use config::{BracConfig, ClubVariance, CsroObjective, DmlAveraging, MetaConfig};
+pub use learner::{BackboneModel, Critics, EvalPolicy, MetaLearner, StepStats, Summary};
+
+#[cfg(test)]
+mod tests;

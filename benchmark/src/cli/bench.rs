@@ -165,9 +165,16 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
                     action_dim: family.action_dim(),
                     with_next_obs: cfg.use_next_obs_in_context,
                 };
-                let train = omrl_agents::csro::bench::synthetic_buffers(&layout, 30, 20_000, 0);
+                let train = omrl_agents::backbone::bench::synthetic_buffers(&layout, 30, 20_000, 0);
                 reset_peak_rss();
-                let b = omrl_agents::csro::bench::bench_steps(&cfg, layout, &train, 2, steps);
+                let b = omrl_agents::backbone::bench::bench_steps(
+                    &omrl_agents::methods::csro::SPEC,
+                    &cfg,
+                    layout,
+                    &train,
+                    2,
+                    steps,
+                );
                 rows.push(CsroSpeed {
                     family: name.clone(),
                     profile: profile.clone(),

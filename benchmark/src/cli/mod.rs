@@ -17,6 +17,16 @@ pub fn show_profile(name: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `omrl methods`: a Markdown table of every registered method.
+pub fn list_methods() -> anyhow::Result<()> {
+    println!("| method | default test protocol | what it is | spec |");
+    println!("|---|---|---|---|");
+    for m in omrl_agents::methods::REGISTRY {
+        println!("| {} | {} | {} | {} |", m.name, m.default_protocol, m.description, m.section);
+    }
+    Ok(())
+}
+
 /// `omrl envs`: a Markdown table of every task family.
 pub fn list_envs() -> anyhow::Result<()> {
     println!("| family | obs | act | dt | horizon | train/test | what varies |");

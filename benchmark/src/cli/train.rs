@@ -23,7 +23,7 @@ pub struct TrainArgs {
     /// Expected task family; an error if the store holds another.
     #[arg(long = "env")]
     pub family: Option<String>,
-    /// Offline meta-RL method (known: csro).
+    /// Offline meta-RL method (see `omrl methods`: csro, csro-no-minmi, focal, offpearl-det).
     #[arg(long, default_value = "csro")]
     pub method: String,
     /// Run seed: weights, every training step's sampling and every evaluation derive from it.

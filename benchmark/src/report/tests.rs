@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use omrl_agents::backbone::MetaConfig;
-use omrl_agents::csro::{StepStats, Summary};
+use omrl_agents::backbone::{StepStats, Summary};
 use omrl_agents::protocol::{Protocol, ProtocolConfig, ProtocolResult, TaskResult};
 
 use super::document::machine_from_cpuinfo;

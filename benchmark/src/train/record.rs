@@ -1,7 +1,7 @@
 //! What a training run writes per iteration (reference-csro.md §4.6): the records kept in the
 //! checkpoint, and their rendering as the reference's `progress.csv` columns and as JSON lines.
 
-use omrl_agents::csro::{StepStats, Summary};
+use omrl_agents::backbone::{StepStats, Summary};
 use serde::{Deserialize, Serialize};
 
 /// The evaluation of one iteration: per protocol, the §4.5 averages and curves.

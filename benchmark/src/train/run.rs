@@ -12,7 +12,8 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use omrl_agents::backbone::{ContextLayout, TaskBuffer};
-use omrl_agents::csro::{CsroLearner, load_learner, save_learner};
+use omrl_agents::backbone::{MetaLearner, load_learner, save_learner};
+use omrl_agents::methods::{MethodSpec, method_by_name};
 use omrl_agents::protocol::{MetaPolicy, Protocol, ProtocolResult, evaluate};
 use omrl_sim::TaskFamily;
 use omrl_sim::seeding::stream;
@@ -26,9 +27,6 @@ use crate::atomic::write_atomic;
 use crate::profile::Profile;
 use crate::provenance::{GIT_REVISION, OMRL_VERSION};
 use crate::store::Store;
-
-/// The methods `omrl train` knows.
-pub const METHODS: &[&str] = &["csro"];
 
 /// What `omrl train` was asked to do.
 #[derive(Debug, Clone)]
@@ -112,7 +110,7 @@ pub fn reopen(spec: &RunSpec, data: Option<&Path>) -> anyhow::Result<RunInputs> 
 pub fn load_checkpoint(
     run: &Path,
     spec: &RunSpec,
-) -> anyhow::Result<Option<(CsroLearner, Vec<IterationRecord>)>> {
+) -> anyhow::Result<Option<(MetaLearner, Vec<IterationRecord>)>> {
     let dir = run.join(CHECKPOINT);
     let old = run.join(format!("{CHECKPOINT}.old"));
     if !dir.exists() && old.exists() {
@@ -125,7 +123,7 @@ pub fn load_checkpoint(
     let text = fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
     let state: TrainerState =
         serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    let learner = load_learner(&dir, &spec.config)?;
+    let learner = load_learner(&dir, &spec.method, &spec.config)?;
     let expected = state.iterations_done as u64 * spec.config.num_train_steps_per_itr as u64;
     if learner.steps() != expected || state.records.len() != state.iterations_done {
         bail!(
@@ -140,7 +138,7 @@ pub fn load_checkpoint(
 
 /// Writes the checkpoint atomically (a complete new directory replaces the old one), then the
 /// progress files from the same records.
-fn save_checkpoint(run: &Path, learner: &CsroLearner, records: &[IterationRecord]) -> anyhow::Result<()> {
+fn save_checkpoint(run: &Path, learner: &MetaLearner, records: &[IterationRecord]) -> anyhow::Result<()> {
     let tmp = run.join(format!("{CHECKPOINT}.tmp"));
     let dir = run.join(CHECKPOINT);
     let old = run.join(format!("{CHECKPOINT}.old"));
@@ -193,7 +191,7 @@ pub fn evaluate_protocol(
 /// The evaluation of one iteration: the three protocols on the test tasks, in the reference's
 /// order (§4.1).
 fn evaluate_iteration(
-    learner: &CsroLearner,
+    learner: &MetaLearner,
     inputs: &RunInputs,
     spec: &RunSpec,
     it: usize,
@@ -220,9 +218,7 @@ fn evaluate_iteration(
 /// `omrl train`: starts or resumes a run and trains until the config's iteration count (or
 /// `max_iterations`).
 pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
-    if !METHODS.contains(&opts.method.as_str()) {
-        bail!("unknown method `{}` (known: {})", opts.method, METHODS.join(", "));
-    }
+    let method: &'static MethodSpec = method_by_name(&opts.method)?;
     let store = Store::open(&opts.data)?;
     let m = store.manifest();
     if let Some(f) = &opts.family
@@ -231,7 +227,8 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
         bail!("--env {f}, but dataset {} holds `{}`", opts.data.display(), m.family);
     }
     let profile = Profile::load(&opts.profile)?;
-    let config = profile.meta_config(&m.family)?;
+    let mut config = profile.meta_config(&m.family)?;
+    (method.configure)(&mut config);
     let inputs = open_inputs(&store, &config)?;
     let spec = RunSpec {
         schema_version: RUN_SCHEMA_VERSION,
@@ -269,7 +266,12 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
         match load_checkpoint(run, &saved)? {
             Some(state) => state,
             None => (
-                CsroLearner::new(&spec.config, inputs.layout, &mut stream(spec.seed, &["csro", "init"])),
+                MetaLearner::new(
+                    method,
+                    &spec.config,
+                    inputs.layout,
+                    &mut stream(spec.seed, &["csro", "init"]),
+                ),
                 Vec::new(),
             ),
         }
@@ -282,7 +284,10 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
         }
         fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
         write_atomic(&run.join(RUN_FILE), serde_json::to_string_pretty(&spec)?.as_bytes())?;
-        (CsroLearner::new(&spec.config, inputs.layout, &mut stream(spec.seed, &["csro", "init"])), Vec::new())
+        (
+            MetaLearner::new(method, &spec.config, inputs.layout, &mut stream(spec.seed, &["csro", "init"])),
+            Vec::new(),
+        )
     };
 
     let planned = spec.config.num_iterations;

@@ -1,6 +1,8 @@
-//! The CSRO learner: its networks and one training step, exactly in the order of
-//! reference-csro.md §3.3 (`CSROSoftActorCritic._take_step`). Read [`CsroLearner::train_step`]
-//! top to bottom next to the spec; each block is labelled with its step number.
+//! The offline meta-RL learner on the common backbone: its networks and one training step,
+//! exactly in the order of reference-csro.md §3.3 (`CSROSoftActorCritic._take_step`), with the
+//! method's encoder and encoder losses plugged in through [`Method`] (baselines.md §0). Read
+//! [`MetaLearner::train_step`] top to bottom next to the spec; each block is labelled with its
+//! step number.
 
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
@@ -9,12 +11,12 @@ use rand::Rng;
 use rand::RngCore;
 use rand::seq::index;
 
-use super::losses::{club_moments, club_nll, dml, min_mi};
-use crate::backbone::brac::{kl_dual_estimate, output_penalty, read_alpha};
-use crate::backbone::{ContextLayout, MetaConfig, TaskBuffer, sample_context, sample_sac};
+use super::brac::{kl_dual_estimate, output_penalty, read_alpha};
+use super::{ContextLayout, MetaConfig, TaskBuffer, sample_context, sample_sac};
+use crate::methods::{Method, MethodSpec, TaskInference};
 use crate::nn::{
-    Activation, LogStdBound, Mlp, MlpConfig, MlpInit, TanhCorrection, TanhGaussian, f32_tensor, host,
-    normal_noise, scalar, soft_update, target_copy, uniform_noise,
+    LogStdBound, Mlp, MlpConfig, MlpInit, TanhCorrection, TanhGaussian, f32_tensor, host, normal_noise,
+    scalar, soft_update, target_copy, uniform_noise,
 };
 use crate::protocol::MetaPolicy;
 
@@ -40,13 +42,10 @@ impl Critics {
     }
 }
 
-/// Every trained network of CSRO (§3.2). The target V lives beside it in [`CsroLearner`].
+/// The backbone's trained networks (§3.2): twin Q, V, the policy and the BRAC dual critic. The
+/// target V lives beside it in [`MetaLearner`]; the encoder belongs to the [`Method`].
 #[derive(Module, Debug)]
-pub struct CsroModel {
-    /// Context encoder φ: one transition → L, tanh output.
-    pub encoder: Mlp,
-    /// CLUB network q_ψ: `[s, a]` → 2L.
-    pub club: Mlp,
+pub struct BackboneModel {
     /// Q1 and Q2 on `[s, a, z]`.
     pub critics: Critics,
     /// V on `[s, z]`.
@@ -57,16 +56,12 @@ pub struct CsroModel {
     pub dual: Mlp,
 }
 
-impl CsroModel {
+impl BackboneModel {
     /// Fresh networks with rlkit's init (§3.2), drawn from `rng` in field order.
     pub fn new(cfg: &MetaConfig, layout: &ContextLayout, rng: &mut impl Rng, device: &Device) -> Self {
         let (o, a, l) = (layout.obs_dim, layout.action_dim, cfg.latent_size);
-        let enc = vec![cfg.encoder_size; cfg.hidden_layers];
         let net = vec![cfg.net_size; cfg.hidden_layers];
-        let encoder = MlpConfig::new(layout.width(), &enc, l).with_output_activation(Activation::Tanh);
         Self {
-            encoder: encoder.init(MlpInit::RLKIT, rng, device),
-            club: MlpConfig::new(o + a, &enc, 2 * l).init(MlpInit::RLKIT, rng, device),
             critics: Critics {
                 q1: MlpConfig::new(o + a + l, &net, 1).init(MlpInit::RLKIT, rng, device),
                 q2: MlpConfig::new(o + a + l, &net, 1).init(MlpInit::RLKIT, rng, device),
@@ -146,24 +141,27 @@ pub struct StepStats {
     pub div_estimate: Option<Summary>,
 }
 
-/// CSRO's networks, optimiser state, BRAC α and step counter (§3.2–§3.4).
+/// A method on the backbone: networks, optimiser state, BRAC α and step counter (§3.2–§3.4).
 ///
 /// One Adam state per parameter serves every network; each network steps with its own learning
 /// rate, which is what the reference's separate `torch.optim.Adam` objects do.
-pub struct CsroLearner {
+pub struct MetaLearner {
+    spec: &'static MethodSpec,
     cfg: MetaConfig,
     layout: ContextLayout,
     device: Device,
-    model: CsroModel,
+    method: Box<dyn Method>,
+    model: BackboneModel,
     v_target: Mlp,
     optim: ModuleOptimizer,
     alpha_raw: f64,
     steps: u64,
 }
 
-impl std::fmt::Debug for CsroLearner {
+impl std::fmt::Debug for MetaLearner {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("CsroLearner")
+        f.debug_struct("MetaLearner")
+            .field("method", &self.spec.name)
             .field("layout", &self.layout)
             .field("steps", &self.steps)
             .field("alpha_raw", &self.alpha_raw)
@@ -187,19 +185,29 @@ fn broadcast_z(z: Tensor<2>, b: usize) -> Tensor<2> {
     z.unsqueeze_dim::<3>(1).repeat_dim(1, b).reshape([t * b, l])
 }
 
-impl CsroLearner {
-    /// A fresh learner for data in `layout`; weights from `rng` (§3.2), target V a copy of V.
+impl MetaLearner {
+    /// A fresh learner of `spec`'s method for data in `layout`; weights from `rng` (§3.2: the
+    /// method's encoder side first, then Q1, Q2, V, the policy and c), target V a copy of V.
+    /// `cfg` is used as given (apply `spec.configure` first to get the method's reference config).
     ///
     /// # Panics
     /// If `cfg` fails [`MetaConfig::validate`] or disagrees with `layout` about s' in contexts.
-    pub fn new(cfg: &MetaConfig, layout: ContextLayout, rng: &mut impl Rng) -> Self {
+    pub fn new(
+        spec: &'static MethodSpec,
+        cfg: &MetaConfig,
+        layout: ContextLayout,
+        rng: &mut impl Rng,
+    ) -> Self {
         if let Err(e) = cfg.validate() {
             panic!("invalid meta-training config: {e}");
         }
         assert_eq!(layout.with_next_obs, cfg.use_next_obs_in_context, "context layout and config disagree");
         let device = Device::flex().autodiff();
-        let model = CsroModel::new(cfg, &layout, rng, &device);
+        let method = (spec.build)(cfg, &layout, rng, &device);
+        let model = BackboneModel::new(cfg, &layout, rng, &device);
         Self {
+            spec,
+            method,
             v_target: target_copy(&model.v),
             cfg: cfg.clone(),
             layout,
@@ -231,9 +239,19 @@ impl CsroLearner {
         self.alpha_raw
     }
 
-    /// The networks.
-    pub fn model(&self) -> &CsroModel {
+    /// The method.
+    pub fn spec(&self) -> &'static MethodSpec {
+        self.spec
+    }
+
+    /// The backbone networks.
+    pub fn model(&self) -> &BackboneModel {
         &self.model
+    }
+
+    /// The method's encoder side.
+    pub fn method(&self) -> &dyn Method {
+        self.method.as_ref()
     }
 
     /// The target V.
@@ -241,25 +259,22 @@ impl CsroLearner {
         &self.v_target
     }
 
-    /// Reassembles a learner from saved parts (see `csro::checkpoint`).
-    pub(crate) fn from_parts(
-        cfg: &MetaConfig,
-        layout: ContextLayout,
-        parts: (CsroModel, Mlp, ModuleOptimizer),
+    /// Replaces the trained state by saved parts (see `backbone::checkpoint`).
+    pub(crate) fn restore(
+        &mut self,
+        model: BackboneModel,
+        v_target: Mlp,
+        optim: ModuleOptimizer,
         alpha_raw: f64,
         steps: u64,
-    ) -> Self {
-        let (model, v_target, optim) = parts;
-        Self {
-            cfg: cfg.clone(),
-            layout,
-            device: Device::flex().autodiff(),
-            model,
-            v_target,
-            optim,
-            alpha_raw,
-            steps,
-        }
+    ) {
+        (self.model, self.v_target, self.optim, self.alpha_raw, self.steps) =
+            (model, v_target, optim, alpha_raw, steps);
+    }
+
+    /// The method's encoder side, mutably (for checkpoint loading).
+    pub(crate) fn method_mut(&mut self) -> &mut dyn Method {
+        self.method.as_mut()
     }
 
     /// The optimiser state (for checkpoints).
@@ -268,9 +283,9 @@ impl CsroLearner {
     }
 
     /// A policy on the plain device for the test protocols (§4).
-    pub fn eval_policy(&self) -> CsroPolicy {
-        CsroPolicy {
-            encoder: self.model.encoder.valid(),
+    pub fn eval_policy(&self) -> EvalPolicy {
+        EvalPolicy {
+            inference: self.method.inference(),
             policy: self.model.policy.valid(),
             layout: self.layout,
             latent: self.cfg.latent_size,
@@ -314,10 +329,10 @@ impl CsroLearner {
         let next_obs = f32_tensor(batch.next_obs.clone(), [rows, o], &plain);
         let ctx = f32_tensor(context, [t * n, self.layout.width()], &dev);
 
-        // 2. z = mean_n φ(C) per task, broadcast to the SAC rows; the policy sees sg(z).
-        let embeddings = self.model.encoder.forward(ctx.clone());
-        let z = embeddings.clone().reshape([t, n, cfg.latent_size]).mean_dim(1).reshape([t, cfg.latent_size]);
-        let z_b = broadcast_z(z.clone(), b);
+        // 2. z per task from the method's encoder (CSRO: mean_n φ(C)), broadcast to the SAC rows;
+        //    the policy sees sg(z).
+        let encoded = self.method.encode(ctx.clone(), t);
+        let z_b = broadcast_z(encoded.z.clone(), b);
         let z_sg = z_b.clone().detach();
         let eps = normal_noise(rows, a, rng, &dev);
         let dist = self.policy_dist(&self.model.policy, obs.clone(), z_sg.clone());
@@ -369,44 +384,8 @@ impl CsroLearner {
         // 6. V target V̄(s', z) without gradient (value penalty off in every config, §6 item 14).
         let v_next = self.v_target.forward(cat(vec![next_obs, z_sg.clone().inner()]));
 
-        // 7. q_ψ step on its NLL of the detached embeddings.
-        let ctx_sa = ctx.clone().narrow(1, 0, o + a);
-        let mut club_model_loss = None;
-        if cfg.csro.use_club {
-            let (m, v) = club_moments(self.model.club.forward(ctx_sa.clone()), cfg.csro.club_variance);
-            let loss =
-                club_nll(embeddings.clone().detach(), m, v).mul_scalar(cfg.csro.club_model_loss_weight);
-            if want_stats {
-                club_model_loss = Some(scalar(loss.clone().inner()));
-            }
-            let grads = GradientsParams::from_grads(loss.backward(), &self.model.club);
-            self.model.club = self.optim.step(cfg.context_lr, self.model.club.clone(), grads);
-        }
-
-        // 8–10. Encoder loss λ·minMI (with the updated q_ψ as constants) + 10·DML on z.
-        let mut encoder_loss: Option<Tensor<1>> = None;
-        let mut club_loss = None;
-        let mut z_loss = None;
-        if cfg.csro.use_club {
-            let club = self.model.club.valid();
-            let (m, v) = club_moments(club.forward(ctx_sa.inner()), cfg.csro.club_variance);
-            let term = min_mi(embeddings.clone(), Tensor::from_inner(m), Tensor::from_inner(v), t)
-                .mul_scalar(cfg.csro.club_loss_weight);
-            if want_stats {
-                club_loss = Some(scalar(term.clone().inner()));
-            }
-            encoder_loss = Some(term);
-        }
-        if cfg.csro.use_dml {
-            let term = dml(z.clone(), &task_ids, cfg.csro.dml_averaging).mul_scalar(cfg.csro.z_loss_weight);
-            if want_stats {
-                z_loss = Some(scalar(term.clone().inner()));
-            }
-            encoder_loss = Some(match encoder_loss {
-                Some(l) => l.add(term),
-                None => term,
-            });
-        }
+        // 7–10. The method's auxiliary updates and encoder loss (CSRO: q_ψ step, λ·minMI, 10·DML).
+        let enc = self.method.encoder_loss(&encoded, &ctx, &task_ids, &mut self.optim, want_stats);
 
         // 11. Q step on y = ρr + (1 − d)γV̄(s', z); Q sees z itself only with allow_backward_z.
         //     One backward of (Q loss + encoder loss) gives Q1/Q2 their Bellman gradients and the
@@ -420,15 +399,14 @@ impl CsroLearner {
         let qf_loss = q1.clone().sub(y.clone()).square().mean().add(q2.sub(y).square().mean());
         let qf_loss_value = want_stats.then(|| scalar(qf_loss.clone().inner()));
         let q_predictions = want_stats.then(|| Summary::of(&host(q1.inner())));
-        let total = match encoder_loss {
+        let total = match enc.loss {
             Some(l) => qf_loss.add(l),
             None => qf_loss,
         };
         let mut grads = total.backward();
         let critic_grads = GradientsParams::from_module(&mut grads, &self.model.critics);
-        let encoder_grads = GradientsParams::from_module(&mut grads, &self.model.encoder);
         self.model.critics = self.optim.step(cfg.qf_lr, self.model.critics.clone(), critic_grads);
-        self.model.encoder = self.optim.step(cfg.context_lr, self.model.encoder.clone(), encoder_grads);
+        self.method.step_encoder(&mut grads, &mut self.optim);
 
         // 12. Q_new = min(Q1, Q2)(s, ã, sg z) with the updated Q networks.
         let (n1, n2) = self.model.critics.clone().no_grad().forward(cat(vec![
@@ -484,7 +462,7 @@ impl CsroLearner {
         self.steps += 1;
 
         let (vf_loss, policy_loss, v_predictions, log_pis, policy_mu, policy_log_std) = stats_values?;
-        let first = host(embeddings.inner().narrow(0, 0, n));
+        let first = host(encoded.embeddings.inner().narrow(0, 0, n));
         let l = cfg.latent_size;
         let z_mean_train: Vec<f32> =
             (0..l).map(|j| (0..n).map(|i| first[i * l + j]).sum::<f32>() / n as f32).collect();
@@ -500,9 +478,9 @@ impl CsroLearner {
             z_mean_train,
             z_variance_train,
             task_idx: task_ids[0],
-            club_model_loss,
-            club_loss,
-            z_loss,
+            club_model_loss: enc.club_model_loss,
+            club_loss: enc.club_loss,
+            z_loss: enc.z_loss,
             qf_loss: qf_loss_value.expect("computed with the stats"),
             vf_loss,
             policy_loss,
@@ -518,17 +496,16 @@ impl CsroLearner {
     }
 }
 
-/// CSRO's test-time agent (§3.2 `infer_posterior`, §4.1): z = mean of the embeddings of the
-/// context, prior z = 0, actions from the tanh-Gaussian policy on `[s, z]`.
-#[derive(Debug, Clone)]
-pub struct CsroPolicy {
-    encoder: Mlp,
+/// A trained agent for the test protocols (§3.2 `infer_posterior`, §4.1): the method's z
+/// inference, prior z = 0, actions from the tanh-Gaussian policy on `[s, z]`.
+pub struct EvalPolicy {
+    inference: Box<dyn TaskInference>,
     policy: Mlp,
     layout: ContextLayout,
     latent: usize,
 }
 
-impl MetaPolicy for CsroPolicy {
+impl MetaPolicy for EvalPolicy {
     fn context_layout(&self) -> ContextLayout {
         self.layout
     }
@@ -538,13 +515,7 @@ impl MetaPolicy for CsroPolicy {
     }
 
     fn infer(&self, context: &[f32]) -> Vec<f32> {
-        let width = self.layout.width();
-        assert!(
-            !context.is_empty() && context.len().is_multiple_of(width),
-            "context must be [n ≥ 1, {width}]"
-        );
-        let x = f32_tensor(context.to_vec(), [context.len() / width, width], &Device::flex());
-        host(self.encoder.forward(x).mean_dim(0))
+        self.inference.infer(context)
     }
 
     fn act(&self, obs: &[f64], z: &[f32], deterministic: bool, rng: &mut dyn RngCore) -> Vec<f64> {

@@ -1,8 +1,8 @@
-//! Cross-module checks of the CSRO learner: determinism, exact resume, thread independence and
-//! that each switch of §3.3 does what it says.
+//! Cross-module checks of the learner with CSRO plugged in: determinism, exact resume, thread
+//! independence and that each switch of §3.3 does what it says.
 
 use super::*;
-use crate::backbone::{ContextLayout, MetaConfig, TaskBuffer};
+use crate::methods::csro;
 use crate::nn::host;
 use crate::protocol::MetaPolicy;
 use omrl_sim::seeding::stream;
@@ -42,10 +42,10 @@ fn layout(cfg: &MetaConfig) -> ContextLayout {
     ContextLayout { obs_dim: 2, action_dim: 2, with_next_obs: cfg.use_next_obs_in_context }
 }
 
-fn run(cfg: &MetaConfig, steps: u64) -> (CsroLearner, Vec<StepStats>) {
+fn run(cfg: &MetaConfig, steps: u64) -> (MetaLearner, Vec<StepStats>) {
     let l = layout(cfg);
     let buffers = data(&l);
-    let mut learner = CsroLearner::new(cfg, l, &mut stream(1, &["init"]));
+    let mut learner = MetaLearner::new(&csro::SPEC, cfg, l, &mut stream(1, &["init"]));
     let stats = (0..steps)
         .filter_map(|s| learner.train_step(&buffers, &mut stream(1, &["step", &s.to_string()]), true))
         .collect();
@@ -53,7 +53,7 @@ fn run(cfg: &MetaConfig, steps: u64) -> (CsroLearner, Vec<StepStats>) {
 }
 
 /// Everything observable about a learner's networks: the policy's actions and z for fixed inputs.
-fn fingerprint(learner: &CsroLearner) -> Vec<f32> {
+fn fingerprint(learner: &MetaLearner) -> Vec<f32> {
     let policy = learner.eval_policy();
     let width = policy.context_layout().width();
     let ctx: Vec<f32> = (0..3 * width).map(|i| (i as f32 * 0.37).sin()).collect();
@@ -97,14 +97,14 @@ fn resuming_from_a_checkpoint_gives_the_same_bits() {
     let (straight, _) = run(&cfg, 4);
     let l = layout(&cfg);
     let buffers = data(&l);
-    let mut first = CsroLearner::new(&cfg, l, &mut stream(1, &["init"]));
+    let mut first = MetaLearner::new(&csro::SPEC, &cfg, l, &mut stream(1, &["init"]));
     for s in 0..2u64 {
         first.train_step(&buffers, &mut stream(1, &["step", &s.to_string()]), false);
     }
     let dir = tempfile::tempdir().unwrap();
     save_learner(&first, dir.path()).unwrap();
     drop(first);
-    let mut resumed = load_learner(dir.path(), &cfg).unwrap();
+    let mut resumed = load_learner(dir.path(), "csro", &cfg).unwrap();
     assert_eq!(resumed.steps(), 2);
     for s in 2..4u64 {
         resumed.train_step(&buffers, &mut stream(1, &["step", &s.to_string()]), false);
@@ -113,7 +113,7 @@ fn resuming_from_a_checkpoint_gives_the_same_bits() {
     assert_eq!(resumed.alpha_raw(), straight.alpha_raw());
     let mut other = cfg.clone();
     other.discount = 0.5;
-    let err = load_learner(dir.path(), &other).unwrap_err().to_string();
+    let err = load_learner(dir.path(), "csro", &other).unwrap_err().to_string();
     assert!(err.contains("learner.json") && err.contains("different"), "{err}");
 }
 
@@ -132,8 +132,11 @@ fn the_encoder_learns_only_from_its_switches() {
     let mut cfg = tiny("point-robot");
     cfg.csro.use_club = false;
     cfg.csro.use_dml = false;
-    let encoder_weights = |l: &CsroLearner| host(l.model().encoder.layers()[0].weight.val());
-    let init = CsroLearner::new(&cfg, layout(&cfg), &mut stream(1, &["init"]));
+    let encoder_weights = |l: &MetaLearner| {
+        let policy = l.eval_policy();
+        policy.infer(&[0.1, -0.2, 0.3, 0.4, 0.5, 0.2, -0.1, 0.9, 0.3, -0.4])
+    };
+    let init = MetaLearner::new(&csro::SPEC, &cfg, layout(&cfg), &mut stream(1, &["init"]));
     let (frozen, _) = run(&cfg, 2);
     assert_eq!(encoder_weights(&frozen), encoder_weights(&init), "no encoder loss, no Bellman gradient");
     cfg.allow_backward_z = true;

@@ -1,12 +1,12 @@
-//! Timing of CSRO training steps on synthetic data of a family's shape, for `omrl bench csro`
+//! Timing of training steps on synthetic data of a family's shape, for `omrl bench csro`
 //! (issue 3's speed goals: the paper's point-robot and cheetah-vel configs).
 
 use std::time::Instant;
 
 use rand::Rng;
 
-use super::learner::CsroLearner;
-use crate::backbone::{ContextLayout, MetaConfig, TaskBuffer};
+use super::{ContextLayout, MetaConfig, MetaLearner, TaskBuffer};
+use crate::methods::MethodSpec;
 use omrl_sim::seeding::stream;
 
 /// Per-step wall times of a CSRO benchmark.
@@ -42,15 +42,16 @@ pub fn synthetic_buffers(
         .collect()
 }
 
-/// Times `steps` training steps of a learner for `cfg` on `train` after `warmup` untimed ones.
+/// Times `steps` training steps of `method` with `cfg` on `train` after `warmup` untimed ones.
 pub fn bench_steps(
+    method: &'static MethodSpec,
     cfg: &MetaConfig,
     layout: ContextLayout,
     train: &[TaskBuffer],
     warmup: usize,
     steps: usize,
 ) -> StepBench {
-    let mut learner = CsroLearner::new(cfg, layout, &mut stream(0, &["bench", "init"]));
+    let mut learner = MetaLearner::new(method, cfg, layout, &mut stream(0, &["bench", "init"]));
     let mut times = Vec::with_capacity(steps);
     for s in 0..warmup + steps {
         let mut rng = stream(0, &["bench", "step", &s.to_string()]);

@@ -1,0 +1,113 @@
+//! Saving and restoring a [`MetaLearner`] exactly: weights with their parameter ids (burnpack,
+//! so Adam's per-parameter state finds them again), the optimiser state, the target V, the
+//! method's networks, α and the step counter. A learner restored from a checkpoint continues
+//! with the same bits as one that never stopped (tested in `backbone::tests`).
+
+use std::path::Path;
+
+use burn::module::Module;
+use burn::store::{BurnpackStore, ModuleSnapshot};
+use serde::{Deserialize, Serialize};
+
+use super::learner::{MetaLearner, adam};
+use super::{ContextLayout, MetaConfig};
+use crate::methods::method_by_name;
+
+/// File names inside a checkpoint directory (the method adds its own).
+const BACKBONE: &str = "backbone.bpk";
+const V_TARGET: &str = "v_target.bpk";
+const OPTIMIZER: &str = "optimizer.bpk";
+const STATE: &str = "learner.json";
+
+/// A failure to save or restore a learner, naming the file.
+#[derive(Debug, thiserror::Error)]
+#[error("checkpoint file {path}: {problem}")]
+pub struct CheckpointError {
+    /// The file involved.
+    pub path: String,
+    /// What went wrong.
+    pub problem: String,
+}
+
+impl CheckpointError {
+    fn new(path: &Path, problem: impl std::fmt::Display) -> Self {
+        Self { path: path.display().to_string(), problem: problem.to_string() }
+    }
+}
+
+/// The scalar state beside the tensors.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LearnerState {
+    method: String,
+    config: MetaConfig,
+    layout: ContextLayout,
+    alpha_raw: f64,
+    steps: u64,
+}
+
+fn store(path: &Path) -> BurnpackStore {
+    BurnpackStore::from_file(path).auto_extension(false).overwrite(true)
+}
+
+/// Writes every parameter of `module`, with its id, to `path`.
+pub fn save_module<M: Module>(module: &M, path: &Path) -> Result<(), CheckpointError> {
+    module.save_into(&mut store(path)).map_err(|e| CheckpointError::new(path, e))
+}
+
+/// Loads every parameter of `module` (values and ids) from `path`; a missing or mis-shaped
+/// tensor is an error.
+pub fn load_module<M: Module>(module: &mut M, path: &Path) -> Result<(), CheckpointError> {
+    let result = module.load_from(&mut store(path)).map_err(|e| CheckpointError::new(path, e))?;
+    if !result.missing.is_empty() || !result.errors.is_empty() {
+        return Err(CheckpointError::new(
+            path,
+            format!("missing {:?}, errors {:?}", result.missing, result.errors),
+        ));
+    }
+    Ok(())
+}
+
+/// Writes `learner` into the existing directory `dir` (the caller makes the directory appear
+/// atomically, e.g. by writing a temporary one and renaming it).
+pub fn save_learner(learner: &MetaLearner, dir: &Path) -> Result<(), CheckpointError> {
+    save_module(learner.model(), &dir.join(BACKBONE))?;
+    save_module(learner.v_target(), &dir.join(V_TARGET))?;
+    learner.method().save(dir)?;
+    let path = dir.join(OPTIMIZER);
+    learner.optimizer().save(&path).map_err(|e| CheckpointError::new(&path, e))?;
+    let path = dir.join(STATE);
+    let state = LearnerState {
+        method: learner.spec().name.to_owned(),
+        config: learner.config().clone(),
+        layout: learner.layout(),
+        alpha_raw: learner.alpha_raw(),
+        steps: learner.steps(),
+    };
+    let json = serde_json::to_string_pretty(&state).expect("the state serialises");
+    std::fs::write(&path, json).map_err(|e| CheckpointError::new(&path, e))
+}
+
+/// Restores a learner saved by [`save_learner`] from `dir`. The saved method and config must
+/// equal `method` and `cfg` (a run resumed under another config is an error, not a silent mix).
+pub fn load_learner(dir: &Path, method: &str, cfg: &MetaConfig) -> Result<MetaLearner, CheckpointError> {
+    let path = dir.join(STATE);
+    let text = std::fs::read_to_string(&path).map_err(|e| CheckpointError::new(&path, e))?;
+    let state: LearnerState = serde_json::from_str(&text).map_err(|e| CheckpointError::new(&path, e))?;
+    if state.method != method || &state.config != cfg {
+        return Err(CheckpointError::new(&path, "was saved by a different method or meta-training config"));
+    }
+    let spec = method_by_name(method).map_err(|e| CheckpointError::new(&path, e))?;
+    // Any weights will do: every parameter (and its id) is replaced by the files'.
+    let mut rng = omrl_sim::seeding::stream(0, &["checkpoint", "placeholder"]);
+    let mut learner = MetaLearner::new(spec, cfg, state.layout, &mut rng);
+    let mut model = learner.model().clone();
+    load_module(&mut model, &dir.join(BACKBONE))?;
+    let mut v_target = learner.v_target().clone();
+    load_module(&mut v_target, &dir.join(V_TARGET))?;
+    learner.method_mut().load(dir)?;
+    let path = dir.join(OPTIMIZER);
+    let optim = adam().load(&path).map_err(|e| CheckpointError::new(&path, e))?;
+    learner.restore(model, v_target, optim, state.alpha_raw, state.steps);
+    Ok(learner)
+}

@@ -1,0 +1,190 @@
+//! CSRO (Context Shift Reduction for OMRL, NeurIPS 2023; reference-csro.md §3): a tanh-MLP
+//! transition encoder whose mean over the context is z, trained by λ·minMI (a CLUB upper bound
+//! on I(z; s, a) with the variational net q_ψ) plus 10·DML (FOCAL's distance metric), with no
+//! Bellman gradient; evaluated with the non-prior (Np) context collection (§4.3).
+//!
+//! The same method with switches off is the paper's ablation "w/o minMI" and FOCAL
+//! (`use_club = false`), and with the Bellman gradient instead of both losses the deterministic
+//! OffPearl of ERTRL (baselines.md §0).
+
+pub mod losses;
+
+use std::path::Path;
+
+use burn::module::Module;
+use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Tensor};
+use rand::RngCore;
+
+use self::losses::{club_moments, club_nll, dml, min_mi};
+use super::{Encoded, EncoderLoss, Gradients, Method, MethodSpec, TaskInference, encoder_switches};
+use crate::backbone::{CheckpointError, ContextLayout, CsroObjective, MetaConfig, load_module, save_module};
+use crate::nn::{Activation, Mlp, MlpConfig, MlpInit, f32_tensor, host, scalar};
+use crate::protocol::Protocol;
+
+/// CSRO as the paper runs it: minMI + DML, Np at test time.
+pub const SPEC: MethodSpec = MethodSpec {
+    name: "csro",
+    description: "CSRO: mean tanh encoder trained by λ·minMI (CLUB) + 10·DML; Np context collection",
+    section: "reference-csro.md §3.3, §4.3",
+    default_protocol: Protocol::Np,
+    configure: |cfg| encoder_switches(cfg, true, true, false),
+    build,
+};
+
+/// The paper's ablation "CSRO w/o minMI" (Figure 6): DML only, still evaluated with Np.
+pub const NO_MINMI: MethodSpec = MethodSpec {
+    name: "csro-no-minmi",
+    description: "CSRO without the minMI term (ablation, paper Figure 6): DML only; Np context collection",
+    section: "csro-neurips2023.tex §5.4; reference-csro.md §3.6",
+    default_protocol: Protocol::Np,
+    configure: |cfg| encoder_switches(cfg, false, true, false),
+    build,
+};
+
+/// Builds CSRO's encoder and CLUB network (weights from `rng`: encoder, then q_ψ).
+pub fn build(
+    cfg: &MetaConfig,
+    layout: &ContextLayout,
+    rng: &mut dyn RngCore,
+    device: &Device,
+) -> Box<dyn Method> {
+    Box::new(Csro::new(cfg, layout, rng, device))
+}
+
+/// CSRO's networks: the encoder φ and q_ψ (§3.2).
+#[derive(Module, Debug)]
+pub struct CsroNets {
+    /// Context encoder φ: one transition → L, tanh output.
+    pub encoder: Mlp,
+    /// CLUB network q_ψ: `[s, a]` → 2L.
+    pub club: Mlp,
+}
+
+/// CSRO's encoder side on the backbone.
+#[derive(Debug)]
+pub struct Csro {
+    nets: CsroNets,
+    objective: CsroObjective,
+    latent: usize,
+    sa_width: usize,
+    context_lr: f64,
+}
+
+const NETS_FILE: &str = "csro.bpk";
+
+impl Csro {
+    /// Fresh networks with rlkit's init (§3.2).
+    pub fn new(cfg: &MetaConfig, layout: &ContextLayout, mut rng: &mut dyn RngCore, device: &Device) -> Self {
+        let l = cfg.latent_size;
+        let hidden = vec![cfg.encoder_size; cfg.hidden_layers];
+        let encoder = MlpConfig::new(layout.width(), &hidden, l).with_output_activation(Activation::Tanh);
+        let sa = layout.obs_dim + layout.action_dim;
+        let nets = CsroNets {
+            encoder: encoder.init(MlpInit::RLKIT, &mut rng, device),
+            club: MlpConfig::new(sa, &hidden, 2 * l).init(MlpInit::RLKIT, &mut rng, device),
+        };
+        Self { nets, objective: cfg.csro.clone(), latent: l, sa_width: sa, context_lr: cfg.context_lr }
+    }
+
+    /// The networks.
+    pub fn nets(&self) -> &CsroNets {
+        &self.nets
+    }
+}
+
+impl Method for Csro {
+    fn encode(&self, context: Tensor<2>, tasks: usize) -> Encoded {
+        let embeddings = self.nets.encoder.forward(context);
+        let [rows, l] = embeddings.dims();
+        let z = embeddings.clone().reshape([tasks, rows / tasks, l]).mean_dim(1).reshape([tasks, l]);
+        Encoded { embeddings, z }
+    }
+
+    fn encoder_loss(
+        &mut self,
+        encoded: &Encoded,
+        context: &Tensor<2>,
+        task_ids: &[usize],
+        optim: &mut ModuleOptimizer,
+        want_stats: bool,
+    ) -> EncoderLoss {
+        let o = &self.objective;
+        let mut out = EncoderLoss::default();
+        let sa = context.clone().narrow(1, 0, self.sa_width);
+        if o.use_club {
+            // 7. q_ψ step on its NLL of the detached embeddings.
+            let (m, v) = club_moments(self.nets.club.forward(sa.clone()), o.club_variance);
+            let nll =
+                club_nll(encoded.embeddings.clone().detach(), m, v).mul_scalar(o.club_model_loss_weight);
+            if want_stats {
+                out.club_model_loss = Some(scalar(nll.clone().inner()));
+            }
+            let grads = GradientsParams::from_grads(nll.backward(), &self.nets.club);
+            self.nets.club = optim.step(self.context_lr, self.nets.club.clone(), grads);
+            // 9. λ·minMI with the updated q_ψ as constants.
+            let (m, v) = club_moments(self.nets.club.valid().forward(sa.inner()), o.club_variance);
+            let term = min_mi(
+                encoded.embeddings.clone(),
+                Tensor::from_inner(m),
+                Tensor::from_inner(v),
+                task_ids.len(),
+            )
+            .mul_scalar(o.club_loss_weight);
+            if want_stats {
+                out.club_loss = Some(scalar(term.clone().inner()));
+            }
+            out.loss = Some(term);
+        }
+        if o.use_dml {
+            // 10. 10·DML on the per-task means.
+            let term = dml(encoded.z.clone(), task_ids, o.dml_averaging).mul_scalar(o.z_loss_weight);
+            if want_stats {
+                out.z_loss = Some(scalar(term.clone().inner()));
+            }
+            out.loss = Some(match out.loss.take() {
+                Some(l) => l.add(term),
+                None => term,
+            });
+        }
+        out
+    }
+
+    fn step_encoder(&mut self, grads: &mut Gradients, optim: &mut ModuleOptimizer) {
+        let g = GradientsParams::from_module(grads, &self.nets.encoder);
+        self.nets.encoder = optim.step(self.context_lr, self.nets.encoder.clone(), g);
+    }
+
+    fn inference(&self) -> Box<dyn TaskInference> {
+        Box::new(MeanEncoder { encoder: self.nets.encoder.valid(), latent: self.latent })
+    }
+
+    fn save(&self, dir: &Path) -> Result<(), CheckpointError> {
+        save_module(&self.nets, &dir.join(NETS_FILE))
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<(), CheckpointError> {
+        load_module(&mut self.nets, &dir.join(NETS_FILE))
+    }
+}
+
+/// z = mean of the encoder's outputs over the context (§3.2 `infer_posterior`).
+#[derive(Debug, Clone)]
+pub struct MeanEncoder {
+    encoder: Mlp,
+    latent: usize,
+}
+
+impl TaskInference for MeanEncoder {
+    fn infer(&self, context: &[f32]) -> Vec<f32> {
+        let width = self.encoder.input_dim();
+        assert!(
+            !context.is_empty() && context.len().is_multiple_of(width),
+            "context must be [n ≥ 1, {width}]"
+        );
+        let x = f32_tensor(context.to_vec(), [context.len() / width, width], &Device::flex());
+        let z = host(self.encoder.forward(x).mean_dim(0));
+        debug_assert_eq!(z.len(), self.latent);
+        z
+    }
+}

@@ -1,0 +1,180 @@
+//! The method seam (baselines.md §0): what an offline meta-RL method changes on the common
+//! backbone — its context encoder, the encoder's losses and auxiliary networks, whether the
+//! Bellman error reaches the encoder, and how z is inferred at test time — and the registry.
+//!
+//! # Adding a method
+//! Write one file here with a [`Method`] implementation (or reuse one with a config change, as
+//! FOCAL does) and a `pub const SPEC: MethodSpec`, then add one line to [`REGISTRY`]. The
+//! backbone ([`crate::backbone::MetaLearner`]), the data, the protocols and the CLI need nothing
+//! else. A minimal method whose encoder is trained by the Bellman error alone:
+//!
+//! ```text
+//! // agents/src/methods/bellman_only.rs
+//! pub const SPEC: MethodSpec = MethodSpec {
+//!     name: "bellman-only",
+//!     description: "CSRO's encoder trained by the TD error only",
+//!     section: "baselines.md §0 item 3",
+//!     default_protocol: Protocol::Online,
+//!     configure: |cfg| encoder_switches(cfg, false, false, true),
+//!     build: csro::build,
+//! };
+//! // and in REGISTRY: bellman_only::SPEC,
+//! ```
+//! A method with its own encoder implements [`Method`] on its own networks instead of reusing
+//! `csro::build`.
+
+pub mod csro;
+pub mod focal;
+pub mod offpearl;
+
+use std::path::Path;
+
+use burn::optim::ModuleOptimizer;
+pub use burn::tensor::Gradients;
+use burn::tensor::{Device, Tensor};
+use rand::RngCore;
+
+use crate::backbone::{CheckpointError, ContextLayout, MetaConfig};
+use crate::protocol::Protocol;
+
+/// The training-time task representation of a meta-batch (§3.3 step 2).
+#[derive(Debug, Clone)]
+pub struct Encoded {
+    /// Per-transition encoder outputs `[T·N, ·]` (with gradient).
+    pub embeddings: Tensor<2>,
+    /// One z per task `[T, L]` (with gradient).
+    pub z: Tensor<2>,
+}
+
+/// A method's encoder loss for one step and the values it logs (§3.3 steps 7–10, §4.6).
+#[derive(Debug, Default)]
+pub struct EncoderLoss {
+    /// The loss whose gradient the encoder steps on, if any.
+    pub loss: Option<Tensor<1>>,
+    /// `Club model Loss`, when the method has a CLUB network.
+    pub club_model_loss: Option<f64>,
+    /// `Club Loss` (λ·minMI).
+    pub club_loss: Option<f64>,
+    /// `Z Loss` (the DML term).
+    pub z_loss: Option<f64>,
+}
+
+/// Test-time z inference (§3.2 `infer_posterior`, §4.1 `clear_z`), detached from training.
+pub trait TaskInference: Send + Sync {
+    /// The posterior z from context rows `[n ≥ 1, D]`, row-major.
+    fn infer(&self, context: &[f32]) -> Vec<f32>;
+}
+
+/// What a method adds to the backbone during training (baselines.md §0 items 1–4).
+pub trait Method: Send {
+    /// §3.3 step 2: the task representation of a context `[T·N, D]` of `tasks` tasks.
+    fn encode(&self, context: Tensor<2>, tasks: usize) -> Encoded;
+
+    /// §3.3 steps 7–10: trains the method's auxiliary networks (one optimiser state per
+    /// parameter in `optim`) and returns the encoder loss. `task_ids` are the meta-batch's task
+    /// indices, `context` its rows.
+    fn encoder_loss(
+        &mut self,
+        encoded: &Encoded,
+        context: &Tensor<2>,
+        task_ids: &[usize],
+        optim: &mut ModuleOptimizer,
+        want_stats: bool,
+    ) -> EncoderLoss;
+
+    /// §3.3 step 11: the encoder's Adam step on the gradients of the joint backward.
+    fn step_encoder(&mut self, grads: &mut Gradients, optim: &mut ModuleOptimizer);
+
+    /// The encoder for the test protocols (a plain-device copy).
+    fn inference(&self) -> Box<dyn TaskInference>;
+
+    /// Writes the method's networks into `dir`.
+    fn save(&self, dir: &Path) -> Result<(), CheckpointError>;
+
+    /// Replaces the method's networks by those saved in `dir`.
+    fn load(&mut self, dir: &Path) -> Result<(), CheckpointError>;
+}
+
+/// A registered method: its name, what it is, and how it is built.
+#[derive(Clone, Copy)]
+pub struct MethodSpec {
+    /// Registry name (`omrl train --method NAME`).
+    pub name: &'static str,
+    /// One line for `omrl methods`.
+    pub description: &'static str,
+    /// Where it is specified.
+    pub section: &'static str,
+    /// The protocol its paper evaluates it with (Np for CSRO, the online prior protocol for the
+    /// baselines; every method runs under every protocol).
+    pub default_protocol: Protocol,
+    /// Changes the reference config into this method's (so `run.json` shows what really ran).
+    pub configure: fn(&mut MetaConfig),
+    /// Builds the method's networks for `layout`, drawing weights from `rng`.
+    pub build: fn(&MetaConfig, &ContextLayout, &mut dyn RngCore, &Device) -> Box<dyn Method>,
+}
+
+impl std::fmt::Debug for MethodSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MethodSpec").field("name", &self.name).finish_non_exhaustive()
+    }
+}
+
+/// Sets the switches of the CSRO-family encoder objective (reference-csro.md §3.6): the CLUB
+/// (minMI) term, the DML term, and the Bellman gradient into the encoder.
+pub fn encoder_switches(cfg: &mut MetaConfig, use_club: bool, use_dml: bool, allow_backward_z: bool) {
+    cfg.csro.use_club = use_club;
+    cfg.csro.use_dml = use_dml;
+    cfg.allow_backward_z = allow_backward_z;
+}
+
+/// Every method omrl provides, in `omrl methods` order.
+pub const REGISTRY: &[MethodSpec] = &[csro::SPEC, csro::NO_MINMI, focal::SPEC, offpearl::DETERMINISTIC];
+
+/// An unknown method name.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown method `{name}` (known: {known})")]
+pub struct UnknownMethod {
+    /// The name asked for.
+    pub name: String,
+    /// The registered names.
+    pub known: String,
+}
+
+/// The registered method `name`.
+pub fn method_by_name(name: &str) -> Result<&'static MethodSpec, UnknownMethod> {
+    REGISTRY.iter().find(|m| m.name == name).ok_or_else(|| UnknownMethod {
+        name: name.to_owned(),
+        known: REGISTRY.iter().map(|m| m.name).collect::<Vec<_>>().join(", "),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_unique_and_lookup_explains_misses() {
+        let mut names: Vec<&str> = REGISTRY.iter().map(|m| m.name).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), REGISTRY.len());
+        let e = method_by_name("csr0").unwrap_err().to_string();
+        assert!(e.contains("csr0") && e.contains("csro") && e.contains("focal"), "{e}");
+    }
+
+    #[test]
+    fn configure_sets_each_methods_switches() {
+        let cfg = |name: &str| {
+            let mut c = MetaConfig::reference("cheetah-vel").unwrap();
+            (method_by_name(name).unwrap().configure)(&mut c);
+            c
+        };
+        let csro = cfg("csro");
+        assert!(csro.csro.use_club && csro.csro.use_dml && !csro.allow_backward_z);
+        let focal = cfg("focal");
+        assert!(!focal.csro.use_club && focal.csro.use_dml && !focal.allow_backward_z);
+        let pearl = cfg("offpearl-det");
+        assert!(!pearl.csro.use_club && !pearl.csro.use_dml && pearl.allow_backward_z);
+        assert_eq!(cfg("csro-no-minmi").csro, focal.csro);
+    }
+}
