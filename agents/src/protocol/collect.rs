@@ -9,6 +9,7 @@ use rand::{Rng, RngCore};
 use serde::{Deserialize, Serialize};
 
 use super::config::{ProtocolConfig, ProtocolError};
+use super::idaq::ZSource;
 use super::policy::MetaPolicy;
 use crate::backbone::{ContextLayout, TaskBuffer};
 
@@ -23,10 +24,15 @@ pub struct TrajectoryRecord {
     pub len: usize,
     /// Rows in the context when the trajectory started.
     pub context_len: usize,
-    /// Rows z was inferred from; `None` while z is still the prior (§4.1 `clear_z`).
+    /// Rows of the run's context z was inferred from; `None` while z is still the prior (§4.1
+    /// `clear_z`) or when it is not inferred from the run's context (IDAQ's train-task z's,
+    /// baselines.md §5.2).
     pub z_context: Option<usize>,
     /// The exploration episodes collected before it (Np only, §4.3; empty otherwise).
     pub exploration: Vec<ExplorationRecord>,
+    /// Where z came from (IDAQ only, baselines.md §5.2; absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z_source: Option<ZSource>,
 }
 
 /// One Np exploration episode (reference-csro.md §4.3), all of it appended to the context.
@@ -91,10 +97,7 @@ struct RunState<'p> {
 impl<'p> RunState<'p> {
     /// Checks `cfg` and that `env` fits the policy's context layout, and starts from the prior.
     fn new(policy: &'p dyn MetaPolicy, env: &dyn Env, cfg: &ProtocolConfig) -> Result<Self, ProtocolError> {
-        cfg.validate()?;
-        let layout = policy.context_layout();
-        check_width("the env's observation", layout.obs_dim, env.obs_dim())?;
-        check_width("the env's action", layout.action_dim, env.action_dim())?;
+        let layout = check_run(policy, env, cfg)?;
         Ok(Self { policy, layout, context: Vec::new(), z: policy.prior(), z_context: None })
     }
 
@@ -129,13 +132,27 @@ impl<'p> RunState<'p> {
         let (policy, context_len, z) = (self.policy, self.rows(), &self.z);
         let sink = accumulate.then_some((&self.layout, &mut self.context));
         let traj = rollout(env, max_len, rng, sink, |_, obs, rng| policy.act(obs, z, true, rng));
-        TrajectoryRecord { ret: traj.ret, len: traj.len, context_len, z_context: self.z_context, exploration }
+        let z_context = self.z_context;
+        TrajectoryRecord { ret: traj.ret, len: traj.len, context_len, z_context, exploration, z_source: None }
     }
+}
+
+/// Checks `cfg` and that `env` fits the policy's context layout (§4.1), and returns the layout.
+pub(super) fn check_run(
+    policy: &dyn MetaPolicy,
+    env: &dyn Env,
+    cfg: &ProtocolConfig,
+) -> Result<ContextLayout, ProtocolError> {
+    cfg.validate()?;
+    let layout = policy.context_layout();
+    check_width("the env's observation", layout.obs_dim, env.obs_dim())?;
+    check_width("the env's action", layout.action_dim, env.action_dim())?;
+    Ok(layout)
 }
 
 /// Calls `trajectory(reported transitions so far)` while the reported transitions are fewer than
 /// `num_steps_per_eval` (§4.1 budget) and logs what it returns.
-fn report_until_budget(
+pub(super) fn report_until_budget(
     cfg: &ProtocolConfig,
     mut trajectory: impl FnMut(usize) -> TrajectoryRecord,
 ) -> EpisodeLog {
@@ -148,20 +165,22 @@ fn report_until_budget(
     EpisodeLog { trajectories }
 }
 
-fn check_width(what: &'static str, expected: usize, found: usize) -> Result<(), ProtocolError> {
+pub(super) fn check_width(what: &'static str, expected: usize, found: usize) -> Result<(), ProtocolError> {
     if expected == found { Ok(()) } else { Err(ProtocolError::Dimension { what, expected, found }) }
 }
 
 /// Return and length of one trajectory.
-struct Rollout {
-    ret: f64,
-    len: usize,
+pub(super) struct Rollout {
+    /// Undiscounted return.
+    pub(super) ret: f64,
+    /// Transitions.
+    pub(super) len: usize,
 }
 
 /// One trajectory (§4.1): `env.reset()`, then steps until `terminated || truncated` or
 /// `max_len` steps, with actions from `act(t, obs, rng)`. With `sink` every transition is
 /// appended to the context as a row `[s, a, r(, s')]` (raw reward, agent-space action).
-fn rollout(
+pub(super) fn rollout(
     env: &mut dyn Env,
     max_len: usize,
     rng: &mut dyn RngCore,

@@ -33,7 +33,7 @@ fn default_num_evals() -> usize {
 }
 
 /// The families that use Point-Robot's protocol values (§5.2: every Point-Robot variant).
-const POINT_FAMILIES: [&str; 6] = [
+pub(super) const POINT_FAMILIES: [&str; 6] = [
     "point-robot",
     "sparse-point-robot",
     "sparse-point-robot-binary",

@@ -7,18 +7,22 @@
 //!
 //! The reference's three protocols are [`Protocol::Online`] ([`OnlineCollector`], §4.2),
 //! [`Protocol::Np`] ([`NpCollector`], §4.3) and [`Protocol::Offline`] ([`OfflineCollector`],
-//! §4.4):
+//! §4.4). IDAQ's return-based procedure (baselines.md §5.2–§5.3) is [`IdaqCollector`], built per
+//! evaluation from the train tasks' buffers:
 //!
 //! ```text
 //! let cfg = ProtocolConfig::reference(family.name())?;
 //! let np = evaluate(&agent, family, &split.test, Protocol::Np.collector(), &|_| None, &cfg, seed)?;
 //! let off = evaluate(&agent, family, &split.test, Protocol::Offline.collector(),
 //!                    &|t| buffers.get(&t), &cfg, seed)?;
+//! let idaq = IdaqCollector::reference(&agent, &train_buffers, family.name(), embedding_batch_size, seed)?;
+//! let idaq_result = evaluate(&agent, family, &split.test, &idaq, &|_| None, &cfg, seed)?;
 //! ```
 
 mod collect;
 mod config;
 mod evaluate;
+mod idaq;
 mod policy;
 #[cfg(test)]
 mod testkit;
@@ -31,4 +35,5 @@ pub use collect::{
 };
 pub use config::{ProtocolConfig, ProtocolError};
 pub use evaluate::{OfflineLookup, ProtocolResult, TaskResult, evaluate};
+pub use idaq::{IdaqCollector, ZSource};
 pub use policy::MetaPolicy;

@@ -232,8 +232,14 @@ fn evaluate_reports_bad_input() {
 }
 
 fn log(returns: &[f64]) -> EpisodeLog {
-    let traj =
-        |&ret: &f64| TrajectoryRecord { ret, len: 20, context_len: 0, z_context: None, exploration: vec![] };
+    let traj = |&ret: &f64| TrajectoryRecord {
+        ret,
+        len: 20,
+        context_len: 0,
+        z_context: None,
+        exploration: vec![],
+        z_source: None,
+    };
     EpisodeLog { trajectories: returns.iter().map(traj).collect() }
 }
 

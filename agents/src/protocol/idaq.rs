@@ -1,0 +1,403 @@
+//! IDAQ's return-based test-time context collector (baselines.md §5.2, `is_onlineadapt_max`), on
+//! the CSRO backbone's budget (§5.3).
+
+use omrl_sim::Env;
+use omrl_sim::seeding::stream;
+use rand::{Rng, RngCore};
+use serde::{Deserialize, Serialize};
+
+use super::collect::{
+    ContextCollector, EpisodeLog, TrajectoryRecord, check_run, check_width, report_until_budget, rollout,
+};
+use super::config::{POINT_FAMILIES, ProtocolConfig, ProtocolError};
+use super::policy::MetaPolicy;
+use crate::backbone::{ContextLayout, TaskBuffer};
+
+/// Where the z of one IDAQ trajectory came from (baselines.md §5.2 steps 1–3).
+///
+/// It names the value's origin, not the phase: a posterior-phase trajectory after a
+/// non-improving one runs the best trajectory's belief again (§5.2 step 5), which is a train
+/// task's z when the best trajectory was an exploration one. The phase is the trajectory's index
+/// against [`IdaqCollector::exploration_trajectories`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ZSource {
+    /// The candidate-pool z of the train task at `index` in the train list (§5.2 step 1).
+    TrainTask {
+        /// Position in the train list the pool was built from.
+        index: usize,
+    },
+    /// The posterior mean from the run's context (§5.2 step 2); `z_context` gives its rows.
+    Posterior,
+    /// z\*, the z of the 0-based logged trajectory `trajectory`, which holds the highest return
+    /// so far (§5.2 step 3).
+    Best {
+        /// Index in [`EpisodeLog::trajectories`] of the best trajectory.
+        trajectory: usize,
+    },
+}
+
+/// `onlineadapt_max_num_candidates` for Point-Robot families (baselines.md §5.3, IDAQ's JSON).
+const POINT_K: usize = 20;
+/// `onlineadapt_max_num_candidates` for every other family (baselines.md §5.3).
+const OTHER_K: usize = 5;
+/// IDAQ's `num_exp_traj_eval` for point and cheetah (baselines.md §5.1 run scripts), which §5.3
+/// keeps for Point-Robot's 400-step budget; the default of [`IdaqCollector::new`].
+const IDAQ_EXPLORATION: usize = 10;
+/// §5.3's exploration count under the 600-step MuJoCo budget: 2 exploration + the final z\*.
+const OTHER_EXPLORATION: usize = 2;
+
+/// IDAQ's test-time procedure with the return-based criterion (baselines.md §5.2
+/// `OMRLOnlineAdaptAlgorithm.collect_paths` with `is_onlineadapt_max`, `PEARLAgent`'s
+/// `update_onlineadapt_max`; §5.3 for the CSRO backbone).
+///
+/// **Candidate pool.** [`IdaqCollector::new`] computes Z_train once per evaluation call
+/// (`sample_trained_zs`): for each train buffer in order, z_i = `policy.infer` of
+/// `embedding_batch_size` transitions drawn i.i.d. with replacement, all from the stream
+/// `stream(seed, &["eval", "idaq", "pool"])`. Build a new collector for every evaluation, since
+/// the pool depends on the policy.
+///
+/// **One run** ([`ContextCollector::run`]) starts with an empty context, no best trajectory and
+/// an empty list U of used z's, and reports trajectories while fewer than `num_steps_per_eval`
+/// transitions are reported. Pass k (0-based), with n = [`Self::exploration_trajectories`]:
+/// 1. k < n (exploration): K = [`Self::candidates_k`] train tasks are drawn with replacement
+///    (`rng.random_range(0..n_train)`, K draws, before the trajectory's reset); the one whose z
+///    maximises min_{u∈U} mean_dims (z_i − u)² wins, the first on ties and so the first draw
+///    while U is empty (`adapt_draw_one_task_from_prior`). The context is cleared, belief and z
+///    become z_i, and z_i joins U.
+/// 2. k ≥ n (posterior): at k = n the context becomes the best trajectory's updated context and
+///    the belief is inferred from it (`set_onlineadapt_update_context`). The K belief samples of
+///    `adapt_draw_z_from_updated_belief` all equal the mean for the deterministic encoder, so z =
+///    the belief and no random number is drawn; U is not read after the exploration phase, so
+///    the reference's posterior-phase appends to it are left out.
+/// 3. If reported transitions + `max_path_length` ≥ `num_steps_per_eval`, z is replaced by z\*,
+///    the z of the best trajectory so far (`set_onlineadapt_z_sample`). With early termination
+///    several trajectories can qualify, and each runs z\*.
+/// 4. One deterministic trajectory of at most `max_path_length` steps; its score is the
+///    undiscounted return of the env's reward (the return every collector reports, §4.1).
+/// 5. If the score beats the best S\* (`update_onlineadapt_max`): S\* := score; the best
+///    remembers the pre-trajectory context, the pre-trajectory belief and the z just used (z\*);
+///    the trajectory joins the context, the belief is re-inferred from it and the result is the
+///    best's updated context. Otherwise the context reverts to the best's *pre-trajectory*
+///    context and the belief to the best's pre-trajectory belief.
+///
+/// `ProtocolConfig::num_exp_traj_eval` (the reference's posterior threshold) is not used; the
+/// budget, the horizon and the config's validity are.
+///
+/// **Readings of the reference where §5.2 leaves room** (all literal to its code):
+/// - The revert in step 5 restores the context *without* the best trajectory and the belief that
+///   *produced* it, so the next posterior pass reruns the best trajectory's z (a train task's z
+///   when the best was an exploration trajectory) from that shorter context; a trajectory beating
+///   S\* later joins that shorter context.
+/// - S\* starts below every score: the first trajectory always becomes the best. The reference
+///   starts at −1e8 and would fail on a first return ≤ −1e8 or NaN (its revert restores a best
+///   that does not exist); with any other first return the two agree.
+/// - When the first trajectory is already the final one (`num_steps_per_eval ≤ max_path_length`)
+///   there is no z\* yet and it keeps its step-1 z, where the reference would fail.
+///
+/// Every trajectory is logged with `z_source` ([`ZSource`]), the context rows at its start and,
+/// for posterior z's, the rows they were inferred from (`z_context`; `None` for pool z's). The
+/// last logged trajectory is the reported z\* one; the whole list is the per-trajectory curve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IdaqCollector {
+    pool: Vec<Vec<f32>>,
+    candidates_k: usize,
+    exploration_trajectories: usize,
+}
+
+impl IdaqCollector {
+    /// The candidate pool from the train tasks' offline buffers (§5.2 `sample_trained_zs`, §5.3:
+    /// N = CSRO's `embedding_batch_size`), with K = `candidates_k` and IDAQ's own 10 exploration
+    /// trajectories (§5.1; see [`Self::with_exploration_trajectories`] and [`Self::reference`]).
+    /// Draws come from `stream(seed, &["eval", "idaq", "pool"])`, the buffers in order.
+    ///
+    /// Errors: no train buffer, an empty one, one that does not fit the policy's context layout,
+    /// `embedding_batch_size` or `candidates_k` 0.
+    pub fn new(
+        policy: &dyn MetaPolicy,
+        train: &[&TaskBuffer],
+        embedding_batch_size: usize,
+        candidates_k: usize,
+        seed: u64,
+    ) -> Result<Self, ProtocolError> {
+        if embedding_batch_size == 0 {
+            return Err(ProtocolError::Config("idaq: embedding_batch_size must be at least 1".into()));
+        }
+        let layout = policy.context_layout();
+        let mut rng = stream(seed, &["eval", "idaq", "pool"]);
+        let mut pool = Vec::with_capacity(train.len());
+        for (i, buffer) in train.iter().enumerate() {
+            check_train_buffer(i, buffer, &layout)?;
+            let mut context = Vec::with_capacity(embedding_batch_size * layout.width());
+            buffer.context_rows(
+                &buffer.sample_indices(embedding_batch_size, &mut rng),
+                &layout,
+                &mut context,
+            );
+            pool.push(policy.infer(&context));
+        }
+        Self::from_pool(pool, candidates_k)
+    }
+
+    /// A collector on a given candidate pool Z_train (§5.2), one z per train task, with K =
+    /// `candidates_k` and IDAQ's 10 exploration trajectories. Errors: an empty pool, z's of
+    /// different widths, `candidates_k` 0.
+    pub fn from_pool(pool: Vec<Vec<f32>>, candidates_k: usize) -> Result<Self, ProtocolError> {
+        let Some(first) = pool.first() else {
+            return Err(ProtocolError::Config(
+                "idaq: the candidate pool needs at least one train task".into(),
+            ));
+        };
+        if let Some(i) = pool.iter().position(|z| z.len() != first.len()) {
+            return Err(ProtocolError::Config(format!(
+                "idaq: candidate z {i} is {} wide, but candidate z 0 is {} wide",
+                pool[i].len(),
+                first.len()
+            )));
+        }
+        if candidates_k == 0 {
+            return Err(ProtocolError::Config("idaq: candidates_k must be at least 1".into()));
+        }
+        Ok(Self { pool, candidates_k, exploration_trajectories: IDAQ_EXPLORATION })
+    }
+
+    /// [`Self::new`] with the §5.3 values for the family registered as `family`: K =
+    /// [`Self::reference_k`] and [`Self::reference_exploration`] exploration trajectories.
+    pub fn reference(
+        policy: &dyn MetaPolicy,
+        train: &[&TaskBuffer],
+        family: &str,
+        embedding_batch_size: usize,
+        seed: u64,
+    ) -> Result<Self, ProtocolError> {
+        let collector = Self::new(policy, train, embedding_batch_size, Self::reference_k(family), seed)?;
+        Ok(collector.with_exploration_trajectories(Self::reference_exploration(family)))
+    }
+
+    /// K = `onlineadapt_max_num_candidates` (§5.3): 20 for Point-Robot families, 5 otherwise.
+    pub fn reference_k(family: &str) -> usize {
+        if POINT_FAMILIES.contains(&family) { POINT_K } else { OTHER_K }
+    }
+
+    /// §5.3's exploration-trajectory count under CSRO's budget: IDAQ's 10 for Point-Robot
+    /// families (400 steps), 2 otherwise (600 steps: 2 exploration + the final z\*).
+    pub fn reference_exploration(family: &str) -> usize {
+        if POINT_FAMILIES.contains(&family) { IDAQ_EXPLORATION } else { OTHER_EXPLORATION }
+    }
+
+    /// Sets the number of exploration trajectories (§5.2 `num_exp_traj_eval`); a run rejects 0,
+    /// as the posterior phase starts from the best exploration trajectory.
+    pub fn with_exploration_trajectories(mut self, n: usize) -> Self {
+        self.exploration_trajectories = n;
+        self
+    }
+
+    /// The candidate pool Z_train, one z per train task in train-list order (§5.2).
+    pub fn pool(&self) -> &[Vec<f32>] {
+        &self.pool
+    }
+
+    /// K, the train tasks drawn per exploration trajectory (§5.2 step 1).
+    pub fn candidates_k(&self) -> usize {
+        self.candidates_k
+    }
+
+    /// The exploration trajectories of a run (§5.2 step 1, §5.3).
+    pub fn exploration_trajectories(&self) -> usize {
+        self.exploration_trajectories
+    }
+}
+
+/// Checks one train buffer before the pool samples it; errors name its position.
+fn check_train_buffer(i: usize, buffer: &TaskBuffer, layout: &ContextLayout) -> Result<(), ProtocolError> {
+    let at = |e: ProtocolError| ProtocolError::Config(format!("idaq: train buffer {i}: {e}"));
+    check_width("the buffer's observation", layout.obs_dim, buffer.obs_dim()).map_err(at)?;
+    check_width("the buffer's action", layout.action_dim, buffer.action_dim()).map_err(at)?;
+    if buffer.is_empty() {
+        return Err(at(ProtocolError::EmptyOffline));
+    }
+    Ok(())
+}
+
+/// The mean over dimensions of the squared difference (§5.2 step 1).
+fn mean_squared_distance(a: &[f32], b: &[f32]) -> f64 {
+    let sum: f64 = a.iter().zip(b).map(|(&x, &y)| (f64::from(x) - f64::from(y)).powi(2)).sum();
+    sum / a.len().max(1) as f64
+}
+
+/// §5.2 step 1 (`adapt_draw_one_task_from_prior`): the candidate whose pool z maximises the
+/// smallest [`mean_squared_distance`] to the z's in `used`; the first wins ties, so the first
+/// candidate wins while `used` is empty. `candidates` is not empty (K ≥ 1 is checked at
+/// construction) and indexes `pool`.
+fn farthest(candidates: &[usize], pool: &[Vec<f32>], used: &[Vec<f32>]) -> usize {
+    let spread =
+        |i: usize| used.iter().map(|u| mean_squared_distance(&pool[i], u)).fold(f64::INFINITY, f64::min);
+    let mut best = (candidates[0], spread(candidates[0]));
+    for &i in &candidates[1..] {
+        let d = spread(i);
+        if d > best.1 {
+            best = (i, d);
+        }
+    }
+    best.0
+}
+
+/// A z with the context rows it was inferred from (`None` for a pool z) and its origin.
+#[derive(Debug, Clone)]
+struct Latent {
+    z: Vec<f32>,
+    rows: Option<usize>,
+    source: ZSource,
+}
+
+/// The best trajectory so far (§5.2 step 5, the agent's `is_onlineadapt_max_*`).
+struct Best {
+    /// S\*.
+    score: f64,
+    /// Its index in the log.
+    trajectory: usize,
+    /// The context before it (`is_onlineadapt_max_context`).
+    pre_context: Vec<f32>,
+    /// The belief before it (`is_onlineadapt_max_z`).
+    belief: Latent,
+    /// The z it ran (`is_onlineadapt_max_z_sample`).
+    z_star: Latent,
+    /// The context with it appended (`is_onlineadapt_max_upd_context`).
+    updated_context: Vec<f32>,
+}
+
+/// The state of one run (§5.2).
+struct IdaqRun<'a> {
+    collector: &'a IdaqCollector,
+    policy: &'a dyn MetaPolicy,
+    layout: ContextLayout,
+    context: Vec<f32>,
+    /// The belief's mean (`z_means`); its source is never [`ZSource::Best`].
+    belief: Latent,
+    /// U, the z's used by the exploration trajectories.
+    used: Vec<Vec<f32>>,
+    best: Option<Best>,
+}
+
+impl IdaqRun<'_> {
+    fn rows(&self) -> usize {
+        self.context.len() / self.layout.width()
+    }
+
+    fn infer(&self) -> Latent {
+        Latent { z: self.policy.infer(&self.context), rows: Some(self.rows()), source: ZSource::Posterior }
+    }
+
+    /// One pass k (§5.2 steps 1–5) after `reported` transitions.
+    fn pass(
+        &mut self,
+        env: &mut dyn Env,
+        cfg: &ProtocolConfig,
+        k: usize,
+        reported: usize,
+        rng: &mut dyn RngCore,
+    ) -> TrajectoryRecord {
+        let c = self.collector;
+        if k < c.exploration_trajectories {
+            let n = c.pool.len();
+            let candidates: Vec<usize> = (0..c.candidates_k).map(|_| rng.random_range(0..n)).collect();
+            let index = farthest(&candidates, &c.pool, &self.used);
+            self.context.clear();
+            self.belief =
+                Latent { z: c.pool[index].clone(), rows: None, source: ZSource::TrainTask { index } };
+            self.used.push(c.pool[index].clone());
+        } else if k == c.exploration_trajectories
+            && let Some(best) = &self.best
+        {
+            // The first trajectory always becomes the best, so a best exists from k = 1 on.
+            self.context.clone_from(&best.updated_context);
+            self.belief = self.infer();
+        }
+        let mut z = self.belief.clone();
+        if reported + cfg.max_path_length >= cfg.num_steps_per_eval
+            && let Some(best) = &self.best
+        {
+            z = Latent { source: ZSource::Best { trajectory: best.trajectory }, ..best.z_star.clone() };
+        }
+
+        let (policy, pre_len) = (self.policy, self.context.len());
+        let sink = Some((&self.layout, &mut self.context));
+        let traj =
+            rollout(env, cfg.max_path_length, rng, sink, |_, obs, rng| policy.act(obs, &z.z, true, rng));
+        let record = TrajectoryRecord {
+            ret: traj.ret,
+            len: traj.len,
+            context_len: pre_len / self.layout.width(),
+            z_context: z.rows,
+            exploration: Vec::new(),
+            z_source: Some(z.source),
+        };
+
+        if self.best.as_ref().is_none_or(|b| traj.ret > b.score) {
+            let pre_context = self.context[..pre_len].to_vec();
+            let inferred = self.infer();
+            let belief = std::mem::replace(&mut self.belief, inferred);
+            let updated_context = self.context.clone();
+            self.best = Some(Best {
+                score: traj.ret,
+                trajectory: k,
+                pre_context,
+                belief,
+                z_star: z,
+                updated_context,
+            });
+        } else if let Some(best) = &self.best {
+            self.context.clone_from(&best.pre_context);
+            self.belief = best.belief.clone();
+        }
+        record
+    }
+}
+
+impl ContextCollector for IdaqCollector {
+    fn name(&self) -> &str {
+        "idaq"
+    }
+
+    /// One §5.2 run (see [`IdaqCollector`]); `offline` is not read. Errors: an invalid `cfg`, an
+    /// env or a pool that does not fit the policy, 0 exploration trajectories.
+    fn run(
+        &self,
+        policy: &dyn MetaPolicy,
+        env: &mut dyn Env,
+        _offline: Option<&TaskBuffer>,
+        cfg: &ProtocolConfig,
+        rng: &mut dyn RngCore,
+    ) -> Result<EpisodeLog, ProtocolError> {
+        let layout = check_run(policy, env, cfg)?;
+        check_width("the idaq candidate pool's z", policy.latent_dim(), self.pool[0].len())?;
+        if self.exploration_trajectories == 0 {
+            return Err(ProtocolError::Config(
+                "idaq: exploration_trajectories must be at least 1 (the posterior phase starts from the \
+                 best exploration trajectory)"
+                    .into(),
+            ));
+        }
+        // The prior, replaced by pass 0, which explores (n ≥ 1).
+        let belief = Latent { z: policy.prior(), rows: None, source: ZSource::Posterior };
+        let mut st = IdaqRun {
+            collector: self,
+            policy,
+            layout,
+            context: Vec::new(),
+            belief,
+            used: Vec::new(),
+            best: None,
+        };
+        let mut k = 0;
+        Ok(report_until_budget(cfg, |reported| {
+            let record = st.pass(env, cfg, k, reported, rng);
+            k += 1;
+            record
+        }))
+    }
+}
+
+#[cfg(test)]
+#[path = "idaq_tests.rs"]
+mod tests;
