@@ -113,7 +113,7 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
         TaskSet::Test => inputs.data.test_tasks.clone(),
         TaskSet::Train => inputs.data.train_tasks.clone(),
     };
-    let seed = a.seed.unwrap_or_else(|| stream(spec.seed, &["csro", "eval-command"]).next_u64());
+    let seed = a.seed.unwrap_or_else(|| stream(spec.seed, &["train", "eval-command"]).next_u64());
     let result = evaluate_protocol(&learner.eval_policy(), &inputs, &spec, a.protocol, &tasks, seed)?;
     let name = format!("{}-{}.json", a.protocol, if a.tasks == TaskSet::Test { "test" } else { "train" });
     let dir = a.run.join(EVAL_DIR);

@@ -2,8 +2,10 @@
 //! steps, an evaluation under the three protocols every `eval_every` iterations (§4.1), and a
 //! checkpoint after every iteration, from which `--resume` continues with the same bits.
 //!
-//! Random streams, all under the run seed: `csro/init` (weights), `csro/step/<k>` for global
-//! training step k, and `csro/eval/<iteration>` for the seed of that iteration's evaluation.
+//! Random streams, all under the run seed and the same for every method: `train/init` (weights),
+//! `train/step/<k>` for global
+//! training step k, and `train/eval/<iteration>` for the seed of that iteration's evaluation
+//! (`omrl eval`: `train/eval-command`).
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -196,7 +198,7 @@ fn evaluate_iteration(
     spec: &RunSpec,
     it: usize,
 ) -> anyhow::Result<IterationEval> {
-    let seed = stream(spec.seed, &["csro", "eval", &it.to_string()]).next_u64();
+    let seed = stream(spec.seed, &["train", "eval", &it.to_string()]).next_u64();
     let policy = learner.eval_policy();
     let run = |p: Protocol| -> anyhow::Result<ProtocolSummary> {
         Ok(ProtocolSummary::from(&evaluate_protocol(
@@ -270,7 +272,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
                     method,
                     &spec.config,
                     inputs.layout,
-                    &mut stream(spec.seed, &["csro", "init"]),
+                    &mut stream(spec.seed, &["train", "init"]),
                 ),
                 Vec::new(),
             ),
@@ -285,7 +287,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
         fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
         write_atomic(&run.join(RUN_FILE), serde_json::to_string_pretty(&spec)?.as_bytes())?;
         (
-            MetaLearner::new(method, &spec.config, inputs.layout, &mut stream(spec.seed, &["csro", "init"])),
+            MetaLearner::new(method, &spec.config, inputs.layout, &mut stream(spec.seed, &["train", "init"])),
             Vec::new(),
         )
     };
@@ -300,7 +302,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
         let mut first = None;
         for k in 0..steps_per {
             let global = learner.steps();
-            let mut rng = stream(spec.seed, &["csro", "step", &global.to_string()]);
+            let mut rng = stream(spec.seed, &["train", "step", &global.to_string()]);
             let stats = learner.train_step(&inputs.data.train, &mut rng, k == 0);
             first = first.or(stats);
             bar.inc(1);
