@@ -7,7 +7,7 @@ use omrl_agents::protocol::Protocol;
 use omrl_bench::collect::{CollectOptions, collect};
 use omrl_bench::profile::Profile;
 use omrl_bench::train::{
-    IterationRecord, RunSpec, TrainOptions, evaluate_protocol, load_checkpoint, reopen, train,
+    IterationRecord, RunSpec, TestProtocol, TrainOptions, evaluate_protocol, load_checkpoint, reopen, train,
 };
 
 fn store(dir: &Path, family: &str) -> PathBuf {
@@ -98,7 +98,8 @@ fn ci_point_robot_run_snapshot_and_exact_resume() {
     let inputs = reopen(&spec, None).unwrap();
     let (learner, _) = load_checkpoint(&run, &spec).unwrap().unwrap();
     let policy = learner.eval_policy();
-    for protocol in Protocol::ALL {
+    let protocols = Protocol::ALL.map(TestProtocol::Reference).into_iter().chain([TestProtocol::Idaq]);
+    for protocol in protocols {
         for tasks in [&inputs.data.test_tasks, &inputs.data.train_tasks] {
             let r = evaluate_protocol(&policy, &inputs, &spec, protocol, tasks, 5).unwrap();
             assert_eq!(r.tasks.len(), tasks.len());

@@ -75,6 +75,24 @@ pub struct CsroObjective {
     pub dml_averaging: DmlAveraging,
 }
 
+/// Offline PEARL's encoder objective (baselines.md §1.2): the KL of the product-of-Gaussians
+/// posterior to the prior, added to the encoder loss.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PearlObjective {
+    /// Weight of the KL term (`kl_lambda`, 0.1), summed over tasks and latent dims as PEARL does.
+    pub kl_lambda: f64,
+    /// Standard deviation of the Gaussian prior: 1 (PEARL); FOCAL/CSRO/IDAQ's unused
+    /// `compute_kl_div` has 0.05.
+    pub prior_std: f64,
+}
+
+impl Default for PearlObjective {
+    fn default() -> Self {
+        Self { kl_lambda: 0.1, prior_std: 1.0 }
+    }
+}
+
 /// Everything that defines offline meta-training on one family (reference-csro.md §3, §5).
 ///
 /// Read from TOML profiles as overrides of [`MetaConfig::reference`], so unknown keys are
@@ -135,6 +153,9 @@ pub struct MetaConfig {
     pub brac: BracConfig,
     /// CSRO's encoder objective.
     pub csro: CsroObjective,
+    /// Offline PEARL's encoder objective (used only by the `offpearl` method).
+    #[serde(default)]
+    pub pearl: PearlObjective,
     /// Outer-loop iterations (`num_iterations`: point 65, others 105).
     pub num_iterations: usize,
     /// Training steps per iteration (`num_train_steps_per_itr`: 1000, ant 2000).
@@ -186,6 +207,7 @@ fn mujoco_default() -> MetaConfig {
             club_variance: ClubVariance::Reference,
             dml_averaging: DmlAveraging::Separate,
         },
+        pearl: PearlObjective::default(),
         num_iterations: 105,
         num_train_steps_per_itr: 1000,
     }

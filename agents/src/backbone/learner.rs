@@ -117,6 +117,9 @@ pub struct StepStats {
     pub club_loss: Option<f64>,
     /// 10·DML (`Z Loss`), when DML is on.
     pub z_loss: Option<f64>,
+    /// kl_lambda·KL (`KL Loss`), for probabilistic encoders.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kl_loss: Option<f64>,
     /// `QF Loss`.
     pub qf_loss: f64,
     /// `VF Loss`.
@@ -299,7 +302,8 @@ impl MetaLearner {
 
     /// One training step on a meta-batch of `meta_batch` distinct tasks drawn from `train`
     /// (the train tasks' buffers, indexed 0..), every random number from `rng` in this order:
-    /// task indices, SAC batch, context, policy noise, then per dual-critic step (a fresh SAC
+    /// task indices, SAC batch, context, the method's encoder noise (if any), policy noise, then
+    /// per dual-critic step (a fresh SAC
     /// batch and policy noise from the second on) the interpolation weights.
     /// Returns the step's diagnostics when `want_stats` (they cost host reads).
     ///
@@ -331,7 +335,7 @@ impl MetaLearner {
 
         // 2. z per task from the method's encoder (CSRO: mean_n φ(C)), broadcast to the SAC rows;
         //    the policy sees sg(z).
-        let encoded = self.method.encode(ctx.clone(), t);
+        let encoded = self.method.encode(ctx.clone(), t, rng);
         let z_b = broadcast_z(encoded.z.clone(), b);
         let z_sg = z_b.clone().detach();
         let eps = normal_noise(rows, a, rng, &dev);
@@ -462,7 +466,7 @@ impl MetaLearner {
         self.steps += 1;
 
         let (vf_loss, policy_loss, v_predictions, log_pis, policy_mu, policy_log_std) = stats_values?;
-        let first = host(encoded.embeddings.inner().narrow(0, 0, n));
+        let first = host(encoded.embeddings.inner().narrow(0, 0, n).narrow(1, 0, cfg.latent_size));
         let l = cfg.latent_size;
         let z_mean_train: Vec<f32> =
             (0..l).map(|j| (0..n).map(|i| first[i * l + j]).sum::<f32>() / n as f32).collect();
@@ -481,6 +485,7 @@ impl MetaLearner {
             club_model_loss: enc.club_model_loss,
             club_loss: enc.club_loss,
             z_loss: enc.z_loss,
+            kl_loss: enc.kl_loss,
             qf_loss: qf_loss_value.expect("computed with the stats"),
             vf_loss,
             policy_loss,
@@ -514,8 +519,12 @@ impl MetaPolicy for EvalPolicy {
         self.latent
     }
 
-    fn infer(&self, context: &[f32]) -> Vec<f32> {
-        self.inference.infer(context)
+    fn prior(&self, rng: &mut dyn RngCore) -> Vec<f32> {
+        self.inference.prior(rng)
+    }
+
+    fn infer(&self, context: &[f32], rng: &mut dyn RngCore) -> Vec<f32> {
+        self.inference.infer(context, rng)
     }
 
     fn act(&self, obs: &[f64], z: &[f32], deterministic: bool, rng: &mut dyn RngCore) -> Vec<f64> {

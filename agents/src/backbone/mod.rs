@@ -12,7 +12,7 @@ mod learner;
 
 pub use buffer::{ContextLayout, SacBatch, TaskBuffer, sample_context, sample_sac};
 pub use checkpoint::{CheckpointError, load_learner, load_module, save_learner, save_module};
-pub use config::{BracConfig, ClubVariance, CsroObjective, DmlAveraging, MetaConfig};
+pub use config::{BracConfig, ClubVariance, CsroObjective, DmlAveraging, MetaConfig, PearlObjective};
 pub use learner::{BackboneModel, Critics, EvalPolicy, MetaLearner, StepStats, Summary};
 
 #[cfg(test)]

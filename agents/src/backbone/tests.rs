@@ -57,7 +57,7 @@ fn fingerprint(learner: &MetaLearner) -> Vec<f32> {
     let policy = learner.eval_policy();
     let width = policy.context_layout().width();
     let ctx: Vec<f32> = (0..3 * width).map(|i| (i as f32 * 0.37).sin()).collect();
-    let z = policy.infer(&ctx);
+    let z = policy.infer(&ctx, &mut stream(0, &["fp-z"]));
     let mut out = z.clone();
     out.extend(policy.act(&[0.3, -0.2], &z, true, &mut stream(0, &["fp"])).iter().map(|&x| x as f32));
     let v = learner.v_target().layers()[0].weight.val();
@@ -134,7 +134,7 @@ fn the_encoder_learns_only_from_its_switches() {
     cfg.csro.use_dml = false;
     let encoder_weights = |l: &MetaLearner| {
         let policy = l.eval_policy();
-        policy.infer(&[0.1, -0.2, 0.3, 0.4, 0.5, 0.2, -0.1, 0.9, 0.3, -0.4])
+        policy.infer(&[0.1, -0.2, 0.3, 0.4, 0.5, 0.2, -0.1, 0.9, 0.3, -0.4], &mut stream(0, &["z"]))
     };
     let init = MetaLearner::new(&csro::SPEC, &cfg, layout(&cfg), &mut stream(1, &["init"]));
     let (frozen, _) = run(&cfg, 2);
@@ -146,4 +146,36 @@ fn the_encoder_learns_only_from_its_switches() {
         encoder_weights(&init),
         "allow_backward_z trains φ by the TD error"
     );
+}
+
+#[test]
+fn every_registered_method_trains_saves_and_resumes() {
+    use crate::methods::REGISTRY;
+    for spec in REGISTRY {
+        let mut cfg = tiny("cheetah-vel");
+        (spec.configure)(&mut cfg);
+        let l = layout(&cfg);
+        let buffers = data(&l);
+        let steps = |learner: &mut MetaLearner, range: std::ops::Range<u64>| {
+            for s in range {
+                let stats =
+                    learner.train_step(&buffers, &mut stream(1, &["step", &s.to_string()]), true).unwrap();
+                assert!(
+                    stats.qf_loss.is_finite() && stats.policy_loss.is_finite(),
+                    "{}: {stats:?}",
+                    spec.name
+                );
+            }
+        };
+        let mut straight = MetaLearner::new(spec, &cfg, l, &mut stream(1, &["init"]));
+        steps(&mut straight, 0..3);
+        let mut first = MetaLearner::new(spec, &cfg, l, &mut stream(1, &["init"]));
+        steps(&mut first, 0..2);
+        let dir = tempfile::tempdir().unwrap();
+        save_learner(&first, dir.path()).unwrap();
+        let mut resumed = load_learner(dir.path(), spec.name, &cfg).unwrap();
+        steps(&mut resumed, 2..3);
+        assert_eq!(fingerprint(&resumed), fingerprint(&straight), "{}", spec.name);
+        assert!(load_learner(dir.path(), "focal-x", &cfg).is_err());
+    }
 }

@@ -40,10 +40,14 @@ use crate::protocol::Protocol;
 /// The training-time task representation of a meta-batch (§3.3 step 2).
 #[derive(Debug, Clone)]
 pub struct Encoded {
-    /// Per-transition encoder outputs `[T·N, ·]` (with gradient).
+    /// Per-transition encoder outputs `[T·N, ·]` (with gradient); the first L columns are
+    /// what `Z mean train` logs.
     pub embeddings: Tensor<2>,
     /// One z per task `[T, L]` (with gradient).
     pub z: Tensor<2>,
+    /// The per-task Gaussian posterior `(mean, variance)`, `[T, L]` each, for probabilistic
+    /// encoders (baselines.md §1).
+    pub posterior: Option<(Tensor<2>, Tensor<2>)>,
 }
 
 /// A method's encoder loss for one step and the values it logs (§3.3 steps 7–10, §4.6).
@@ -57,18 +61,26 @@ pub struct EncoderLoss {
     pub club_loss: Option<f64>,
     /// `Z Loss` (the DML term).
     pub z_loss: Option<f64>,
+    /// `KL Loss` (kl_lambda·KL of the posterior to the prior).
+    pub kl_loss: Option<f64>,
 }
 
 /// Test-time z inference (§3.2 `infer_posterior`, §4.1 `clear_z`), detached from training.
 pub trait TaskInference: Send + Sync {
-    /// The posterior z from context rows `[n ≥ 1, D]`, row-major.
-    fn infer(&self, context: &[f32]) -> Vec<f32>;
+    /// The z used before any context (`clear_z`): zeros for deterministic encoders, a sample of
+    /// the prior from `rng` for probabilistic ones.
+    fn prior(&self, rng: &mut dyn RngCore) -> Vec<f32>;
+
+    /// The posterior z from context rows `[n ≥ 1, D]`, row-major; probabilistic encoders sample
+    /// it with `rng`.
+    fn infer(&self, context: &[f32], rng: &mut dyn RngCore) -> Vec<f32>;
 }
 
 /// What a method adds to the backbone during training (baselines.md §0 items 1–4).
 pub trait Method: Send {
-    /// §3.3 step 2: the task representation of a context `[T·N, D]` of `tasks` tasks.
-    fn encode(&self, context: Tensor<2>, tasks: usize) -> Encoded;
+    /// §3.3 step 2: the task representation of a context `[T·N, D]` of `tasks` tasks;
+    /// probabilistic encoders draw their reparameterisation noise from `rng`.
+    fn encode(&self, context: Tensor<2>, tasks: usize, rng: &mut dyn RngCore) -> Encoded;
 
     /// §3.3 steps 7–10: trains the method's auxiliary networks (one optimiser state per
     /// parameter in `optim`) and returns the encoder loss. `task_ids` are the meta-batch's task
@@ -128,7 +140,8 @@ pub fn encoder_switches(cfg: &mut MetaConfig, use_club: bool, use_dml: bool, all
 }
 
 /// Every method omrl provides, in `omrl methods` order.
-pub const REGISTRY: &[MethodSpec] = &[csro::SPEC, csro::NO_MINMI, focal::SPEC, offpearl::DETERMINISTIC];
+pub const REGISTRY: &[MethodSpec] =
+    &[csro::SPEC, csro::NO_MINMI, focal::SPEC, offpearl::SPEC, offpearl::DETERMINISTIC];
 
 /// An unknown method name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -96,9 +96,14 @@ struct RunState<'p> {
 
 impl<'p> RunState<'p> {
     /// Checks `cfg` and that `env` fits the policy's context layout, and starts from the prior.
-    fn new(policy: &'p dyn MetaPolicy, env: &dyn Env, cfg: &ProtocolConfig) -> Result<Self, ProtocolError> {
+    fn new(
+        policy: &'p dyn MetaPolicy,
+        env: &dyn Env,
+        cfg: &ProtocolConfig,
+        rng: &mut dyn RngCore,
+    ) -> Result<Self, ProtocolError> {
         let layout = check_run(policy, env, cfg)?;
-        Ok(Self { policy, layout, context: Vec::new(), z: policy.prior(), z_context: None })
+        Ok(Self { policy, layout, context: Vec::new(), z: policy.prior(rng), z_context: None })
     }
 
     fn rows(&self) -> usize {
@@ -106,16 +111,16 @@ impl<'p> RunState<'p> {
     }
 
     /// `infer_posterior` on the whole accumulated context (§4.1).
-    fn reinfer(&mut self) {
-        self.z = self.policy.infer(&self.context);
+    fn reinfer(&mut self, rng: &mut dyn RngCore) {
+        self.z = self.policy.infer(&self.context, rng);
         self.z_context = Some(self.rows());
     }
 
     /// The §4.1 posterior update after a reported trajectory: z is re-inferred once the
     /// `reported` transitions so far reach `num_exp_traj_eval · max_path_length`.
-    fn update_after(&mut self, cfg: &ProtocolConfig, reported: usize) {
+    fn update_after(&mut self, cfg: &ProtocolConfig, reported: usize, rng: &mut dyn RngCore) {
         if reported >= cfg.posterior_threshold() {
-            self.reinfer();
+            self.reinfer(rng);
         }
     }
 
@@ -226,10 +231,10 @@ impl ContextCollector for OnlineCollector {
         cfg: &ProtocolConfig,
         rng: &mut dyn RngCore,
     ) -> Result<EpisodeLog, ProtocolError> {
-        let mut st = RunState::new(policy, env, cfg)?;
+        let mut st = RunState::new(policy, env, cfg, rng)?;
         Ok(report_until_budget(cfg, |total| {
             let record = st.reported_trajectory(env, cfg.max_path_length, rng, true, Vec::new());
-            st.update_after(cfg, total + record.len);
+            st.update_after(cfg, total + record.len, rng);
             record
         }))
     }
@@ -258,7 +263,7 @@ impl ContextCollector for NpCollector {
         cfg: &ProtocolConfig,
         rng: &mut dyn RngCore,
     ) -> Result<EpisodeLog, ProtocolError> {
-        let mut st = RunState::new(policy, env, cfg)?;
+        let mut st = RunState::new(policy, env, cfg, rng)?;
         let (threshold, action_dim) = (cfg.random_step_threshold(), st.layout.action_dim);
         Ok(report_until_budget(cfg, |total| {
             let mut exploration = Vec::new();
@@ -280,7 +285,7 @@ impl ContextCollector for NpCollector {
                 exploration.push(ExplorationRecord { ret: traj.ret, len: traj.len, random_steps, z_context });
             }
             let record = st.reported_trajectory(env, cfg.max_path_length, rng, false, exploration);
-            st.update_after(cfg, total + record.len);
+            st.update_after(cfg, total + record.len, rng);
             record
         }))
     }
@@ -306,7 +311,7 @@ impl ContextCollector for OfflineCollector {
         cfg: &ProtocolConfig,
         mut rng: &mut dyn RngCore,
     ) -> Result<EpisodeLog, ProtocolError> {
-        let mut st = RunState::new(policy, env, cfg)?;
+        let mut st = RunState::new(policy, env, cfg, rng)?;
         let buffer = offline.ok_or(ProtocolError::MissingOffline)?;
         check_width("the offline buffer's observation", st.layout.obs_dim, buffer.obs_dim())?;
         check_width("the offline buffer's action", st.layout.action_dim, buffer.action_dim())?;
@@ -316,7 +321,7 @@ impl ContextCollector for OfflineCollector {
         Ok(report_until_budget(cfg, |_| {
             let indices = buffer.sample_indices(cfg.max_path_length, &mut rng);
             buffer.context_rows(&indices, &st.layout, &mut st.context);
-            st.reinfer();
+            st.reinfer(rng);
             st.reported_trajectory(env, cfg.max_path_length, rng, false, Vec::new())
         }))
     }

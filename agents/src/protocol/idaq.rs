@@ -134,7 +134,7 @@ impl IdaqCollector {
                 &layout,
                 &mut context,
             );
-            pool.push(policy.infer(&context));
+            pool.push(policy.infer(&context, &mut rng));
         }
         Self::from_pool(pool, candidates_k)
     }
@@ -284,8 +284,12 @@ impl IdaqRun<'_> {
         self.context.len() / self.layout.width()
     }
 
-    fn infer(&self) -> Latent {
-        Latent { z: self.policy.infer(&self.context), rows: Some(self.rows()), source: ZSource::Posterior }
+    fn infer(&self, rng: &mut dyn RngCore) -> Latent {
+        Latent {
+            z: self.policy.infer(&self.context, rng),
+            rows: Some(self.rows()),
+            source: ZSource::Posterior,
+        }
     }
 
     /// One pass k (§5.2 steps 1–5) after `reported` transitions.
@@ -311,7 +315,7 @@ impl IdaqRun<'_> {
         {
             // The first trajectory always becomes the best, so a best exists from k = 1 on.
             self.context.clone_from(&best.updated_context);
-            self.belief = self.infer();
+            self.belief = self.infer(rng);
         }
         let mut z = self.belief.clone();
         if reported + cfg.max_path_length >= cfg.num_steps_per_eval
@@ -335,7 +339,7 @@ impl IdaqRun<'_> {
 
         if self.best.as_ref().is_none_or(|b| traj.ret > b.score) {
             let pre_context = self.context[..pre_len].to_vec();
-            let inferred = self.infer();
+            let inferred = self.infer(rng);
             let belief = std::mem::replace(&mut self.belief, inferred);
             let updated_context = self.context.clone();
             self.best = Some(Best {
@@ -379,7 +383,7 @@ impl ContextCollector for IdaqCollector {
             ));
         }
         // The prior, replaced by pass 0, which explores (n ≥ 1).
-        let belief = Latent { z: policy.prior(), rows: None, source: ZSource::Posterior };
+        let belief = Latent { z: policy.prior(rng), rows: None, source: ZSource::Posterior };
         let mut st = IdaqRun {
             collector: self,
             policy,

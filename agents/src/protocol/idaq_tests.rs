@@ -27,7 +27,7 @@ impl MetaPolicy for ScorePolicy {
         2
     }
 
-    fn infer(&self, context: &[f32]) -> Vec<f32> {
+    fn infer(&self, context: &[f32], _rng: &mut dyn RngCore) -> Vec<f32> {
         let rows = context.chunks_exact(3).count();
         let mean = context.chunks_exact(3).map(|r| r[2]).sum::<f32>() / rows as f32;
         vec![rows as f32, mean + self.bonus]

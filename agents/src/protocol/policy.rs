@@ -14,14 +14,17 @@ pub trait MetaPolicy: Sync {
     /// Width of the task representation z.
     fn latent_dim(&self) -> usize;
 
-    /// The prior z used before any posterior update (§4.1 `clear_z`: zeros for CSRO).
-    fn prior(&self) -> Vec<f32> {
+    /// The prior z used before any posterior update (§4.1 `clear_z`: zeros for CSRO; a sample
+    /// of N(0, I) for probabilistic encoders, drawn from `rng`, baselines.md §1.2).
+    fn prior(&self, rng: &mut dyn RngCore) -> Vec<f32> {
+        let _ = rng;
         vec![0.0; self.latent_dim()]
     }
 
     /// The posterior z from `context`, row-major `[n, D]` with `D = context_layout().width()`,
-    /// `n ≥ 1` (§3.2 `infer_posterior`: the mean of the per-transition embeddings for CSRO).
-    fn infer(&self, context: &[f32]) -> Vec<f32>;
+    /// `n ≥ 1` (§3.2 `infer_posterior`: the mean of the per-transition embeddings for CSRO; a
+    /// sample of the posterior, from `rng`, for probabilistic encoders).
+    fn infer(&self, context: &[f32], rng: &mut dyn RngCore) -> Vec<f32>;
 
     /// The action for observation `obs` under task representation `z`: `tanh(μ)` when
     /// `deterministic`, else a sample of the tanh-Gaussian with noise from `rng` (§3.2).

@@ -48,7 +48,7 @@ impl MetaPolicy for CountingPolicy {
         2
     }
 
-    fn infer(&self, context: &[f32]) -> Vec<f32> {
+    fn infer(&self, context: &[f32], _rng: &mut dyn RngCore) -> Vec<f32> {
         let width = self.layout.width();
         let rows = context.len() / width;
         let reward_col = self.layout.obs_dim + self.layout.action_dim;

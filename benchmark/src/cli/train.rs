@@ -4,12 +4,13 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::{Args, ValueEnum};
-use omrl_agents::protocol::Protocol;
 use omrl_sim::seeding::stream;
 use rand::RngCore;
 
 use crate::atomic::write_atomic;
-use crate::train::{EVAL_DIR, RunSpec, TrainOptions, evaluate_protocol, load_checkpoint, reopen, train};
+use crate::train::{
+    EVAL_DIR, RunSpec, TestProtocol, TrainOptions, evaluate_protocol, load_checkpoint, reopen, train,
+};
 
 /// Arguments of `omrl train`.
 #[derive(Debug, Args)]
@@ -89,9 +90,10 @@ pub struct EvalArgs {
     /// Run directory written by `omrl train`.
     pub run: PathBuf,
     /// Test protocol: offline (context from the task's offline data, §4.4), online (prior z and
-    /// the agent's own trajectories, §4.2) or np (CSRO's non-prior collection, §4.3).
+    /// the agent's own trajectories, §4.2), np (CSRO's non-prior collection, §4.3) or idaq
+    /// (IDAQ's return-based selection among train-task representations, baselines.md §5.2).
     #[arg(long)]
-    pub protocol: Protocol,
+    pub protocol: TestProtocol,
     /// Tasks to evaluate.
     #[arg(long, value_enum, default_value = "test")]
     pub tasks: TaskSet,

@@ -56,6 +56,7 @@ fn record(epoch: usize, eval: Option<[f64; 3]>) -> IterationRecord {
         club_model_loss: Some(1.0),
         club_loss: Some(0.1),
         z_loss: Some(2.0),
+        kl_loss: None,
         qf_loss: 3.0,
         vf_loss: 4.0,
         policy_loss: -1.0,

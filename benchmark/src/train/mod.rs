@@ -11,5 +11,7 @@ mod run;
 mod spec;
 
 pub use record::{IterationEval, IterationRecord, ProtocolSummary, progress_csv, progress_jsonl};
-pub use run::{RunInputs, TrainOptions, TrainReport, evaluate_protocol, load_checkpoint, reopen, train};
+pub use run::{
+    RunInputs, TestProtocol, TrainOptions, TrainReport, evaluate_protocol, load_checkpoint, reopen, train,
+};
 pub use spec::{CHECKPOINT, EVAL_DIR, PROGRESS_CSV, PROGRESS_JSONL, RUN_FILE, RUN_SCHEMA_VERSION, RunSpec};

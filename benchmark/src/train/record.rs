@@ -81,7 +81,13 @@ fn columns(r: &IterationRecord) -> Vec<(String, String)> {
     }
     put("Z variance train", s.z_variance_train.to_string());
     put("task idx", s.task_idx.to_string());
-    for (k, v) in [("Club model Loss", s.club_model_loss), ("Club Loss", s.club_loss), ("Z Loss", s.z_loss)] {
+    let encoder_losses = [
+        ("Club model Loss", s.club_model_loss),
+        ("Club Loss", s.club_loss),
+        ("Z Loss", s.z_loss),
+        ("KL Loss", s.kl_loss),
+    ];
+    for (k, v) in encoder_losses {
         if let Some(v) = v {
             put(k, v.to_string());
         }

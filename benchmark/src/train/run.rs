@@ -16,7 +16,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use omrl_agents::backbone::{ContextLayout, TaskBuffer};
 use omrl_agents::backbone::{MetaLearner, load_learner, save_learner};
 use omrl_agents::methods::{MethodSpec, method_by_name};
-use omrl_agents::protocol::{MetaPolicy, Protocol, ProtocolResult, evaluate};
+use omrl_agents::protocol::{IdaqCollector, MetaPolicy, Protocol, ProtocolResult, evaluate};
 use omrl_sim::TaskFamily;
 use omrl_sim::seeding::stream;
 use rand::RngCore;
@@ -175,19 +175,63 @@ fn sync_dir(dir: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Runs `protocol` on `tasks` of the run's family with the learner's current policy.
+/// A test protocol `omrl eval` can run: the reference's three (§4.2–§4.4) or IDAQ's
+/// return-based collection (baselines.md §5.2), whose candidate pool comes from the train tasks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TestProtocol {
+    /// One of the reference's protocols.
+    Reference(Protocol),
+    /// IDAQ's collector with the §5.3 values for the family.
+    Idaq,
+}
+
+impl std::str::FromStr for TestProtocol {
+    type Err = anyhow::Error;
+
+    fn from_str(s: &str) -> anyhow::Result<Self> {
+        if s == "idaq" {
+            return Ok(Self::Idaq);
+        }
+        s.parse::<Protocol>()
+            .map(Self::Reference)
+            .map_err(|_| anyhow::anyhow!("unknown protocol `{s}` (known: online, offline, np, idaq)"))
+    }
+}
+
+impl std::fmt::Display for TestProtocol {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Reference(p) => write!(f, "{p}"),
+            Self::Idaq => f.write_str("idaq"),
+        }
+    }
+}
+
+/// Runs `protocol` on `tasks` of the run's family with `policy`.
 pub fn evaluate_protocol(
     policy: &dyn MetaPolicy,
     inputs: &RunInputs,
     spec: &RunSpec,
-    protocol: Protocol,
+    protocol: TestProtocol,
     tasks: &[usize],
     seed: u64,
 ) -> anyhow::Result<ProtocolResult> {
     let train_index: std::collections::BTreeMap<usize, &TaskBuffer> =
         inputs.data.train_tasks.iter().copied().zip(&inputs.data.train).collect();
     let lookup = |task: usize| inputs.data.test.get(&task).or_else(|| train_index.get(&task).copied());
-    Ok(evaluate(policy, inputs.family.as_ref(), tasks, protocol.collector(), &lookup, &spec.protocol, seed)?)
+    let family = inputs.family.as_ref();
+    let result = match protocol {
+        TestProtocol::Reference(p) => {
+            evaluate(policy, family, tasks, p.collector(), &lookup, &spec.protocol, seed)?
+        }
+        TestProtocol::Idaq => {
+            let train: Vec<&TaskBuffer> = inputs.data.train.iter().collect();
+            let n = spec.config.embedding_batch_size;
+            let idaq = IdaqCollector::reference(policy, &train, family.name(), n, seed)?;
+            evaluate(policy, family, tasks, &idaq, &lookup, &spec.protocol, seed)?
+        }
+    };
+    Ok(result)
 }
 
 /// The evaluation of one iteration: the three protocols on the test tasks, in the reference's
@@ -205,7 +249,7 @@ fn evaluate_iteration(
             &policy,
             inputs,
             spec,
-            p,
+            TestProtocol::Reference(p),
             &inputs.data.test_tasks,
             seed,
         )?))

@@ -94,11 +94,11 @@ impl Csro {
 }
 
 impl Method for Csro {
-    fn encode(&self, context: Tensor<2>, tasks: usize) -> Encoded {
+    fn encode(&self, context: Tensor<2>, tasks: usize, _rng: &mut dyn RngCore) -> Encoded {
         let embeddings = self.nets.encoder.forward(context);
         let [rows, l] = embeddings.dims();
         let z = embeddings.clone().reshape([tasks, rows / tasks, l]).mean_dim(1).reshape([tasks, l]);
-        Encoded { embeddings, z }
+        Encoded { embeddings, z, posterior: None }
     }
 
     fn encoder_loss(
@@ -176,7 +176,11 @@ pub struct MeanEncoder {
 }
 
 impl TaskInference for MeanEncoder {
-    fn infer(&self, context: &[f32]) -> Vec<f32> {
+    fn prior(&self, _rng: &mut dyn RngCore) -> Vec<f32> {
+        vec![0.0; self.latent]
+    }
+
+    fn infer(&self, context: &[f32], _rng: &mut dyn RngCore) -> Vec<f32> {
         let width = self.encoder.input_dim();
         assert!(
             !context.is_empty() && context.len().is_multiple_of(width),
