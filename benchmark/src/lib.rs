@@ -14,5 +14,6 @@ pub mod collect;
 pub mod profile;
 pub mod provenance;
 pub mod report;
+pub mod reproduce;
 pub mod store;
 pub mod train;

@@ -54,6 +54,16 @@ enum Command {
     /// Example: omrl train --data data/point-robot --profile fast --seed 0 --out runs/csro-s0
     #[command(verbatim_doc_comment)]
     Train(cli::train::TrainArgs),
+    /// Reproduce the paper's comparison: datasets, every method × seed, every protocol, tables.
+    ///
+    /// Collects (or reuses) the datasets, trains every registered method (`omrl methods`) for
+    /// seeds 0..K, scores each run under Np, the online prior protocol, the offline context and
+    /// IDAQ's collection, and writes OUT/tables.md (+ .json, .csv) with the paper's numbers
+    /// beside ours. Interrupted, the same command continues where it stopped.
+    ///
+    /// Example: omrl reproduce point-robot --profile fast --seeds 3
+    #[command(verbatim_doc_comment)]
+    Reproduce(cli::train::ReproduceArgs),
     /// Evaluate a trained run under one test protocol; writes `RUN/eval/<protocol>-<tasks>.json`.
     Eval(cli::train::EvalArgs),
     /// Report on a run, or aggregate seeds of one experiment: RUN/report.md, report.json,
@@ -79,6 +89,7 @@ fn main() -> ExitCode {
         Command::Report(a) => cli::report::run(a),
         Command::Train(a) => cli::train::run_train(a),
         Command::Eval(a) => cli::train::run_eval(a),
+        Command::Reproduce(a) => cli::train::run_reproduce(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -137,3 +137,50 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
     );
     Ok(())
 }
+
+/// Arguments of `omrl reproduce`.
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    /// Task family, e.g. point-robot.
+    pub family: String,
+    /// Profile for the datasets and the training runs.
+    #[arg(long, default_value = "fast")]
+    pub profile: String,
+    /// Seeds 0..K of every method.
+    #[arg(long, default_value_t = 3)]
+    pub seeds: u64,
+    /// Training runs at once (each also uses the cores for its matrix products).
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Dataset store (default data/FAMILY-PROFILE; collected if missing, resumed if partial).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Directory of the run directories (default runs/FAMILY-PROFILE).
+    #[arg(long)]
+    pub runs: Option<PathBuf>,
+    /// Where the tables go (default results/FAMILY/PROFILE).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Runs `omrl reproduce`.
+pub fn run_reproduce(a: ReproduceArgs) -> anyhow::Result<()> {
+    use crate::reproduce::{ReproduceOptions, default_data, default_out, default_runs, reproduce};
+    omrl_sim::family_by_name(&a.family)?;
+    let opts = ReproduceOptions {
+        data: a.data.unwrap_or_else(|| default_data(&a.family, &a.profile)),
+        runs: a.runs.unwrap_or_else(|| default_runs(&a.family, &a.profile)),
+        out: a.out.unwrap_or_else(|| default_out(&a.family, &a.profile)),
+        family: a.family,
+        profile: a.profile,
+        seeds: a.seeds,
+        jobs: a.jobs,
+        progress: !a.quiet,
+    };
+    reproduce(&opts)?;
+    eprintln!("tables → {}", opts.out.join("tables.md").display());
+    Ok(())
+}
