@@ -67,6 +67,10 @@ pub struct CsroSpeed {
     pub min_s_per_step: f64,
     /// Peak resident memory during the measurement, MiB (Linux; `None` elsewhere).
     pub peak_rss_mib: Option<f64>,
+    /// Matmul GFLOP per step (`csro_step_flops`).
+    pub gflop_per_step: f64,
+    /// Achieved matmul GFLOP/s.
+    pub gflops: f64,
 }
 
 /// Resets the kernel's peak-RSS counter of this process (Linux `clear_refs` 5).
@@ -167,6 +171,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
                 };
                 let train = omrl_agents::backbone::bench::synthetic_buffers(&layout, 30, 20_000, 0);
                 reset_peak_rss();
+                let flops = omrl_agents::backbone::bench::csro_step_flops(&cfg, &layout);
                 let b = omrl_agents::backbone::bench::bench_steps(
                     &omrl_agents::methods::csro::SPEC,
                     &cfg,
@@ -188,24 +193,29 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
                     s_per_step: b.mean_s,
                     min_s_per_step: b.min_s,
                     peak_rss_mib: peak_rss_mib(),
+                    gflop_per_step: flops / 1e9,
+                    gflops: flops / 1e9 / b.mean_s,
                 });
             }
             if json {
                 println!("{}", serde_json::to_string_pretty(&rows)?);
             } else {
                 println!(
-                    "| family | profile | shape | s/step | fastest | steps/s | peak RSS (MiB) |\n|---|---|---|---|---|---|---|"
+                    "| family | profile | shape | s/step | fastest | steps/s | GFLOP/step | GFLOP/s | peak RSS (MiB) |"
                 );
+                println!("|---|---|---|---|---|---|---|---|---|");
                 for r in &rows {
                     let rss = r.peak_rss_mib.map_or("—".to_owned(), |m| format!("{m:.0}"));
                     println!(
-                        "| {} | {} | {} | {:.3} | {:.3} | {:.2} | {rss} |",
+                        "| {} | {} | {} | {:.3} | {:.3} | {:.2} | {:.1} | {:.0} | {rss} |",
                         r.family,
                         r.profile,
                         r.shape,
                         r.s_per_step,
                         r.min_s_per_step,
-                        1.0 / r.s_per_step
+                        1.0 / r.s_per_step,
+                        r.gflop_per_step,
+                        r.gflops
                     );
                 }
             }
