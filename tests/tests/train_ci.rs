@@ -68,17 +68,7 @@ fn ci_point_robot_run_snapshot_and_exact_resume() {
     let data = store(dir.path(), "point-robot");
     let straight = train(&options(&data, &dir.path().join("straight"), 0)).unwrap();
     assert_eq!(straight.iterations_done, 2);
-    let snapshot: Vec<serde_json::Value> = timeless(&straight.records)
-        .iter()
-        .map(|r| {
-            let mut v = serde_json::to_value(r).unwrap();
-            let o = v.as_object_mut().unwrap();
-            o.remove("train_time_s");
-            o.remove("eval_time_s");
-            rounded(v)
-        })
-        .collect();
-    insta::assert_json_snapshot!("ci_point_robot_csro_run", snapshot);
+    insta::assert_json_snapshot!("ci_point_robot_csro_run", snapshot_of(&straight.records));
 
     // One iteration, stop, resume: the same records and the same final policy.
     let run = dir.path().join("interrupted");
@@ -109,6 +99,34 @@ fn ci_point_robot_run_snapshot_and_exact_resume() {
                 r.average_return
             );
         }
+    }
+}
+
+/// The records of a run as snapshot JSON: wall times dropped, floats rounded.
+fn snapshot_of(records: &[IterationRecord]) -> Vec<serde_json::Value> {
+    records
+        .iter()
+        .map(|r| {
+            let mut v = serde_json::to_value(r).unwrap();
+            let o = v.as_object_mut().unwrap();
+            o.remove("train_time_s");
+            o.remove("eval_time_s");
+            rounded(v)
+        })
+        .collect()
+}
+
+#[test]
+fn ci_point_robot_snapshot_of_every_other_method() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = store(dir.path(), "point-robot");
+    for spec in omrl_agents::methods::REGISTRY.iter().filter(|m| m.name != "csro") {
+        let out = dir.path().join(spec.name);
+        let report = train(&TrainOptions { method: spec.name.into(), ..options(&data, &out, 0) }).unwrap();
+        insta::assert_json_snapshot!(
+            format!("ci_point_robot_{}_run", spec.name),
+            snapshot_of(&report.records)
+        );
     }
 }
 

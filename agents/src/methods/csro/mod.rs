@@ -32,7 +32,9 @@ pub const SPEC: MethodSpec = MethodSpec {
     build,
 };
 
-/// The paper's ablation "CSRO w/o minMI" (Figure 6): DML only, still evaluated with Np.
+/// The paper's ablation "CSRO w/o minMI" (Figure 6): DML only, still evaluated with Np. Its
+/// training is exactly FOCAL's (their `ci` snapshots are equal); the two differ in the protocol
+/// their papers score them with, and every protocol runs on every method.
 pub const NO_MINMI: MethodSpec = MethodSpec {
     name: "csro-no-minmi",
     description: "CSRO without the minMI term (ablation, paper Figure 6): DML only; Np context collection",
