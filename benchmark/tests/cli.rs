@@ -237,6 +237,18 @@ fn train_killed_with_sigkill_resumes_to_the_same_bits() {
     let result: serde_json::Value =
         serde_json::from_slice(&fs::read(killed.join("eval/np-test.json")).unwrap()).unwrap();
     assert_eq!(result["tasks"].as_array().unwrap().len(), 10);
+    // Budget, t_r and repeats as options: their own result file, with those settings.
+    let o =
+        omrl(&["eval", k, "--protocol", "np", "--budget", "40", "--random-steps", "20", "--repeats", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let custom: serde_json::Value =
+        serde_json::from_slice(&fs::read(killed.join("eval/np-test-b40-t20-r1.json")).unwrap()).unwrap();
+    assert_eq!(
+        (custom["config"]["num_steps_per_eval"].as_u64(), custom["config"]["num_evals"].as_u64()),
+        (Some(40), Some(1))
+    );
+    let o = omrl(&["eval", k, "--protocol", "np", "--budget", "0"]);
+    assert!(!o.status.success() && stderr(&o).contains("--budget"), "{}", stderr(&o));
     let o = omrl(&["report", k]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(killed.join("report.md").is_file() && killed.join("curves.svg").is_file());

@@ -12,6 +12,7 @@ use rand::RngCore;
 use rand::seq::index;
 
 use super::brac::{kl_dual_estimate, output_penalty, read_alpha};
+use super::losses::{policy_loss, q_target, twin_q_loss, v_loss};
 use super::{ContextLayout, MetaConfig, TaskBuffer, sample_context, sample_sac};
 use crate::methods::{Method, MethodSpec, TaskInference};
 use crate::nn::{
@@ -395,12 +396,12 @@ impl MetaLearner {
         //     One backward of (Q loss + encoder loss) gives Q1/Q2 their Bellman gradients and the
         //     encoder its own (plus the Bellman one when z is not detached); then Q1, Q2, encoder.
         let rewards = f32_tensor(batch.rewards.clone(), [rows, 1], &plain);
-        let not_done = f32_tensor(batch.terminals.iter().map(|d| 1.0 - d).collect(), [rows, 1], &plain);
-        let y = rewards.mul_scalar(cfg.reward_scale).add(not_done.mul(v_next).mul_scalar(cfg.discount));
+        let terminals = f32_tensor(batch.terminals.clone(), [rows, 1], &plain);
+        let y = q_target(rewards, terminals, v_next, cfg.reward_scale, cfg.discount);
         let z_q = if cfg.allow_backward_z { z_b } else { z_sg.clone() };
         let (q1, q2) = self.model.critics.forward(cat(vec![obs.clone(), actions.clone(), z_q]));
         let y = Tensor::from_inner(y);
-        let qf_loss = q1.clone().sub(y.clone()).square().mean().add(q2.sub(y).square().mean());
+        let qf_loss = twin_q_loss(q1.clone(), q2, y);
         let qf_loss_value = want_stats.then(|| scalar(qf_loss.clone().inner()));
         let q_predictions = want_stats.then(|| Summary::of(&host(q1.inner())));
         let total = match enc.loss {
@@ -424,22 +425,18 @@ impl MetaLearner {
         //     log π − Q_new (+ sg α·D̂) + 1e-3·mean(μ²) + 1e-3·mean(log σ²). The two losses share no
         //     parameters, so one backward serves both; the soft update of V̄ follows the V step.
         let v_pred = self.model.v.forward(cat(vec![obs, z_sg]));
-        let v_target =
-            if cfg.max_entropy { q_new.clone().sub(sample.log_prob.clone()) } else { q_new.clone() };
-        let vf_loss = v_pred.clone().sub(v_target.detach()).square().mean();
+        let vf_loss = v_loss(v_pred.clone(), q_new.clone(), sample.log_prob.clone(), cfg.max_entropy);
         let alpha = read_alpha(self.alpha_raw, cfg.brac.alpha_max);
-        let mut actor = if cfg.max_entropy { sample.log_prob.clone().sub(q_new) } else { q_new.neg() };
-        if let Some(d) = &div {
-            actor = actor.add(d.clone().mul_scalar(alpha));
-        }
-        let reg = dist
-            .mean
-            .clone()
-            .square()
-            .mean()
-            .mul_scalar(cfg.policy_mean_reg_weight)
-            .add(dist.log_std.clone().square().mean().mul_scalar(cfg.policy_std_reg_weight));
-        let policy_loss = actor.mean().add(reg);
+        let policy_loss = policy_loss(
+            sample.log_prob.clone(),
+            q_new,
+            div.clone().map(|d| (d, alpha)),
+            cfg.max_entropy,
+            dist.mean.clone(),
+            dist.log_std.clone(),
+            cfg.policy_mean_reg_weight,
+            cfg.policy_std_reg_weight,
+        );
         let stats_values = want_stats.then(|| {
             (
                 scalar(vf_loss.clone().inner()),

@@ -9,6 +9,7 @@ mod buffer;
 mod checkpoint;
 mod config;
 mod learner;
+pub mod losses;
 
 pub use buffer::{ContextLayout, SacBatch, TaskBuffer, sample_context, sample_sac};
 pub use checkpoint::{CheckpointError, load_learner, load_module, save_learner, save_module};

@@ -103,11 +103,25 @@ pub struct EvalArgs {
     /// Evaluation seed (default: derived from the run seed).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Reported-transition budget per run (`num_steps_per_eval`; default: the run's config).
+    #[arg(long)]
+    pub budget: Option<usize>,
+    /// Np's random-action steps t_r (default: half the budget, as the reference).
+    #[arg(long)]
+    pub random_steps: Option<usize>,
+    /// Repeats per task (`num_evals`; default: the run's config, 2 in the reference).
+    #[arg(long)]
+    pub repeats: Option<usize>,
 }
 
 /// Runs `omrl eval`: scores the run's latest checkpoint, writes `RUN/eval/<protocol>-<tasks>.json`.
 pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
-    let spec = RunSpec::read(&a.run)?;
+    let mut spec = RunSpec::read(&a.run)?;
+    let p = &mut spec.protocol;
+    p.num_steps_per_eval = a.budget.unwrap_or(p.num_steps_per_eval);
+    p.random_steps = a.random_steps.or(p.random_steps);
+    p.num_evals = a.repeats.unwrap_or(p.num_evals);
+    p.validate().context("the --budget / --random-steps / --repeats given")?;
     let inputs = reopen(&spec, a.data.as_deref())?;
     let (learner, records) = load_checkpoint(&a.run, &spec)?
         .with_context(|| format!("run {} has no checkpoint yet", a.run.display()))?;
@@ -117,7 +131,18 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
     };
     let seed = a.seed.unwrap_or_else(|| stream(spec.seed, &["train", "eval-command"]).next_u64());
     let result = evaluate_protocol(&learner.eval_policy(), &inputs, &spec, a.protocol, &tasks, seed)?;
-    let name = format!("{}-{}.json", a.protocol, if a.tasks == TaskSet::Test { "test" } else { "train" });
+    let tasks_name = if a.tasks == TaskSet::Test { "test" } else { "train" };
+    // Non-default budgets get their own file, so the reference-protocol result is never replaced.
+    let variant = match (a.budget, a.random_steps, a.repeats) {
+        (None, None, None) => String::new(),
+        (b, t, r) => format!(
+            "-b{}-t{}-r{}",
+            b.map_or("ref".into(), |v| v.to_string()),
+            t.map_or("ref".into(), |v| v.to_string()),
+            r.map_or("ref".into(), |v| v.to_string())
+        ),
+    };
+    let name = format!("{}-{tasks_name}{variant}.json", a.protocol);
     let dir = a.run.join(EVAL_DIR);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     write_atomic(&dir.join(&name), serde_json::to_string_pretty(&result)?.as_bytes())?;
