@@ -13,8 +13,6 @@ use std::time::Instant;
 use anyhow::Context;
 use omrl_agents::methods::REGISTRY;
 use omrl_agents::protocol::{Protocol, ProtocolResult};
-use omrl_sim::seeding::stream;
-use rand::RngCore;
 use serde::Serialize;
 
 use crate::atomic::write_atomic;
@@ -25,7 +23,8 @@ use crate::report::document::machine;
 use crate::report::paper::paper_value;
 use crate::report::stats::MeanStd;
 use crate::train::{
-    EVAL_DIR, RunSpec, TestProtocol, TrainOptions, evaluate_protocol, load_checkpoint, reopen, train,
+    EVAL_DIR, RunSpec, TestProtocol, TrainOptions, eval_command_seed, evaluate_protocol, load_checkpoint,
+    reopen, save_eval, train,
 };
 
 /// The test protocols every run is scored under, with the paper's column names.
@@ -89,25 +88,27 @@ fn run_one(opts: &ReproduceOptions, method: &str, seed: u64) -> anyhow::Result<B
     train(&train_opts).with_context(|| format!("training {}", out.display()))?;
     let spec = RunSpec::read(&out)?;
     let mut finals = BTreeMap::new();
-    let mut inputs = None;
+    // The data and the trained policy, loaded once and only if some evaluation is missing.
+    let mut loaded = None;
     for (protocol, _) in PROTOCOLS {
-        let file = out.join(EVAL_DIR).join(format!("{protocol}-test.json"));
+        let name = format!("{protocol}-test.json");
+        let file = out.join(EVAL_DIR).join(&name);
         let result: ProtocolResult = if file.is_file() {
             let text =
                 std::fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
             serde_json::from_str(&text).with_context(|| format!("parsing {}", file.display()))?
         } else {
-            let inputs = match &inputs {
-                Some(i) => i,
-                None => inputs.insert(reopen(&spec, None)?),
+            let (inputs, policy) = match &loaded {
+                Some(l) => l,
+                None => {
+                    let (learner, _) = load_checkpoint(&out, &spec)?
+                        .with_context(|| format!("{} has no checkpoint", out.display()))?;
+                    loaded.insert((reopen(&spec, None)?, learner.eval_policy()))
+                }
             };
-            let (learner, _) = load_checkpoint(&out, &spec)?
-                .with_context(|| format!("{} has no checkpoint", out.display()))?;
-            let eval_seed = stream(spec.seed, &["train", "eval-command"]).next_u64();
-            let tasks = inputs.data.test_tasks.clone();
-            let r = evaluate_protocol(&learner.eval_policy(), inputs, &spec, protocol, &tasks, eval_seed)?;
-            std::fs::create_dir_all(file.parent().expect("eval dir"))?;
-            write_atomic(&file, serde_json::to_string_pretty(&r)?.as_bytes())?;
+            let tasks = &inputs.data.test_tasks;
+            let r = evaluate_protocol(policy, inputs, &spec, protocol, tasks, eval_command_seed(&spec))?;
+            save_eval(&out, &name, &r)?;
             r
         };
         finals.insert(protocol.to_string(), result.average_return);

@@ -2,15 +2,12 @@
 
 use std::path::PathBuf;
 
+use crate::train::{
+    RunSpec, TestProtocol, TrainOptions, eval_command_seed, evaluate_protocol, load_checkpoint, reopen,
+    save_eval, train,
+};
 use anyhow::Context;
 use clap::{Args, ValueEnum};
-use omrl_sim::seeding::stream;
-use rand::RngCore;
-
-use crate::atomic::write_atomic;
-use crate::train::{
-    EVAL_DIR, RunSpec, TestProtocol, TrainOptions, evaluate_protocol, load_checkpoint, reopen, train,
-};
 
 /// Arguments of `omrl train`.
 #[derive(Debug, Args)]
@@ -129,7 +126,7 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
         TaskSet::Test => inputs.data.test_tasks.clone(),
         TaskSet::Train => inputs.data.train_tasks.clone(),
     };
-    let seed = a.seed.unwrap_or_else(|| stream(spec.seed, &["train", "eval-command"]).next_u64());
+    let seed = a.seed.unwrap_or_else(|| eval_command_seed(&spec));
     let result = evaluate_protocol(&learner.eval_policy(), &inputs, &spec, a.protocol, &tasks, seed)?;
     let tasks_name = if a.tasks == TaskSet::Test { "test" } else { "train" };
     // Non-default budgets get their own file, so the reference-protocol result is never replaced.
@@ -143,9 +140,7 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
         ),
     };
     let name = format!("{}-{tasks_name}{variant}.json", a.protocol);
-    let dir = a.run.join(EVAL_DIR);
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    write_atomic(&dir.join(&name), serde_json::to_string_pretty(&result)?.as_bytes())?;
+    let path = save_eval(&a.run, &name, &result)?;
     println!("| task | final return | returns of the reported trajectories |");
     println!("|---|---|---|");
     for t in &result.tasks {
@@ -158,7 +153,7 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
         tasks.len(),
         records.len(),
         result.average_return,
-        dir.join(&name).display()
+        path.display()
     );
     Ok(())
 }

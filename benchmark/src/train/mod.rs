@@ -12,6 +12,7 @@ mod spec;
 
 pub use record::{IterationEval, IterationRecord, ProtocolSummary, progress_csv, progress_jsonl};
 pub use run::{
-    RunInputs, TestProtocol, TrainOptions, TrainReport, evaluate_protocol, load_checkpoint, reopen, train,
+    RunInputs, TestProtocol, TrainOptions, TrainReport, eval_command_seed, evaluate_protocol,
+    load_checkpoint, reopen, save_eval, train,
 };
 pub use spec::{CHECKPOINT, EVAL_DIR, PROGRESS_CSV, PROGRESS_JSONL, RUN_FILE, RUN_SCHEMA_VERSION, RunSpec};

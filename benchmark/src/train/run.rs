@@ -234,6 +234,22 @@ pub fn evaluate_protocol(
     Ok(result)
 }
 
+/// The seed `omrl eval` (and `omrl reproduce`) score a finished run with by default: the stream
+/// `train/eval-command` under the run seed.
+pub fn eval_command_seed(spec: &RunSpec) -> u64 {
+    stream(spec.seed, &["train", "eval-command"]).next_u64()
+}
+
+/// Writes an evaluation result atomically to `RUN/eval/<file_name>` and returns the path.
+pub fn save_eval(run: &Path, file_name: &str, result: &ProtocolResult) -> anyhow::Result<PathBuf> {
+    let dir = run.join(super::spec::EVAL_DIR);
+    fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let path = dir.join(file_name);
+    write_atomic(&path, serde_json::to_string_pretty(result)?.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(path)
+}
+
 /// The evaluation of one iteration: the three protocols on the test tasks, in the reference's
 /// order (§4.1).
 fn evaluate_iteration(

@@ -88,11 +88,6 @@ impl Csro {
         };
         Self { nets, objective: cfg.csro.clone(), latent: l, sa_width: sa, context_lr: cfg.context_lr }
     }
-
-    /// The networks.
-    pub fn nets(&self) -> &CsroNets {
-        &self.nets
-    }
 }
 
 impl Method for Csro {
