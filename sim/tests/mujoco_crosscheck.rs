@@ -26,22 +26,33 @@ fn mujoco_ready() -> bool {
     }
 }
 
-/// (name, rapier env, MuJoCo env) for task `task` of each family.
-fn pairs(task: usize) -> Vec<(&'static str, LocoEnv, LocoEnv)> {
-    let r = Backend::Rapier(Profile::Reference);
+/// The rapier profiles whose dynamics are cross-checked against MuJoCo.
+const PROFILES: [Profile; 2] = [Profile::Reference, Profile::Fast];
+
+/// (name, env) for task `task` of each family on `backend`.
+fn envs(backend: Backend, task: usize) -> Vec<(&'static str, LocoEnv)> {
     vec![
-        ("cheetah-vel", CheetahVel::new(r).env(task), CheetahVel::new(Backend::Mujoco).env(task)),
-        (
-            "hopper",
-            RandParams::new(Robot::Hopper, r).env(task),
-            RandParams::new(Robot::Hopper, Backend::Mujoco).env(task),
-        ),
-        (
-            "walker",
-            RandParams::new(Robot::Walker, r).env(task),
-            RandParams::new(Robot::Walker, Backend::Mujoco).env(task),
-        ),
+        ("cheetah-vel", CheetahVel::new(backend).env(task)),
+        ("hopper", RandParams::new(Robot::Hopper, backend).env(task)),
+        ("walker", RandParams::new(Robot::Walker, backend).env(task)),
     ]
+}
+
+/// Runs `measure` on task `task` of every family on MuJoCo and on each of [`PROFILES`], prints
+/// both results and hands them to `check(family, profile, rapier, mujoco)`.
+fn crosscheck<T: std::fmt::Debug>(
+    task: usize,
+    measure: impl Fn(&mut LocoEnv) -> T,
+    check: impl Fn(&str, Profile, &T, &T),
+) {
+    let mujoco: Vec<T> = envs(Backend::Mujoco, task).into_iter().map(|(_, mut e)| measure(&mut e)).collect();
+    for profile in PROFILES {
+        for ((name, mut env), m) in envs(Backend::Rapier(profile), task).into_iter().zip(&mujoco) {
+            let r = measure(&mut env);
+            eprintln!("{name}: rapier-{} {r:.4?}\n{name}: MuJoCo {m:.4?}", profile.name());
+            check(name, profile, &r, m);
+        }
+    }
 }
 
 fn steps_per_second(env: &LocoEnv) -> usize {
@@ -71,7 +82,8 @@ fn observations_and_rewards_from_identical_states_equal() {
     if !mujoco_ready() {
         return;
     }
-    for (name, mut r, mut m) in pairs(5) {
+    let rapier = envs(Backend::Rapier(Profile::Reference), 5);
+    for ((name, mut r), (_, mut m)) in rapier.into_iter().zip(envs(Backend::Mujoco, 5)) {
         let nv = r.physics().model().nv();
         let qpos: Vec<f64> = r
             .physics()
@@ -102,30 +114,32 @@ fn rest_pose_after_one_second_of_zero_action() {
     if !mujoco_ready() {
         return;
     }
-    for (name, mut r, mut m) in pairs(0) {
-        let model = r.physics().model().clone();
-        for env in [&mut r, &mut m] {
-            env.set_state(&model.qpos0(), &vec![0.0; model.nv()]);
-            for _ in 0..steps_per_second(env) {
-                env.step(&vec![0.0; model.motors.len()]);
-            }
+    let rest = |env: &mut LocoEnv| {
+        let model = env.physics().model().clone();
+        env.set_state(&model.qpos0(), &vec![0.0; model.nv()]);
+        for _ in 0..steps_per_second(env) {
+            env.step(&vec![0.0; model.motors.len()]);
         }
-        let (qr, qm) = (r.physics().qpos(), m.physics().qpos());
-        eprintln!("{name} rest @1s: rapier {qr:.4?}\n{name} rest @1s: MuJoCo {qm:.4?}");
-        // Height within 2 cm on every robot (MuJoCo's soft contacts sink 5–10 mm deeper).
-        assert!((qr[1] - qm[1]).abs() < 0.02, "{name} height {} vs {}", qr[1], qm[1]);
+        env.physics().qpos().to_vec()
+    };
+    crosscheck(0, rest, |name, profile, qr, qm| {
+        // Both profiles share these tolerances (measured values in locomotion-env-speed.md).
+        // Height within 2 cm on every robot: MuJoCo's soft contacts sink 5–10 mm deeper (measured
+        // ≤ 9.7 mm on reference and fast alike).
+        assert!((qr[1] - qm[1]).abs() < 0.02, "{name} {profile:?} height {} vs {}", qr[1], qm[1]);
         // The cheetah rests on its springs: pitch within 0.03 rad and joints within 0.06 rad
-        // (physics.md §2.3 found 8 mm / 8 mrad). Hopper and walker stand straight with knees at
-        // their 0 limit, an unstable equilibrium: MuJoCo's soft limits and contacts let it buckle
-        // (walker pitch −0.30 rad at 1 s) while rapier's hard limits keep it standing, so their
+        // (measured reference 8 / 35 mrad, fast 4 / 19 mrad: fast sits a little higher, closer to
+        // MuJoCo). Hopper and walker stand straight with knees at their 0 limit, an unstable
+        // equilibrium: MuJoCo's soft limits and contacts let it buckle (walker pitch −0.30 rad at
+        // 1 s) while rapier's hard limits keep it standing (reference −0.01, fast −0.05), so their
         // angles are printed above, not compared.
         if name == "cheetah-vel" {
-            assert!((qr[2] - qm[2]).abs() < 0.03, "{name} pitch {} vs {}", qr[2], qm[2]);
+            assert!((qr[2] - qm[2]).abs() < 0.03, "{name} {profile:?} pitch {} vs {}", qr[2], qm[2]);
             for j in 3..qr.len() {
-                assert!((qr[j] - qm[j]).abs() < 0.06, "{name} joint {j}: {} vs {}", qr[j], qm[j]);
+                assert!((qr[j] - qm[j]).abs() < 0.06, "{name} {profile:?} joint {j}: {} vs {}", qr[j], qm[j]);
             }
         }
-    }
+    });
 }
 
 /// Mean normalised joint position `(q − lo)/(hi − lo)` per limited joint, and episodes ended by
@@ -157,24 +171,23 @@ fn joint_range_occupancy_and_early_termination_rate() {
     if !mujoco_ready() {
         return;
     }
-    for (name, mut r, mut m) in pairs(9) {
-        let (or, tr) = occupancy(&mut r, 3000);
-        let (om, tm) = occupancy(&mut m, 3000);
-        eprintln!(
-            "{name}: occupancy rapier {or:.3?} ({tr} terminations)\n{name}: occupancy MuJoCo {om:.3?} ({tm})"
-        );
-        // Mean position within 0.12 of the range per joint (random actions mostly saturate
-        // joints; stiffer rapier limits shift the means a little).
-        for (j, (a, b)) in or.iter().zip(&om).enumerate() {
-            assert!((a - b).abs() < 0.12, "{name} joint {j}: {a:.3} vs {b:.3}");
-        }
-        // Terminations per 3000 steps within a factor 1.5 (episode lengths of 6–12 steps, so the
-        // counts are in the hundreds); the cheetah never terminates.
-        assert!(
-            tr as f64 <= 1.5 * tm as f64 + 1.0 && tm as f64 <= 1.5 * tr as f64 + 1.0,
-            "{name}: {tr} vs {tm}"
-        );
-    }
+    crosscheck(
+        9,
+        |env| occupancy(env, 3000),
+        |name, profile, (or, tr), (om, tm)| {
+            // Mean position within 0.12 of the range per joint on both profiles (random actions
+            // mostly saturate joints; stiffer rapier limits shift the means a little): measured
+            // ≤ 0.039 on reference, ≤ 0.063 on fast (walker joint 2; cheetah joint 5 0.050).
+            for (j, (a, b)) in or.iter().zip(om).enumerate() {
+                assert!((a - b).abs() < 0.12, "{name} {profile:?} joint {j}: {a:.3} vs {b:.3}");
+            }
+            // Terminations per 3000 steps within a factor 1.5 on both profiles (episode lengths
+            // of 6–12 steps, so the counts are in the hundreds; measured ratios ≤ 1.11 reference,
+            // ≤ 1.08 fast); the cheetah never terminates.
+            let (tr, tm) = (*tr as f64, *tm as f64);
+            assert!(tr <= 1.5 * tm + 1.0 && tm <= 1.5 * tr + 1.0, "{name} {profile:?}: {tr} vs {tm}");
+        },
+    );
 }
 
 #[test]
@@ -182,26 +195,34 @@ fn open_loop_gait_return_over_one_second() {
     if !mujoco_ready() {
         return;
     }
-    for (name, mut r, mut m) in pairs(0) {
-        let model = r.physics().model().clone();
-        let mut returns = [0.0; 2];
-        for (ret, env) in returns.iter_mut().zip([&mut r, &mut m]) {
-            env.set_state(&model.qpos0(), &vec![0.0; model.nv()]);
-            for k in 0..steps_per_second(env) {
-                let t = k as f64 * model.dt();
-                let a: Vec<f64> =
-                    (0..model.motors.len()).map(|j| (2.0 * PI * 1.5 * t + j as f64 * 1.3).sin()).collect();
-                let s = env.step(&a);
-                *ret += s.reward;
-                if s.terminated {
-                    break;
-                }
+    // (return, env steps until termination or 1 s) of a fixed sine gait from rest.
+    let gait = |env: &mut LocoEnv| {
+        let model = env.physics().model().clone();
+        env.set_state(&model.qpos0(), &vec![0.0; model.nv()]);
+        let (mut ret, mut steps) = (0.0, 0);
+        while steps < steps_per_second(env) {
+            let t = steps as f64 * model.dt();
+            let a: Vec<f64> =
+                (0..model.motors.len()).map(|j| (2.0 * PI * 1.5 * t + j as f64 * 1.3).sin()).collect();
+            let s = env.step(&a);
+            ret += s.reward;
+            steps += 1;
+            if s.terminated {
+                break;
             }
         }
-        eprintln!("{name}: 1 s gait return rapier {:.3} MuJoCo {:.3}", returns[0], returns[1]);
+        (ret, steps)
+    };
+    crosscheck(0, gait, |name, profile, &(rr, nr), &(rm, nm)| {
+        // Hopper and walker fall within the second: the fall comes within one env step of
+        // MuJoCo's on both profiles (measured hopper 18 vs 19 on both, walker 6 vs 6 reference,
+        // 5 vs 6 fast); the cheetah runs all 20 steps.
+        assert!(nr.abs_diff(nm) <= 1, "{name} {profile:?}: {nr} vs {nm} steps");
         // Chaotic after ~0.3 s on both engines (physics.md §2.3): agree within 35 % of the larger
-        // magnitude, or 3 reward units.
-        let tol = (0.35 * returns[0].abs().max(returns[1].abs())).max(3.0);
-        assert!((returns[0] - returns[1]).abs() < tol, "{name}: {returns:?}");
-    }
+        // magnitude, or 3 reward units, on both profiles. Measured ≤ 7 % on reference; ≤ 9.1 % on
+        // fast except the walker (1.25 vs 2.13, 41 %: it falls one 16 ms step earlier, losing
+        // one alive bonus), which the 3-unit floor (three steps of alive bonus) admits.
+        let tol = (0.35 * rr.abs().max(rm.abs())).max(3.0);
+        assert!((rr - rm).abs() < tol, "{name} {profile:?}: return {rr} vs {rm}");
+    });
 }
