@@ -47,6 +47,10 @@ impl ContextLayout {
 /// The reference marks `terminal = 1` on the last row of every stored trajectory, time-limit ends
 /// included (§2.5, §6 item 16); [`TaskBuffer::push_episode`] takes the flag per row so the
 /// loader decides (`terminal_on_timeout`).
+///
+/// Sparse families keep two rewards (baselines.md §7): the reported (sparse) one, which contexts
+/// see, and optionally a separate critic reward (the dense one, FOCAL's and IDAQ's default) that
+/// the SAC batches use instead, set by [`TaskBuffer::with_critic_rewards`].
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TaskBuffer {
     obs_dim: usize,
@@ -54,6 +58,7 @@ pub struct TaskBuffer {
     obs: Vec<f32>,
     actions: Vec<f32>,
     rewards: Vec<f32>,
+    critic_rewards: Option<Vec<f32>>,
     next_obs: Vec<f32>,
     terminals: Vec<f32>,
 }
@@ -84,11 +89,26 @@ impl TaskBuffer {
         self.rewards.is_empty()
     }
 
-    /// Appends one transition.
+    /// The buffer with `rewards` (one per row) as the rewards of its SAC batches; contexts keep
+    /// the reported ones.
+    ///
+    /// # Panics
+    /// If `rewards` does not have one entry per row.
+    pub fn with_critic_rewards(mut self, rewards: Vec<f32>) -> Self {
+        assert_eq!(rewards.len(), self.len(), "one critic reward per row");
+        self.critic_rewards = Some(rewards);
+        self
+    }
+
+    /// Appends one transition (to a buffer without separate critic rewards).
+    ///
+    /// # Panics
+    /// On a width mismatch, or after [`TaskBuffer::with_critic_rewards`].
     pub fn push(&mut self, obs: &[f32], action: &[f32], reward: f32, next_obs: &[f32], terminal: bool) {
         assert_eq!(obs.len(), self.obs_dim, "observation width");
         assert_eq!(action.len(), self.action_dim, "action width");
         assert_eq!(next_obs.len(), self.obs_dim, "next-observation width");
+        assert!(self.critic_rewards.is_none(), "push before setting critic rewards");
         self.obs.extend_from_slice(obs);
         self.actions.extend_from_slice(action);
         self.rewards.push(reward);
@@ -106,9 +126,14 @@ impl TaskBuffer {
         &self.actions[i * self.action_dim..(i + 1) * self.action_dim]
     }
 
-    /// Reward of row `i`.
+    /// Reported reward of row `i`: what contexts see.
     pub fn reward(&self, i: usize) -> f32 {
         self.rewards[i]
+    }
+
+    /// Reward of row `i` in SAC batches: the critic reward where one is set, else the reported one.
+    pub fn critic_reward(&self, i: usize) -> f32 {
+        self.critic_rewards.as_ref().map_or(self.rewards[i], |r| r[i])
     }
 
     /// Next observation of row `i`.
@@ -150,7 +175,7 @@ pub struct SacBatch {
     pub obs: Vec<f32>,
     /// `[T·B, A]`.
     pub actions: Vec<f32>,
-    /// `[T·B]`, raw rewards.
+    /// `[T·B]`, raw critic rewards ([`TaskBuffer::critic_reward`]).
     pub rewards: Vec<f32>,
     /// `[T·B, O]`.
     pub next_obs: Vec<f32>,
@@ -176,7 +201,7 @@ pub fn sample_sac(buffers: &[&TaskBuffer], per_task: usize, rng: &mut impl Rng) 
         for i in buf.sample_indices(per_task, rng) {
             b.obs.extend_from_slice(buf.obs(i));
             b.actions.extend_from_slice(buf.action(i));
-            b.rewards.push(buf.reward(i));
+            b.rewards.push(buf.critic_reward(i));
             b.next_obs.extend_from_slice(buf.next_obs(i));
             b.terminals.push(buf.terminal(i));
         }
@@ -225,6 +250,16 @@ mod tests {
             assert_eq!(batch.next_obs[2 * r], x + 0.5);
             assert_eq!(batch.terminals[r], if x % 100.0 == 4.0 { 1.0 } else { 0.0 });
         }
+    }
+
+    #[test]
+    fn critic_rewards_feed_sac_batches_and_contexts_keep_the_reported_ones() {
+        let a = buffer(0.0).with_critic_rewards(vec![-1.0; 5]);
+        let batch = sample_sac(&[&a], 4, &mut stream(0, &["t"]));
+        assert_eq!(batch.rewards, vec![-1.0; 4]);
+        let mut out = Vec::new();
+        a.context_rows(&[2], &ContextLayout { obs_dim: 2, action_dim: 1, with_next_obs: false }, &mut out);
+        assert_eq!(out[3], 20.0);
     }
 
     #[test]

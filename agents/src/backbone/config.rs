@@ -93,6 +93,83 @@ impl Default for PearlObjective {
     }
 }
 
+/// Which reward the critic learns from on a sparse family (baselines.md §7 `critic_reward`);
+/// contexts and reported returns always use the sparse one. Dense families have one reward.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CriticReward {
+    /// The dense `−distance` (FOCAL's `sample_sac`, IDAQ unless `is_true_sparse_rewards`).
+    #[default]
+    Dense,
+    /// The sparse reward the env reports.
+    Sparse,
+}
+
+/// Where CORRO's InfoNCE negatives get their `(r, s')` (baselines.md §3.2 `create_negatives`);
+/// every negative keeps its query's `(s, a)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CorroNegatives {
+    /// `(s', r)` decoded by the CVAE from a fresh latent `u ~ N(0, I)` per negative (CORRO's
+    /// default, `generative`).
+    Generative,
+    /// `s' = s'_q` and `r = r_q + N(0, reward_std²)` (`reward_randomize`); no CVAE is trained.
+    RewardRandomize,
+}
+
+/// CORRO's pre-training (baselines.md §3.3, §3.5 stages A and B): the negative generator and the
+/// InfoNCE encoder, both run before meta-training on the train tasks only; meta-training then
+/// keeps the encoder frozen (stage C).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CorroObjective {
+    /// Negative source.
+    pub negatives: CorroNegatives,
+    /// InfoNCE Adam steps on the encoder (`rl_updates_per_iter × num_iters` = 200k).
+    pub encoder_steps: usize,
+    /// Queries per InfoNCE step (`contrastive_batch_size`, 64).
+    pub queries: usize,
+    /// Negatives per query (`n_negative_per_positive`, 16).
+    pub negatives_per_query: usize,
+    /// InfoNCE temperature τ (`infonce_temp`, 0.1).
+    pub temperature: f64,
+    /// Reward noise of the `reward_randomize` negatives (`reward_std`, 0.5).
+    pub reward_std: f64,
+    /// Adam learning rate of the encoder and the CVAE (`encoder_lr`, 3e-4).
+    pub lr: f64,
+    /// CVAE Adam steps: a fixed budget in place of CORRO's 100 epochs (baselines.md §3.5; CORRO's
+    /// own cheetah default loads epoch 5).
+    pub cvae_steps: usize,
+    /// CVAE batch (128).
+    pub cvae_batch: usize,
+    /// Width of the CVAE's one hidden layer (64 point/cheetah, 128 ant/hopper/walker).
+    pub cvae_hidden: usize,
+    /// CVAE latent width (5 point/cheetah, 64 ant/hopper/walker).
+    pub cvae_latent: usize,
+    /// β, weight of the CVAE's KL term (0.2).
+    pub cvae_beta: f64,
+}
+
+impl Default for CorroObjective {
+    /// CORRO's Point-Robot and Half-Cheetah-Vel values.
+    fn default() -> Self {
+        Self {
+            negatives: CorroNegatives::Generative,
+            encoder_steps: 200_000,
+            queries: 64,
+            negatives_per_query: 16,
+            temperature: 0.1,
+            reward_std: 0.5,
+            lr: 3e-4,
+            cvae_steps: 20_000,
+            cvae_batch: 128,
+            cvae_hidden: 64,
+            cvae_latent: 5,
+            cvae_beta: 0.2,
+        }
+    }
+}
+
 /// Everything that defines offline meta-training on one family (reference-csro.md §3, §5).
 ///
 /// Read from TOML profiles as overrides of [`MetaConfig::reference`], so unknown keys are
@@ -113,6 +190,9 @@ pub struct MetaConfig {
     /// Mark the last stored row of every episode terminal, time-limit ends included, as the
     /// reference's loader does (§2.5, §6 item 16); `false` marks only true terminations.
     pub terminal_on_timeout: bool,
+    /// The critic's reward on sparse families (ignored on dense ones).
+    #[serde(default)]
+    pub critic_reward: CriticReward,
     /// Checkpoint labels the training data is drawn from, as Python's `range(start, stop, step)`
     /// (`train_epoch` / `eval_epoch`, §2.5). Only stochastic episodes are used (`sample = 1`).
     pub checkpoints: [u32; 3],
@@ -156,6 +236,9 @@ pub struct MetaConfig {
     /// Offline PEARL's encoder objective (used only by the `offpearl` method).
     #[serde(default)]
     pub pearl: PearlObjective,
+    /// CORRO's pre-training (used only by the `corro` methods).
+    #[serde(default)]
+    pub corro: CorroObjective,
     /// Outer-loop iterations (`num_iterations`: point 65, others 105).
     pub num_iterations: usize,
     /// Training steps per iteration (`num_train_steps_per_itr`: 1000, ant 2000).
@@ -171,6 +254,7 @@ fn mujoco_default() -> MetaConfig {
         embedding_batch_size: 256,
         use_next_obs_in_context: false,
         terminal_on_timeout: true,
+        critic_reward: CriticReward::Dense,
         checkpoints: [50_000, 1_000_000, 50_000],
         episodes_per_checkpoint: 50,
         latent_size: 20,
@@ -208,6 +292,7 @@ fn mujoco_default() -> MetaConfig {
             dml_averaging: DmlAveraging::Separate,
         },
         pearl: PearlObjective::default(),
+        corro: CorroObjective::default(),
         num_iterations: 105,
         num_train_steps_per_itr: 1000,
     }
@@ -235,6 +320,8 @@ impl MetaConfig {
                 c.brac.alpha_init = 50.0;
             }
             "ant-goal" => {
+                c.corro.cvae_hidden = 128;
+                c.corro.cvae_latent = 64;
                 c.meta_batch = 10;
                 c.embedding_batch_size = 512;
                 c.checkpoints = [100_000, 1_000_000, 50_000];
@@ -247,6 +334,8 @@ impl MetaConfig {
                 c.brac.alpha_init = 50.0;
                 c.brac.alpha_max = 1e4;
                 c.csro.club_loss_weight = 25.0;
+                c.corro.cvae_hidden = 128;
+                c.corro.cvae_latent = 64;
                 if family == "walker-rand-params" {
                     c.latent_size = 40;
                 }
@@ -269,6 +358,11 @@ impl MetaConfig {
             ("hidden_layers", self.hidden_layers),
             ("num_iterations", self.num_iterations),
             ("num_train_steps_per_itr", self.num_train_steps_per_itr),
+            ("corro.queries", self.corro.queries),
+            ("corro.negatives_per_query", self.corro.negatives_per_query),
+            ("corro.cvae_batch", self.corro.cvae_batch),
+            ("corro.cvae_hidden", self.corro.cvae_hidden),
+            ("corro.cvae_latent", self.corro.cvae_latent),
         ];
         if let Some((name, _)) = positive.iter().find(|(_, v)| *v == 0) {
             return Err(format!("`{name}` must be positive"));
@@ -292,6 +386,8 @@ impl MetaConfig {
             ("vf_lr", self.vf_lr),
             ("context_lr", self.context_lr),
             ("brac.c_lr", self.brac.c_lr),
+            ("corro.lr", self.corro.lr),
+            ("corro.temperature", self.corro.temperature),
         ];
         if let Some((name, v)) = rates.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
             return Err(format!("`{name}` = {v} must be a positive learning rate"));

@@ -14,7 +14,7 @@ use rand::seq::index;
 use super::brac::{kl_dual_estimate, output_penalty, read_alpha};
 use super::losses::{policy_loss, q_target, twin_q_loss, v_loss};
 use super::{ContextLayout, MetaConfig, TaskBuffer, sample_context, sample_sac};
-use crate::methods::{Method, MethodSpec, TaskInference};
+use crate::methods::{Method, MethodSpec, PretrainProgress, PretrainStage, TaskInference};
 use crate::nn::{
     LogStdBound, Mlp, MlpConfig, MlpInit, TanhCorrection, TanhGaussian, f32_tensor, host, normal_noise,
     scalar, soft_update, target_copy, uniform_noise,
@@ -294,6 +294,20 @@ impl MetaLearner {
             layout: self.layout,
             latent: self.cfg.latent_size,
         }
+    }
+
+    /// Runs the method's pre-training (CORRO's CVAE and InfoNCE stages; nothing for the others)
+    /// on the train tasks' buffers before the first training step, every draw from `rng`
+    /// (baselines.md §0 item 4, §8 item 5). Call it once on a fresh learner; its effect is part of
+    /// the method's saved networks, so a restored learner does not repeat it.
+    pub fn pretrain(
+        &mut self,
+        train: &[TaskBuffer],
+        rng: &mut dyn RngCore,
+        progress: &mut PretrainProgress<'_>,
+    ) -> Vec<PretrainStage> {
+        assert_eq!(self.steps, 0, "pre-training comes before the first training step");
+        self.method.pretrain(train, rng, progress)
     }
 
     /// The policy's tanh-Gaussian on rows `[s, z]`.

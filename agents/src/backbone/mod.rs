@@ -13,7 +13,11 @@ pub mod losses;
 
 pub use buffer::{ContextLayout, SacBatch, TaskBuffer, sample_context, sample_sac};
 pub use checkpoint::{CheckpointError, load_learner, load_module, save_learner, save_module};
-pub use config::{BracConfig, ClubVariance, CsroObjective, DmlAveraging, MetaConfig, PearlObjective};
+pub use config::{
+    BracConfig, ClubVariance, CorroNegatives, CorroObjective, CriticReward, CsroObjective, DmlAveraging,
+    MetaConfig, PearlObjective,
+};
+pub(crate) use learner::adam;
 pub use learner::{BackboneModel, Critics, EvalPolicy, MetaLearner, StepStats, Summary};
 
 #[cfg(test)]

@@ -153,9 +153,18 @@ fn every_registered_method_trains_saves_and_resumes() {
     use crate::methods::REGISTRY;
     for spec in REGISTRY {
         let mut cfg = tiny("cheetah-vel");
+        cfg.corro.encoder_steps = 3;
+        cfg.corro.cvae_steps = 3;
+        cfg.corro.queries = 4;
+        cfg.corro.cvae_batch = 8;
         (spec.configure)(&mut cfg);
         let l = layout(&cfg);
         let buffers = data(&l);
+        let fresh = || {
+            let mut learner = MetaLearner::new(spec, &cfg, l, &mut stream(1, &["init"]));
+            learner.pretrain(&buffers, &mut stream(1, &["pretrain"]), &mut |_, _, _| {});
+            learner
+        };
         let steps = |learner: &mut MetaLearner, range: std::ops::Range<u64>| {
             for s in range {
                 let stats =
@@ -167,9 +176,9 @@ fn every_registered_method_trains_saves_and_resumes() {
                 );
             }
         };
-        let mut straight = MetaLearner::new(spec, &cfg, l, &mut stream(1, &["init"]));
+        let mut straight = fresh();
         steps(&mut straight, 0..3);
-        let mut first = MetaLearner::new(spec, &cfg, l, &mut stream(1, &["init"]));
+        let mut first = fresh();
         steps(&mut first, 0..2);
         let dir = tempfile::tempdir().unwrap();
         save_learner(&first, dir.path()).unwrap();

@@ -23,6 +23,7 @@
 //! A method with its own encoder implements [`Method`] on its own networks instead of reusing
 //! `csro::build`.
 
+pub mod corro;
 pub mod csro;
 pub mod focal;
 pub mod offpearl;
@@ -34,7 +35,7 @@ pub use burn::tensor::Gradients;
 use burn::tensor::{Device, Tensor};
 use rand::RngCore;
 
-use crate::backbone::{CheckpointError, ContextLayout, MetaConfig};
+use crate::backbone::{CheckpointError, ContextLayout, MetaConfig, TaskBuffer};
 use crate::protocol::Protocol;
 
 /// The training-time task representation of a meta-batch (§3.3 step 2).
@@ -76,8 +77,52 @@ pub trait TaskInference: Send + Sync {
     fn infer(&self, context: &[f32], rng: &mut dyn RngCore) -> Vec<f32>;
 }
 
+/// One stage of a method's pre-training (baselines.md §8 item 5: reported apart from the
+/// meta-training steps): its name, Adam steps, and its loss averaged over the first and the last
+/// tenth of the steps.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PretrainStage {
+    /// Stage name (`cvae`, `infonce`, …).
+    pub name: String,
+    /// Adam steps taken.
+    pub steps: usize,
+    /// Mean loss over the first tenth of the steps.
+    pub first_loss: f64,
+    /// Mean loss over the last tenth of the steps.
+    pub last_loss: f64,
+}
+
+impl PretrainStage {
+    /// The stage summary of per-step `losses` (non-empty).
+    pub fn of(name: &str, losses: &[f64]) -> Self {
+        let tenth = losses.len().div_ceil(10).max(1);
+        let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
+        Self {
+            name: name.to_owned(),
+            steps: losses.len(),
+            first_loss: mean(&losses[..tenth]),
+            last_loss: mean(&losses[losses.len() - tenth..]),
+        }
+    }
+}
+
+/// Reports pre-training progress: `(stage, steps done, steps in the stage)`.
+pub type PretrainProgress<'a> = dyn FnMut(&str, usize, usize) + 'a;
+
 /// What a method adds to the backbone during training (baselines.md §0 items 1–4).
 pub trait Method: Send {
+    /// Trains the method's networks that come before meta-training (baselines.md §0 item 4:
+    /// CORRO's CVAE and encoder) on the train tasks' buffers, every draw from `rng`; returns one
+    /// summary per stage. The default has no pre-training.
+    fn pretrain(
+        &mut self,
+        _train: &[TaskBuffer],
+        _rng: &mut dyn RngCore,
+        _progress: &mut PretrainProgress<'_>,
+    ) -> Vec<PretrainStage> {
+        Vec::new()
+    }
+
     /// §3.3 step 2: the task representation of a context `[T·N, D]` of `tasks` tasks;
     /// probabilistic encoders draw their reparameterisation noise from `rng`.
     fn encode(&self, context: Tensor<2>, tasks: usize, rng: &mut dyn RngCore) -> Encoded;
@@ -140,8 +185,15 @@ pub fn encoder_switches(cfg: &mut MetaConfig, use_club: bool, use_dml: bool, all
 }
 
 /// Every method omrl provides, in `omrl methods` order.
-pub const REGISTRY: &[MethodSpec] =
-    &[csro::SPEC, csro::NO_MINMI, focal::SPEC, offpearl::SPEC, offpearl::DETERMINISTIC];
+pub const REGISTRY: &[MethodSpec] = &[
+    csro::SPEC,
+    csro::NO_MINMI,
+    focal::SPEC,
+    offpearl::SPEC,
+    offpearl::DETERMINISTIC,
+    corro::SPEC,
+    corro::REWARD_RANDOMIZE,
+];
 
 /// An unknown method name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -19,4 +19,4 @@ pub use mlp::{Activation, Mlp, MlpConfig, MlpInit};
 pub use store::{WeightsError, load_weights, save_weights};
 pub use tanh_gaussian::{LogStdBound, TanhCorrection, TanhGaussian, TanhSample, tanh_log_det_jacobian};
 pub use target::{soft_update, target_copy};
-pub use tensor::{f32_tensor, host, normal, normal_noise, scalar, uniform_noise};
+pub use tensor::{f32_tensor, host, l2_normalise, normal, normal_noise, scalar, uniform_noise};

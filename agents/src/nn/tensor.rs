@@ -35,3 +35,21 @@ pub fn uniform_noise(rows: usize, cols: usize, rng: &mut impl Rng, device: &Devi
     let u = Uniform::new(0.0f32, 1.0).expect("a valid range");
     f32_tensor((0..rows * cols).map(|_| rng.sample(u)).collect(), [rows, cols], device)
 }
+
+/// `x / max(‖x‖₂, 1e-12)` row-wise (PyTorch's `F.normalize`; CORRO's unit-norm embeddings,
+/// baselines.md §3.1).
+pub fn l2_normalise(x: Tensor<2>) -> Tensor<2> {
+    let norm = x.clone().square().sum_dim(1).sqrt().clamp_min(1e-12);
+    x.div(norm)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn l2_normalise_gives_unit_rows_and_keeps_zero_rows_finite() {
+        let x = l2_normalise(f32_tensor(vec![3.0, 4.0, 0.0, 0.0], [2, 2], &Device::flex()));
+        assert_eq!(host(x), vec![0.6, 0.8, 0.0, 0.0]);
+    }
+}

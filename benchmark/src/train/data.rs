@@ -5,7 +5,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use anyhow::{Context, bail};
-use omrl_agents::backbone::{MetaConfig, TaskBuffer};
+use omrl_agents::backbone::{CriticReward, MetaConfig, TaskBuffer};
 use serde::{Deserialize, Serialize};
 
 use crate::store::{Store, TaskData};
@@ -36,10 +36,13 @@ pub struct DataSummary {
     pub transitions_per_task: [usize; 2],
 }
 
-/// One task's selected rows as a [`TaskBuffer`]; returns it with the per-checkpoint episode counts.
+/// One task's selected rows as a [`TaskBuffer`] (on a sparse family with the dense rewards as
+/// critic rewards unless `cfg.critic_reward` says sparse, baselines.md §7); returns it with the
+/// per-checkpoint episode counts.
 fn select(data: &TaskData, labels: &BTreeSet<u32>, cfg: &MetaConfig) -> (TaskBuffer, BTreeMap<u32, usize>) {
     let (o, a) = (data.obs_dim, data.action_dim);
     let mut buffer = TaskBuffer::new(o, a);
+    let mut critic = Vec::new();
     let mut episodes: BTreeMap<u32, BTreeSet<u32>> = BTreeMap::new();
     for i in 0..data.len() {
         let label = data.checkpoint[i];
@@ -60,6 +63,12 @@ fn select(data: &TaskData, labels: &BTreeSet<u32>, cfg: &MetaConfig) -> (TaskBuf
             &data.next_obs[i * o..(i + 1) * o],
             terminal,
         );
+        if let Some(dense) = &data.dense_rewards {
+            critic.push(dense[i]);
+        }
+    }
+    if data.dense_rewards.is_some() && cfg.critic_reward == CriticReward::Dense {
+        buffer = buffer.with_critic_rewards(critic);
     }
     (buffer, episodes.into_iter().map(|(k, v)| (k, v.len())).collect())
 }
@@ -123,13 +132,18 @@ mod tests {
     use omrl_sim::Trajectory;
 
     fn episode(len: usize, terminated_early: bool, x: f32) -> Trajectory {
+        sparse_episode(len, terminated_early, x, None)
+    }
+
+    /// An episode with reward −1, or 0 with dense reward `dense` for a sparse family.
+    fn sparse_episode(len: usize, terminated_early: bool, x: f32, dense: Option<f64>) -> Trajectory {
         let mut t = Trajectory::default();
         for k in 0..len {
             let done = terminated_early && k + 1 == len;
             let step = omrl_sim::Step {
                 obs: vec![f64::from(x), k as f64 + 1.0],
-                reward: -1.0,
-                dense_reward: None,
+                reward: if dense.is_some() { 0.0 } else { -1.0 },
+                dense_reward: dense,
                 terminated: done,
                 truncated: !done && k + 1 == len,
             };
@@ -169,6 +183,19 @@ mod tests {
         // terminal_on_timeout: the last row of every episode.
         let terminals: Vec<f32> = (0..b.len()).map(|i| b.terminal(i)).collect();
         assert_eq!(terminals, [0.0, 0.0, 1.0].repeat(4));
+    }
+
+    #[test]
+    fn sparse_data_trains_the_critic_on_the_dense_reward_unless_asked_otherwise() {
+        let mut d = TaskData::new(2, 1, true);
+        d.push_episode(&sparse_episode(3, false, 100.0, Some(-1.5)), 100, false);
+        let mut c = cfg([100, 200, 100], 1, true);
+        let labels = c.checkpoint_labels().into_iter().collect();
+        let (b, _) = select(&d, &labels, &c);
+        assert_eq!((b.reward(0), b.critic_reward(0)), (0.0, -1.5));
+        c.critic_reward = CriticReward::Sparse;
+        let (b, _) = select(&d, &labels, &c);
+        assert_eq!((b.reward(0), b.critic_reward(0)), (0.0, 0.0));
     }
 
     #[test]

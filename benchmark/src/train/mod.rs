@@ -15,4 +15,6 @@ pub use run::{
     RunInputs, TestProtocol, TrainOptions, TrainReport, eval_command_seed, evaluate_protocol,
     load_checkpoint, reopen, save_eval, train,
 };
-pub use spec::{CHECKPOINT, EVAL_DIR, PROGRESS_CSV, PROGRESS_JSONL, RUN_FILE, RUN_SCHEMA_VERSION, RunSpec};
+pub use spec::{
+    CHECKPOINT, EVAL_DIR, PRETRAIN_FILE, PROGRESS_CSV, PROGRESS_JSONL, RUN_FILE, RUN_SCHEMA_VERSION, RunSpec,
+};

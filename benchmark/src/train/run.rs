@@ -24,7 +24,9 @@ use serde::{Deserialize, Serialize};
 
 use super::data::{self, MetaData};
 use super::record::{IterationEval, IterationRecord, ProtocolSummary, progress_csv, progress_jsonl};
-use super::spec::{CHECKPOINT, PROGRESS_CSV, PROGRESS_JSONL, RUN_FILE, RUN_SCHEMA_VERSION, RunSpec};
+use super::spec::{
+    CHECKPOINT, PRETRAIN_FILE, PROGRESS_CSV, PROGRESS_JSONL, RUN_FILE, RUN_SCHEMA_VERSION, RunSpec,
+};
 use crate::atomic::write_atomic;
 use crate::profile::Profile;
 use crate::provenance::{GIT_REVISION, OMRL_VERSION};
@@ -327,15 +329,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
         }
         match load_checkpoint(run, &saved)? {
             Some(state) => state,
-            None => (
-                MetaLearner::new(
-                    method,
-                    &spec.config,
-                    inputs.layout,
-                    &mut stream(spec.seed, &["train", "init"]),
-                ),
-                Vec::new(),
-            ),
+            None => (fresh_learner(method, &spec, &inputs, run, opts.progress)?, Vec::new()),
         }
     } else {
         if run.exists() && fs::read_dir(run)?.next().is_some() {
@@ -346,10 +340,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
         }
         fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
         write_atomic(&run.join(RUN_FILE), serde_json::to_string_pretty(&spec)?.as_bytes())?;
-        (
-            MetaLearner::new(method, &spec.config, inputs.layout, &mut stream(spec.seed, &["train", "init"])),
-            Vec::new(),
-        )
+        (fresh_learner(method, &spec, &inputs, run, opts.progress)?, Vec::new())
     };
 
     let planned = spec.config.num_iterations;
@@ -383,6 +374,47 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
     }
     bar.finish_with_message(last_eval_message(records.len(), planned, &records));
     Ok(TrainReport { iterations_done: records.len(), iterations_planned: planned, records })
+}
+
+/// A new learner (weights from `train/init`) after the method's pre-training on the train tasks
+/// (stream `train/pretrain`; nothing for most methods), whose stage summaries and wall time go to
+/// `pretrain.json` in the run directory (baselines.md §8 item 5: reported apart from
+/// meta-training).
+fn fresh_learner(
+    method: &'static MethodSpec,
+    spec: &RunSpec,
+    inputs: &RunInputs,
+    run: &Path,
+    progress: bool,
+) -> anyhow::Result<MetaLearner> {
+    let mut learner =
+        MetaLearner::new(method, &spec.config, inputs.layout, &mut stream(spec.seed, &["train", "init"]));
+    let bar = if progress { ProgressBar::new(0) } else { ProgressBar::hidden() };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} pre-training {msg} [{wide_bar}] {pos}/{len} {per_sec} ETA {eta}",
+        )
+        .expect("a valid template"),
+    );
+    let start = Instant::now();
+    let stages = learner.pretrain(
+        &inputs.data.train,
+        &mut stream(spec.seed, &["train", "pretrain"]),
+        &mut |stage, done, total| {
+            if bar.length() != Some(total as u64) || bar.message() != stage {
+                bar.set_message(stage.to_owned());
+                bar.set_length(total as u64);
+                bar.reset();
+            }
+            bar.set_position(done as u64);
+        },
+    );
+    bar.finish_and_clear();
+    if !stages.is_empty() {
+        let report = serde_json::json!({ "stages": stages, "wall_time_s": start.elapsed().as_secs_f64() });
+        write_atomic(&run.join(PRETRAIN_FILE), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    }
+    Ok(learner)
 }
 
 /// An indicatif bar over training steps, hidden when not wanted.

@@ -87,3 +87,5 @@ pub const PROGRESS_JSONL: &str = "progress.jsonl";
 pub const CHECKPOINT: &str = "checkpoint";
 /// Directory of `omrl eval` results, `EVAL_DIR/<protocol>-<tasks>.json`.
 pub const EVAL_DIR: &str = "eval";
+/// The method's pre-training summary (stages, losses, wall time), for methods that pre-train.
+pub const PRETRAIN_FILE: &str = "pretrain.json";

@@ -19,7 +19,7 @@ use rand::RngCore;
 use self::losses::{club_moments, club_nll, dml, min_mi};
 use super::{Encoded, EncoderLoss, Gradients, Method, MethodSpec, TaskInference, encoder_switches};
 use crate::backbone::{CheckpointError, ContextLayout, CsroObjective, MetaConfig, load_module, save_module};
-use crate::nn::{Activation, Mlp, MlpConfig, MlpInit, f32_tensor, host, scalar};
+use crate::nn::{Activation, Mlp, MlpConfig, MlpInit, f32_tensor, host, l2_normalise, scalar};
 use crate::protocol::Protocol;
 
 /// CSRO as the paper runs it: minMI + DML, Np at test time.
@@ -93,9 +93,7 @@ impl Csro {
 impl Method for Csro {
     fn encode(&self, context: Tensor<2>, tasks: usize, _rng: &mut dyn RngCore) -> Encoded {
         let embeddings = self.nets.encoder.forward(context);
-        let [rows, l] = embeddings.dims();
-        let z = embeddings.clone().reshape([tasks, rows / tasks, l]).mean_dim(1).reshape([tasks, l]);
-        Encoded { embeddings, z, posterior: None }
+        Encoded { z: task_means(embeddings.clone(), tasks), embeddings, posterior: None }
     }
 
     fn encoder_loss(
@@ -153,7 +151,7 @@ impl Method for Csro {
     }
 
     fn inference(&self) -> Box<dyn TaskInference> {
-        Box::new(MeanEncoder { encoder: self.nets.encoder.valid(), latent: self.latent })
+        Box::new(MeanEncoder::new(self.nets.encoder.valid(), self.latent, false))
     }
 
     fn save(&self, dir: &Path) -> Result<(), CheckpointError> {
@@ -165,11 +163,27 @@ impl Method for Csro {
     }
 }
 
-/// z = mean of the encoder's outputs over the context (§3.2 `infer_posterior`).
+/// The mean of each task's rows of `[T·N, L]` task-major embeddings: z `[T, L]` (§3.3 step 2).
+pub fn task_means(embeddings: Tensor<2>, tasks: usize) -> Tensor<2> {
+    let [rows, l] = embeddings.dims();
+    embeddings.reshape([tasks, rows / tasks, l]).mean_dim(1).reshape([tasks, l])
+}
+
+/// z = mean of the encoder's outputs over the context (§3.2 `infer_posterior`), each output
+/// first scaled to unit length for encoders trained that way (CORRO, baselines.md §3.5).
 #[derive(Debug, Clone)]
 pub struct MeanEncoder {
     encoder: Mlp,
     latent: usize,
+    unit_rows: bool,
+}
+
+impl MeanEncoder {
+    /// Inference with `encoder` (plain device) of `latent`-wide outputs, L2-normalised per row
+    /// when `unit_rows`.
+    pub fn new(encoder: Mlp, latent: usize, unit_rows: bool) -> Self {
+        Self { encoder, latent, unit_rows }
+    }
 }
 
 impl TaskInference for MeanEncoder {
@@ -184,7 +198,9 @@ impl TaskInference for MeanEncoder {
             "context must be [n ≥ 1, {width}]"
         );
         let x = f32_tensor(context.to_vec(), [context.len() / width, width], &Device::flex());
-        let z = host(self.encoder.forward(x).mean_dim(0));
+        let e = self.encoder.forward(x);
+        let e = if self.unit_rows { l2_normalise(e) } else { e };
+        let z = host(e.mean_dim(0));
         debug_assert_eq!(z.len(), self.latent);
         z
     }

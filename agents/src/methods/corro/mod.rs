@@ -1,0 +1,337 @@
+//! CORRO (Yuan & Lu, ICML 2022) on the CSRO backbone (baselines.md §3.5): a transition encoder
+//! over `(s, a, r, s')` with unit-length output, pre-trained by InfoNCE against negatives that
+//! share the query's `(s, a)` and take `(r, s')` from a CVAE trained on the train tasks (or from
+//! reward noise), then frozen for BRAC meta-training, where z is the mean of the unit
+//! embeddings over the context (CSRO's aggregator). No CLUB, no DML, no Bellman gradient into φ.
+//! Evaluated with the standard online (prior z = 0) protocol, like FOCAL; note that z = 0 has
+//! norm 0 whereas every embedding has norm 1.
+//!
+//! Stages (run by [`Method::pretrain`] before the first meta-training step, reported apart from
+//! it):
+//! 1. `cvae` (generative negatives only): the CVAE of §3.3 on batches of train-task transitions.
+//! 2. `infonce`: `encoder_steps` Adam steps of §3.2's InfoNCE, `queries` positives per step.
+//!
+//! Not built: CORRO's softmax-attention pooling (`corro_attention`) and the joint
+//! one-InfoNCE-step-per-BRAC-step variant, both flagged options in baselines.md §3.5.
+
+pub mod losses;
+
+use std::path::Path;
+
+use burn::module::Module;
+use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Tensor};
+use rand::{Rng, RngCore};
+
+use self::losses::{cvae_loss, info_nce};
+use super::csro::{MeanEncoder, task_means};
+use super::{
+    Encoded, EncoderLoss, Gradients, Method, MethodSpec, PretrainProgress, PretrainStage, TaskInference,
+    encoder_switches,
+};
+use crate::backbone::{
+    CheckpointError, ContextLayout, CorroNegatives, CorroObjective, MetaConfig, TaskBuffer, adam,
+    load_module, save_module,
+};
+use crate::nn::{Mlp, MlpConfig, MlpInit, f32_tensor, host, l2_normalise, normal, normal_noise, scalar};
+use crate::protocol::Protocol;
+
+/// CORRO with CVAE negatives (its default).
+pub const SPEC: MethodSpec = MethodSpec {
+    name: "corro",
+    description: "CORRO: (s,a,r,s') encoder pre-trained by InfoNCE against CVAE negatives, then frozen; online prior protocol",
+    section: "baselines.md §3.5",
+    default_protocol: Protocol::Online,
+    configure: |cfg| configure(cfg, CorroNegatives::Generative),
+    build,
+};
+
+/// CORRO with reward-randomisation negatives (`reward_randomize`).
+pub const REWARD_RANDOMIZE: MethodSpec = MethodSpec {
+    name: "corro-rr",
+    description: "CORRO with reward-randomisation negatives r + N(0, 0.5²) instead of the CVAE; online prior protocol",
+    section: "baselines.md §3.2, §3.5",
+    default_protocol: Protocol::Online,
+    configure: |cfg| configure(cfg, CorroNegatives::RewardRandomize),
+    build,
+};
+
+/// CORRO's switches: no CSRO encoder terms, no Bellman gradient, `(s, a, r, s')` contexts for
+/// every family (its negatives differ in s', baselines.md §8 item 2).
+fn configure(cfg: &mut MetaConfig, negatives: CorroNegatives) {
+    encoder_switches(cfg, false, false, false);
+    cfg.use_next_obs_in_context = true;
+    cfg.corro.negatives = negatives;
+}
+
+/// Builds CORRO's networks, weights from `rng` in order: the encoder, then (generative negatives
+/// only) the CVAE's encoder and decoder.
+pub fn build(
+    cfg: &MetaConfig,
+    layout: &ContextLayout,
+    mut rng: &mut dyn RngCore,
+    device: &Device,
+) -> Box<dyn Method> {
+    assert!(layout.with_next_obs, "CORRO's contexts carry s'");
+    let hidden = vec![cfg.encoder_size; cfg.hidden_layers];
+    let encoder =
+        MlpConfig::new(layout.width(), &hidden, cfg.latent_size).init(MlpInit::RLKIT, &mut rng, device);
+    let o = &cfg.corro;
+    let (sa, u) = (layout.obs_dim + layout.action_dim, o.cvae_latent);
+    let cvae = (o.negatives == CorroNegatives::Generative).then(|| Cvae {
+        encoder: MlpConfig::new(layout.width(), &[o.cvae_hidden], 2 * u).init(
+            MlpInit::RLKIT,
+            &mut rng,
+            device,
+        ),
+        decoder: MlpConfig::new(sa + u, &[o.cvae_hidden], layout.obs_dim + 1).init(
+            MlpInit::RLKIT,
+            &mut rng,
+            device,
+        ),
+    });
+    Box::new(Corro {
+        encoder,
+        cvae,
+        objective: o.clone(),
+        layout: *layout,
+        latent: cfg.latent_size,
+        device: device.clone(),
+    })
+}
+
+/// The negative generator (§3.3): `[s, a, r, s']` → `(μ, log σ²)` of u, and `[s, a, u]` →
+/// `[s', r]`, one ReLU hidden layer each.
+#[derive(Module, Debug)]
+pub struct Cvae {
+    /// Recognition network.
+    pub encoder: Mlp,
+    /// Decoder.
+    pub decoder: Mlp,
+}
+
+/// CORRO's encoder side on the backbone.
+#[derive(Debug)]
+pub struct Corro {
+    encoder: Mlp,
+    cvae: Option<Cvae>,
+    objective: CorroObjective,
+    layout: ContextLayout,
+    latent: usize,
+    device: Device,
+}
+
+const ENCODER_FILE: &str = "corro.bpk";
+const CVAE_FILE: &str = "corro-cvae.bpk";
+
+/// `count` transitions of uniformly drawn train tasks: `(task, row)` pairs.
+fn draw(train: &[TaskBuffer], count: usize, rng: &mut dyn RngCore) -> Vec<(usize, usize)> {
+    (0..count)
+        .map(|_| {
+            let t = rng.random_range(0..train.len());
+            (t, rng.random_range(0..train[t].len()))
+        })
+        .collect()
+}
+
+impl Corro {
+    /// The unit embeddings of `rows` context rows `[n, D]` (with gradient on the autodiff device).
+    fn embed(&self, rows: Tensor<2>) -> Tensor<2> {
+        l2_normalise(self.encoder.forward(rows))
+    }
+
+    /// Stage A: the CVAE's Adam steps; per-step losses.
+    fn train_cvae(
+        &mut self,
+        train: &[TaskBuffer],
+        rng: &mut dyn RngCore,
+        progress: &mut PretrainProgress<'_>,
+    ) -> Vec<f64> {
+        let Some(mut cvae) = self.cvae.take() else { return Vec::new() };
+        let o = self.objective.clone();
+        let (obs, act, u) = (self.layout.obs_dim, self.layout.action_dim, o.cvae_latent);
+        let device = self.device.clone();
+        let mut optim = adam();
+        let mut losses = Vec::with_capacity(o.cvae_steps);
+        for step in 0..o.cvae_steps {
+            let picks = draw(train, o.cvae_batch, rng);
+            let (mut full, mut sa, mut next, mut reward) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            for &(t, i) in &picks {
+                let b = &train[t];
+                self.layout.push_row(&mut full, b.obs(i), b.action(i), b.reward(i), b.next_obs(i));
+                sa.extend_from_slice(b.obs(i));
+                sa.extend_from_slice(b.action(i));
+                next.extend_from_slice(b.next_obs(i));
+                reward.push(b.reward(i));
+            }
+            let rows = picks.len();
+            let stats = cvae.encoder.forward(f32_tensor(full, [rows, self.layout.width()], &device));
+            let (mean, logvar) = (stats.clone().narrow(1, 0, u), stats.narrow(1, u, u));
+            let eps = normal_noise(rows, u, &mut &mut *rng, &device);
+            let latent = mean.clone().add(logvar.clone().mul_scalar(0.5).exp().mul(eps));
+            let out = cvae
+                .decoder
+                .forward(Tensor::cat(vec![f32_tensor(sa, [rows, obs + act], &device), latent], 1));
+            let predicted = (out.clone().narrow(1, 0, obs), out.narrow(1, obs, 1));
+            let target = (f32_tensor(next, [rows, obs], &device), f32_tensor(reward, [rows, 1], &device));
+            let loss = cvae_loss(mean, logvar, predicted, target, o.cvae_beta);
+            losses.push(scalar(loss.clone().inner()));
+            let grads = GradientsParams::from_grads(loss.backward(), &cvae);
+            cvae = optim.step(o.lr, cvae, grads);
+            progress("cvae", step + 1, o.cvae_steps);
+        }
+        self.cvae = Some(cvae);
+        losses
+    }
+
+    /// The negatives of one query `[s, a, r, s']`, appended to `out`: its `(s, a)` with `(r, s')`
+    /// from `decoded` (`[s', r]` rows of the CVAE) or from reward noise.
+    fn push_negatives(
+        &self,
+        q: (&TaskBuffer, usize),
+        decoded: Option<&[f32]>,
+        rng: &mut dyn RngCore,
+        out: &mut Vec<f32>,
+    ) {
+        let (b, i) = q;
+        let o = self.layout.obs_dim;
+        for k in 0..self.objective.negatives_per_query {
+            match decoded {
+                Some(rows) => {
+                    let row = &rows[k * (o + 1)..(k + 1) * (o + 1)];
+                    self.layout.push_row(out, b.obs(i), b.action(i), row[o], &row[..o]);
+                }
+                None => {
+                    let r = b.reward(i) + (self.objective.reward_std * normal(rng)) as f32;
+                    self.layout.push_row(out, b.obs(i), b.action(i), r, b.next_obs(i));
+                }
+            }
+        }
+    }
+
+    /// Stage B: InfoNCE Adam steps on the encoder; per-step losses.
+    fn train_encoder(
+        &mut self,
+        train: &[TaskBuffer],
+        rng: &mut dyn RngCore,
+        progress: &mut PretrainProgress<'_>,
+    ) -> Vec<f64> {
+        let o = self.objective.clone();
+        let (obs, act, width) = (self.layout.obs_dim, self.layout.action_dim, self.layout.width());
+        let device = self.device.clone();
+        let plain = device.clone().inner();
+        let decoder = self.cvae.as_ref().map(|c| c.decoder.valid());
+        let mut optim = adam();
+        let mut losses = Vec::with_capacity(o.encoder_steps);
+        let (q, k) = (o.queries, o.negatives_per_query);
+        for step in 0..o.encoder_steps {
+            // Positives: a task, then two independent transitions of it (query and key).
+            let (mut queries, mut keys, mut picks) = (Vec::new(), Vec::new(), Vec::new());
+            for _ in 0..q {
+                let t = rng.random_range(0..train.len());
+                let b = &train[t];
+                let (i, j) = (rng.random_range(0..b.len()), rng.random_range(0..b.len()));
+                self.layout.push_row(&mut queries, b.obs(i), b.action(i), b.reward(i), b.next_obs(i));
+                self.layout.push_row(&mut keys, b.obs(j), b.action(j), b.reward(j), b.next_obs(j));
+                picks.push((t, i));
+            }
+            // Negatives: the query's (s, a) with decoded or noisy (r, s'), without gradient.
+            let decoded = decoder.as_ref().map(|dec| {
+                let mut sau = Vec::with_capacity(q * k * (obs + act));
+                for &(t, i) in &picks {
+                    for _ in 0..k {
+                        sau.extend_from_slice(train[t].obs(i));
+                        sau.extend_from_slice(train[t].action(i));
+                    }
+                }
+                let u = normal_noise(q * k, o.cvae_latent, &mut &mut *rng, &plain);
+                host(dec.forward(Tensor::cat(vec![f32_tensor(sau, [q * k, obs + act], &plain), u], 1)))
+            });
+            let mut negatives = Vec::with_capacity(q * k * width);
+            for (n, &(t, i)) in picks.iter().enumerate() {
+                let rows = decoded.as_ref().map(|d| &d[n * k * (obs + 1)..(n + 1) * k * (obs + 1)]);
+                self.push_negatives((&train[t], i), rows, rng, &mut negatives);
+            }
+            queries.extend(keys);
+            queries.extend(negatives);
+            let e = self.embed(f32_tensor(queries, [2 * q + q * k, width], &device));
+            let loss = info_nce(
+                e.clone().narrow(0, 0, q),
+                e.clone().narrow(0, q, q),
+                e.narrow(0, 2 * q, q * k),
+                o.temperature,
+            );
+            losses.push(scalar(loss.clone().inner()));
+            let grads = GradientsParams::from_grads(loss.backward(), &self.encoder);
+            self.encoder = optim.step(o.lr, self.encoder.clone(), grads);
+            progress("infonce", step + 1, o.encoder_steps);
+        }
+        losses
+    }
+}
+
+impl Method for Corro {
+    fn pretrain(
+        &mut self,
+        train: &[TaskBuffer],
+        rng: &mut dyn RngCore,
+        progress: &mut PretrainProgress<'_>,
+    ) -> Vec<PretrainStage> {
+        assert!(
+            !train.is_empty() && train.iter().all(|b| !b.is_empty()),
+            "CORRO pre-trains on non-empty train buffers"
+        );
+        let mut stages = Vec::new();
+        let cvae = self.train_cvae(train, rng, progress);
+        if !cvae.is_empty() {
+            stages.push(PretrainStage::of("cvae", &cvae));
+        }
+        let infonce = self.train_encoder(train, rng, progress);
+        if !infonce.is_empty() {
+            stages.push(PretrainStage::of("infonce", &infonce));
+        }
+        stages
+    }
+
+    fn encode(&self, context: Tensor<2>, tasks: usize, _rng: &mut dyn RngCore) -> Encoded {
+        // Stage C: the frozen encoder, outside the autodiff graph.
+        let embeddings = Tensor::from_inner(l2_normalise(self.encoder.valid().forward(context.inner())));
+        Encoded { z: task_means(embeddings.clone(), tasks), embeddings, posterior: None }
+    }
+
+    fn encoder_loss(
+        &mut self,
+        _encoded: &Encoded,
+        _context: &Tensor<2>,
+        _task_ids: &[usize],
+        _optim: &mut ModuleOptimizer,
+        _want_stats: bool,
+    ) -> EncoderLoss {
+        EncoderLoss::default()
+    }
+
+    fn step_encoder(&mut self, _grads: &mut Gradients, _optim: &mut ModuleOptimizer) {}
+
+    fn inference(&self) -> Box<dyn TaskInference> {
+        Box::new(MeanEncoder::new(self.encoder.valid(), self.latent, true))
+    }
+
+    fn save(&self, dir: &Path) -> Result<(), CheckpointError> {
+        save_module(&self.encoder, &dir.join(ENCODER_FILE))?;
+        match &self.cvae {
+            Some(cvae) => save_module(cvae, &dir.join(CVAE_FILE)),
+            None => Ok(()),
+        }
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<(), CheckpointError> {
+        load_module(&mut self.encoder, &dir.join(ENCODER_FILE))?;
+        match &mut self.cvae {
+            Some(cvae) => load_module(cvae, &dir.join(CVAE_FILE)),
+            None => Ok(()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

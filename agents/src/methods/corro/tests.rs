@@ -1,0 +1,122 @@
+//! CORRO's pre-training on a constructed two-task problem: the stages lower their losses, the
+//! encoder tells the tasks apart, the runs are deterministic, and meta-training leaves φ frozen.
+
+use super::*;
+use crate::backbone::MetaLearner;
+use crate::protocol::MetaPolicy;
+use omrl_sim::seeding::stream;
+
+/// Two tasks with the same dynamics whose rewards differ: +1 and −1 around the state's x.
+fn two_tasks(layout: &ContextLayout) -> Vec<TaskBuffer> {
+    let mut rng = stream(0, &["corro-test-data"]);
+    [1.0f32, -1.0]
+        .iter()
+        .map(|&sign| {
+            let mut b = TaskBuffer::new(layout.obs_dim, layout.action_dim);
+            for k in 0..200 {
+                let s: Vec<f32> = (0..layout.obs_dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let a: Vec<f32> = (0..layout.action_dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let next: Vec<f32> = s.iter().zip(&a).map(|(x, u)| x + 0.1 * u).collect();
+                b.push(&s, &a, sign + 0.1 * next[0], &next, k % 20 == 19);
+            }
+            b
+        })
+        .collect()
+}
+
+fn config(negatives: CorroNegatives) -> MetaConfig {
+    let mut c = MetaConfig::reference("point-robot").unwrap();
+    (if negatives == CorroNegatives::Generative { SPEC } else { REWARD_RANDOMIZE }.configure)(&mut c);
+    c.meta_batch = 2;
+    c.batch_size = 8;
+    c.embedding_batch_size = 32;
+    c.latent_size = 4;
+    c.net_size = 16;
+    c.encoder_size = 32;
+    c.hidden_layers = 2;
+    c.corro.encoder_steps = 300;
+    c.corro.queries = 16;
+    c.corro.negatives_per_query = 4;
+    c.corro.cvae_steps = 300;
+    c.corro.cvae_batch = 32;
+    c.corro.cvae_hidden = 16;
+    c.corro.cvae_latent = 2;
+    c
+}
+
+fn layout() -> ContextLayout {
+    ContextLayout { obs_dim: 2, action_dim: 2, with_next_obs: true }
+}
+
+/// The rows of a task's first `n` transitions as a context.
+fn context(b: &TaskBuffer, n: usize) -> Vec<f32> {
+    let mut out = Vec::new();
+    b.context_rows(&(0..n).collect::<Vec<_>>(), &layout(), &mut out);
+    out
+}
+
+fn pretrained(negatives: CorroNegatives, seed: u64) -> (MetaLearner, Vec<PretrainStage>) {
+    let spec = if negatives == CorroNegatives::Generative { &SPEC } else { &REWARD_RANDOMIZE };
+    let mut learner = MetaLearner::new(spec, &config(negatives), layout(), &mut stream(seed, &["init"]));
+    let mut calls = 0;
+    let stages =
+        learner.pretrain(&two_tasks(&layout()), &mut stream(seed, &["pretrain"]), &mut |_, done, total| {
+            assert!(done >= 1 && done <= total);
+            calls += 1;
+        });
+    let expected_calls: usize = stages.iter().map(|s| s.steps).sum();
+    assert_eq!(calls, expected_calls, "one progress call per step");
+    (learner, stages)
+}
+
+#[test]
+fn pretraining_lowers_both_losses_and_separates_the_tasks() {
+    for negatives in [CorroNegatives::Generative, CorroNegatives::RewardRandomize] {
+        let (learner, stages) = pretrained(negatives, 3);
+        let names: Vec<&str> = stages.iter().map(|s| s.name.as_str()).collect();
+        let expected: &[&str] =
+            if negatives == CorroNegatives::Generative { &["cvae", "infonce"] } else { &["infonce"] };
+        assert_eq!(names, expected);
+        for s in &stages {
+            assert!(
+                s.last_loss < s.first_loss,
+                "{negatives:?} {}: {} → {}",
+                s.name,
+                s.first_loss,
+                s.last_loss
+            );
+        }
+        let policy = learner.eval_policy();
+        let data = two_tasks(&layout());
+        let z = |b: &TaskBuffer| policy.infer(&context(b, 40), &mut stream(0, &["z"]));
+        let (za, zb) = (z(&data[0]), z(&data[1]));
+        let gap: f32 = za.iter().zip(&zb).map(|(a, b)| (a - b).powi(2)).sum::<f32>().sqrt();
+        assert!(gap > 0.5, "{negatives:?}: task means only {gap} apart ({za:?} vs {zb:?})");
+        // A mean of unit vectors lies in the unit ball.
+        assert!(za.iter().map(|v| v * v).sum::<f32>() <= 1.0 + 1e-5);
+    }
+}
+
+#[test]
+fn pretraining_is_deterministic_in_the_seed() {
+    let z = |seed| {
+        let (learner, stages) = pretrained(CorroNegatives::Generative, seed);
+        let ctx = context(&two_tasks(&layout())[0], 10);
+        (learner.eval_policy().infer(&ctx, &mut stream(0, &["z"])), stages)
+    };
+    assert_eq!(z(5), z(5));
+    assert_ne!(z(5).0, z(6).0);
+}
+
+#[test]
+fn meta_training_keeps_the_encoder_frozen() {
+    let (mut learner, _) = pretrained(CorroNegatives::RewardRandomize, 1);
+    let data = two_tasks(&layout());
+    let ctx = context(&data[1], 10);
+    let before = learner.eval_policy().infer(&ctx, &mut stream(0, &["z"]));
+    for s in 0..3u64 {
+        let stats = learner.train_step(&data, &mut stream(1, &["step", &s.to_string()]), true).unwrap();
+        assert!(stats.qf_loss.is_finite() && stats.z_loss.is_none() && stats.club_loss.is_none());
+    }
+    assert_eq!(learner.eval_policy().infer(&ctx, &mut stream(0, &["z"])), before);
+}
