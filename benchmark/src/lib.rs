@@ -6,8 +6,11 @@
 //! - [`collect`]: `omrl collect` — behaviour-policy training and data dumping for every task.
 //! - [`train`]: `omrl train` / `omrl eval` — offline meta-training runs, checkpoints, evaluation.
 //! - [`report`]: `omrl report` — results beside the paper's, curves and provenance of runs.
+//! - [`analysis`]: `omrl shift` — the measured context shift and the t-SNE figure of test-task
+//!   representations.
 //! - [`atomic`], [`provenance`]: atomic file writes; version and git revision of results.
 
+pub mod analysis;
 pub mod atomic;
 pub mod cli;
 pub mod collect;

@@ -66,6 +66,14 @@ enum Command {
     Reproduce(cli::train::ReproduceArgs),
     /// Evaluate a trained run under one test protocol; writes `RUN/eval/<protocol>-<tasks>.json`.
     Eval(cli::train::EvalArgs),
+    /// Measure a run's context shift: how far each protocol's task representations lie from
+    /// those inferred from the tasks' offline data (mean distance, normalised by the distance
+    /// between tasks, and a linear probe's task accuracy); writes RUN/eval/shift-test.json.
+    /// With --tsne also RUN/tsne.svg, the t-SNE of test-task representations (paper Figure 8).
+    ///
+    /// Example: omrl shift runs/csro-s0 --protocol np,online --tsne
+    #[command(verbatim_doc_comment)]
+    Shift(cli::analysis::ShiftArgs),
     /// Report on a run, or aggregate seeds of one experiment: RUN/report.md, report.json,
     /// report.csv, curves.svg and (with `omrl eval` results) adaptation.svg.
     Report(cli::report::ReportArgs),
@@ -89,6 +97,7 @@ fn main() -> ExitCode {
         Command::Report(a) => cli::report::run(a),
         Command::Train(a) => cli::train::run_train(a),
         Command::Eval(a) => cli::train::run_eval(a),
+        Command::Shift(a) => cli::analysis::run(a),
         Command::Reproduce(a) => cli::train::run_reproduce(a),
     };
     match result {

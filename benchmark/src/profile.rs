@@ -53,6 +53,9 @@ pub struct Profile {
     /// Outer-loop settings of `omrl train`.
     #[serde(default)]
     pub trainer: TrainerProfile,
+    /// Figures of `omrl reproduce` / `omrl shift --tsne`.
+    #[serde(default)]
+    pub figures: FigureProfile,
 }
 
 /// Outer-loop settings of `omrl train` that are not part of the method's config.
@@ -67,6 +70,26 @@ pub struct TrainerProfile {
 impl Default for TrainerProfile {
     fn default() -> Self {
         Self { eval_every: 1 }
+    }
+}
+
+/// Settings of the t-SNE figure of test-task representations (paper Figure 8,
+/// `crate::analysis::figure`); every key is optional.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FigureProfile {
+    /// Np contexts per test task (the paper's appendix: 100).
+    pub tsne_contexts_per_task: usize,
+    /// t-SNE perplexity.
+    pub tsne_perplexity: f64,
+    /// t-SNE gradient-descent iterations.
+    pub tsne_iterations: usize,
+}
+
+impl Default for FigureProfile {
+    /// 100 contexts per task, perplexity 30, 1000 iterations.
+    fn default() -> Self {
+        Self { tsne_contexts_per_task: 100, tsne_perplexity: 30.0, tsne_iterations: 1000 }
     }
 }
 
@@ -111,6 +134,13 @@ impl Profile {
         let p: Profile = toml::from_str(text).map_err(|e| anyhow::anyhow!("profile {origin}: {e}"))?;
         if p.trainer.eval_every == 0 {
             bail!("profile {origin}: trainer.eval_every must be positive");
+        }
+        let f = &p.figures;
+        if f.tsne_contexts_per_task == 0 || f.tsne_iterations == 0 || f.tsne_perplexity < 1.0 {
+            bail!(
+                "profile {origin}: figures.tsne_contexts_per_task and tsne_iterations must be positive and \
+                 tsne_perplexity at least 1"
+            );
         }
         for (section, tables) in [("train", &p.train), ("eval", &p.eval)] {
             for key in tables.keys() {
@@ -235,6 +265,10 @@ mod tests {
         let bad = format!("{}\n[eval.cartpole]\nnum_evals = 3\n", BUILTIN[0].1);
         let e = format!("{:#}", Profile::parse(&bad, "w.toml").unwrap_err());
         assert!(e.contains("eval.cartpole"), "{e}");
+        let bad = format!("{}\n[figures]\ntsne_contexts_per_task = 0\n", BUILTIN[0].1);
+        let e = format!("{:#}", Profile::parse(&bad, "v.toml").unwrap_err());
+        assert!(e.contains("v.toml") && e.contains("tsne_contexts_per_task"), "{e}");
+        assert_eq!(Profile::load("paper").unwrap().figures, FigureProfile::default());
         let e = format!("{:#}", Profile::load("fastest").unwrap_err());
         assert!(e.contains("fastest") && e.contains("paper"), "{e}");
     }

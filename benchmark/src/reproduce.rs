@@ -2,7 +2,9 @@
 //! the datasets, train every registered method × seed on them, score every run under every test
 //! protocol, and write the tables with the paper's numbers beside ours. Every step resumes:
 //! finished tasks, iterations and evaluations are kept, so an interrupted reproduction continues
-//! where it stopped and ends with the same tables.
+//! where it stopped and ends with the same tables. Beside the returns: the measured context shift
+//! of every method × protocol and the t-SNE of each method's test-task representations
+//! ([`crate::analysis`]).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -12,9 +14,12 @@ use std::time::Instant;
 
 use anyhow::Context;
 use omrl_agents::methods::REGISTRY;
-use omrl_agents::protocol::{Protocol, ProtocolResult};
+use omrl_agents::protocol::Protocol;
 use serde::Serialize;
 
+use crate::analysis::LoadedRun;
+use crate::analysis::figure::write_tsne;
+use crate::analysis::shift::{RunShift, ShiftTable, run_shift};
 use crate::atomic::write_atomic;
 use crate::collect::{CollectOptions, collect};
 use crate::profile::Profile;
@@ -22,10 +27,7 @@ use crate::provenance::{GIT_REVISION, OMRL_VERSION};
 use crate::report::document::machine;
 use crate::report::paper::paper_value;
 use crate::report::stats::MeanStd;
-use crate::train::{
-    EVAL_DIR, RunSpec, TestProtocol, TrainOptions, eval_command_seed, evaluate_protocol, load_checkpoint,
-    reopen, save_eval, train,
-};
+use crate::train::{TestProtocol, TrainOptions, train};
 
 /// The test protocols every run is scored under, with the paper's column names.
 pub const PROTOCOLS: [(TestProtocol, &str); 4] = [
@@ -71,9 +73,18 @@ pub struct Cell {
     pub paper: Option<(f64, f64, &'static str)>,
 }
 
-/// Trains (or resumes) one run and scores it under every protocol, reusing finished evaluations.
-fn run_one(opts: &ReproduceOptions, method: &str, seed: u64) -> anyhow::Result<BTreeMap<String, f64>> {
-    let out = opts.runs.join(format!("{method}-s{seed}"));
+/// One run's final return per protocol name, and its context shift.
+type RunScores = (BTreeMap<String, f64>, RunShift);
+
+/// The run directory of `method` and `seed`.
+fn run_dir(opts: &ReproduceOptions, method: &str, seed: u64) -> PathBuf {
+    opts.runs.join(format!("{method}-s{seed}"))
+}
+
+/// Trains (or resumes) one run, scores it under every protocol and measures its context shift,
+/// reusing finished evaluations.
+fn run_one(opts: &ReproduceOptions, method: &str, seed: u64) -> anyhow::Result<RunScores> {
+    let out = run_dir(opts, method, seed);
     let train_opts = TrainOptions {
         data: opts.data.clone(),
         family: Some(opts.family.clone()),
@@ -86,34 +97,14 @@ fn run_one(opts: &ReproduceOptions, method: &str, seed: u64) -> anyhow::Result<B
         progress: false,
     };
     train(&train_opts).with_context(|| format!("training {}", out.display()))?;
-    let spec = RunSpec::read(&out)?;
-    let mut finals = BTreeMap::new();
-    // The data and the trained policy, loaded once and only if some evaluation is missing.
-    let mut loaded = None;
-    for (protocol, _) in PROTOCOLS {
-        let name = format!("{protocol}-test.json");
-        let file = out.join(EVAL_DIR).join(&name);
-        let result: ProtocolResult = if file.is_file() {
-            let text =
-                std::fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
-            serde_json::from_str(&text).with_context(|| format!("parsing {}", file.display()))?
-        } else {
-            let (inputs, policy) = match &loaded {
-                Some(l) => l,
-                None => {
-                    let (learner, _) = load_checkpoint(&out, &spec)?
-                        .with_context(|| format!("{} has no checkpoint", out.display()))?;
-                    loaded.insert((reopen(&spec, None)?, learner.eval_policy()))
-                }
-            };
-            let tasks = &inputs.data.test_tasks;
-            let r = evaluate_protocol(policy, inputs, &spec, protocol, tasks, eval_command_seed(&spec))?;
-            save_eval(&out, &name, &r)?;
-            r
-        };
-        finals.insert(protocol.to_string(), result.average_return);
-    }
-    Ok(finals)
+    // The data and the trained policy are loaded once and only if some evaluation is missing.
+    let mut run = LoadedRun::open(&out)?;
+    let results = PROTOCOLS
+        .iter()
+        .map(|&(protocol, _)| run.test_result(protocol, None))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let finals = results.iter().map(|r| (r.protocol.clone(), r.average_return)).collect();
+    Ok((finals, run_shift(&mut run, &results)?))
 }
 
 /// Runs the whole reproduction and writes `OUT/tables.md`, `tables.json` and `tables.csv`.
@@ -132,7 +123,7 @@ pub fn reproduce(opts: &ReproduceOptions) -> anyhow::Result<Vec<Cell>> {
     })?;
     let jobs: Vec<(&str, u64)> =
         REGISTRY.iter().flat_map(|m| (0..opts.seeds).map(move |s| (m.name, s))).collect();
-    let results: Mutex<BTreeMap<(String, u64), BTreeMap<String, f64>>> = Mutex::new(BTreeMap::new());
+    let results: Mutex<BTreeMap<(String, u64), RunScores>> = Mutex::new(BTreeMap::new());
     let next = Mutex::new(0usize);
     let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
     std::thread::scope(|scope| {
@@ -171,7 +162,7 @@ pub fn reproduce(opts: &ReproduceOptions) -> anyhow::Result<Vec<Cell>> {
         for (protocol, _) in PROTOCOLS {
             let name = protocol.to_string();
             let per_seed: Vec<f64> = (0..opts.seeds)
-                .filter_map(|s| results.get(&(m.name.to_owned(), s))?.get(&name).copied())
+                .filter_map(|s| results.get(&(m.name.to_owned(), s))?.0.get(&name).copied())
                 .collect();
             let paper = match protocol {
                 TestProtocol::Reference(p) => {
@@ -188,7 +179,20 @@ pub fn reproduce(opts: &ReproduceOptions) -> anyhow::Result<Vec<Cell>> {
             });
         }
     }
-    write_tables(opts, &cells, start.elapsed().as_secs_f64())?;
+    let columns: Vec<(String, String)> =
+        PROTOCOLS.iter().map(|(p, l)| (p.to_string(), (*l).to_owned())).collect();
+    let names: Vec<&str> = REGISTRY.iter().map(|m| m.name).collect();
+    let shifts: Vec<(&str, &RunShift)> = results.iter().map(|((m, _), (_, s))| (m.as_str(), s)).collect();
+    let shift = ShiftTable::new(&names, &columns, &shifts);
+    // Figure 8: one t-SNE per method, of its seed-0 run.
+    std::fs::create_dir_all(&opts.out).with_context(|| format!("creating {}", opts.out.display()))?;
+    if opts.seeds > 0 {
+        for m in REGISTRY {
+            let svg = opts.out.join(format!("tsne-{}.svg", m.name));
+            write_tsne(&mut LoadedRun::open(&run_dir(opts, m.name, 0))?, &profile.figures, &svg)?;
+        }
+    }
+    write_tables(opts, &cells, &shift, start.elapsed().as_secs_f64())?;
     Ok(cells)
 }
 
@@ -197,9 +201,13 @@ fn show(v: Option<MeanStd>) -> String {
     v.map_or("—".to_owned(), |m| format!("{} (n {})", m.display(2), m.n))
 }
 
-/// The Markdown, JSON and CSV tables.
-fn write_tables(opts: &ReproduceOptions, cells: &[Cell], wall_s: f64) -> anyhow::Result<()> {
-    std::fs::create_dir_all(&opts.out).with_context(|| format!("creating {}", opts.out.display()))?;
+/// The Markdown, JSON and CSV tables, the context-shift table included.
+fn write_tables(
+    opts: &ReproduceOptions,
+    cells: &[Cell],
+    shift: &ShiftTable,
+    wall_s: f64,
+) -> anyhow::Result<()> {
     let mut md = String::new();
     let _ = writeln!(md, "# {} — every method under every test protocol\n", opts.family);
     let _ = writeln!(
@@ -232,6 +240,12 @@ fn write_tables(opts: &ReproduceOptions, cells: &[Cell], wall_s: f64) -> anyhow:
          `csro-no-minmi` w/ Np; w/o both = `csro-no-minmi` online. Paper numbers: Table 2 (w/ and w/o \
          Np), Table 1 (context A = offline)."
     );
+    md.push_str(&shift.markdown());
+    let _ = writeln!(
+        md,
+        "\nt-SNE of each method's test-task representations (paper Figure 8; seed 0, the z's of \
+         independent Np runs): `tsne-<method>.svg`, points in `tsne-<method>.csv`."
+    );
     let _ = writeln!(md, "\n## Provenance\n");
     let _ = writeln!(
         md,
@@ -254,7 +268,7 @@ fn write_tables(opts: &ReproduceOptions, cells: &[Cell], wall_s: f64) -> anyhow:
         let _ = writeln!(csv, "{},{},{n},{mean},{std},{pm},{ps},{}", c.method, c.protocol, seeds.join(" "));
     }
     write_atomic(&opts.out.join("tables.csv"), csv.as_bytes())?;
-    Ok(())
+    shift.write(&opts.out)
 }
 
 /// The default data directory of a reproduction: `data/<family>-<profile>`.

@@ -50,6 +50,22 @@ impl TaskSplit {
     }
 }
 
+/// A per-step measure of how well a behaviour policy does its task, recovered exactly from a
+/// stored transition's reward and agent-space action (dataset reports, issue 5: "the cheetah
+/// tracks its target velocity", "hopper and walker move forward").
+#[derive(Debug, Clone, Copy)]
+pub struct BehaviourMetric {
+    /// Column name, e.g. `|v − v*|`.
+    pub name: &'static str,
+    /// The value of one step from `(reward, action)`.
+    pub per_step: fn(f64, &[f32]) -> f64,
+}
+
+/// `‖a‖²` of an agent-space action.
+pub fn action_sq_norm(action: &[f32]) -> f64 {
+    action.iter().map(|&x| f64::from(x) * f64::from(x)).sum()
+}
+
 /// A family of related tasks sharing dimensions and dynamics structure (reference-csro.md §1).
 pub trait TaskFamily: Send + Sync {
     /// Registry name, e.g. `point-robot`.
@@ -75,6 +91,10 @@ pub trait TaskFamily: Send + Sync {
     /// Whether the reported reward is sparse, so steps also carry a dense reward.
     fn is_sparse(&self) -> bool {
         false
+    }
+    /// The family's behaviour metric, where its reward determines one (`None` otherwise).
+    fn behaviour_metric(&self) -> Option<BehaviourMetric> {
+        None
     }
     /// A fresh environment for task `task`; call [`Env::reset`] before stepping.
     ///

@@ -22,6 +22,6 @@ pub mod seeding;
 pub mod trajectory;
 
 pub use env::{ActionBox, Env, Step};
-pub use family::{TaskFamily, TaskParams, TaskSplit};
+pub use family::{BehaviourMetric, TaskFamily, TaskParams, TaskSplit, action_sq_norm};
 pub use registry::{UnknownFamily, families, family_by_name};
 pub use trajectory::Trajectory;

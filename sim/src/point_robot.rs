@@ -8,7 +8,7 @@ use std::f64::consts::PI;
 
 use rand::RngCore;
 
-use crate::{ActionBox, Env, Step, TaskFamily, TaskParams, TaskSplit};
+use crate::{ActionBox, BehaviourMetric, Env, Step, TaskFamily, TaskParams, TaskSplit};
 
 /// Horizon of every Point-Robot variant (the reference config's `max_episode_steps`).
 pub const HORIZON: usize = 20;
@@ -188,6 +188,11 @@ impl PointRobot {
 }
 
 impl TaskFamily for PointRobot {
+    /// Distance to the goal after the step, `−r`, for the dense family (a sparse reward does not
+    /// determine it).
+    fn behaviour_metric(&self) -> Option<BehaviourMetric> {
+        self.sparse.is_none().then_some(BehaviourMetric { name: "distance to goal", per_step: |r, _| -r })
+    }
     fn name(&self) -> &str {
         &self.name
     }

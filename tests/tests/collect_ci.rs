@@ -88,7 +88,7 @@ fn collected_data_follows_the_reference_schedule() {
     let store = Store::open(dir.path()).unwrap();
     let data = store.load_task(7).unwrap();
     let sched = &Profile::load("ci").unwrap().collect.point.schedule;
-    let summaries = data.summaries();
+    let summaries = data.summaries(None);
     // Every checkpoint has the configured numbers of stochastic and deterministic episodes of 20 steps.
     for s in &summaries {
         let expect = if s.deterministic { sched.num_eval_episodes } else { sched.num_eval_sample_episodes };

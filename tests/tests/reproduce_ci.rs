@@ -1,6 +1,6 @@
 //! `omrl reproduce` on a tiny grid (ci profile, one seed): every method × every protocol, the
-//! tables with the paper's numbers, and that a second invocation reuses everything and writes the
-//! same tables.
+//! tables with the paper's numbers, the context-shift table and the t-SNE figures, and that a
+//! second invocation reuses everything and writes the same tables and figures.
 
 use omrl_bench::reproduce::{ReproduceOptions, reproduce};
 
@@ -27,8 +27,23 @@ fn ci_reproduction_covers_every_method_and_protocol_and_resumes() {
     for m in omrl_agents::methods::REGISTRY {
         assert!(md.contains(&format!("| {} |", m.name)), "{md}");
     }
-    let json = std::fs::read(opts.out.join("tables.json")).unwrap();
-    // Everything is reused the second time: the same numbers.
+    // The context-shift table (every method × protocol + the offline baseline) and a t-SNE per
+    // method of 10 tasks × 10 Np contexts (the ci profile's [figures]).
+    assert!(md.contains("## Context shift") && md.contains("linear-probe task accuracy"), "{md}");
+    let shift: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(opts.out.join("shift.json")).unwrap()).unwrap();
+    assert_eq!(shift["cells"].as_array().unwrap().len(), methods * 5);
+    let accuracy = &shift["cells"][0]["summary"]["probe_accuracy"]["mean"];
+    assert!(accuracy.as_f64().is_some_and(|a| (0.0..=1.0).contains(&a)), "{accuracy}");
+    let outputs = |opts: &ReproduceOptions| {
+        let mut names = vec!["tables.json".to_owned(), "shift.json".to_owned()];
+        names.extend(omrl_agents::methods::REGISTRY.iter().map(|m| format!("tsne-{}.svg", m.name)));
+        names.into_iter().map(|n| std::fs::read(opts.out.join(n)).unwrap()).collect::<Vec<_>>()
+    };
+    let first = outputs(&opts);
+    let svg = String::from_utf8(first[2].clone()).unwrap();
+    assert_eq!(svg.matches("<circle").count(), 100 + 10, "100 points and 10 legend marks");
+    // Everything is reused the second time: the same numbers and figures.
     reproduce(&opts).unwrap();
-    assert_eq!(std::fs::read(opts.out.join("tables.json")).unwrap(), json);
+    assert!(outputs(&opts) == first);
 }

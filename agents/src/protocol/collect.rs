@@ -28,6 +28,10 @@ pub struct TrajectoryRecord {
     /// `clear_z`) or when it is not inferred from the run's context (IDAQ's train-task z's,
     /// baselines.md §5.2).
     pub z_context: Option<usize>,
+    /// The z it was conditioned on (§4.1), for the context-shift analysis and the t-SNE figure
+    /// (issue 4). Empty only in result files written before it was recorded.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub z: Vec<f32>,
     /// The exploration episodes collected before it (Np only, §4.3; empty otherwise).
     pub exploration: Vec<ExplorationRecord>,
     /// Where z came from (IDAQ only, baselines.md §5.2; absent otherwise).
@@ -138,7 +142,15 @@ impl<'p> RunState<'p> {
         let sink = accumulate.then_some((&self.layout, &mut self.context));
         let traj = rollout(env, max_len, rng, sink, |_, obs, rng| policy.act(obs, z, true, rng));
         let z_context = self.z_context;
-        TrajectoryRecord { ret: traj.ret, len: traj.len, context_len, z_context, exploration, z_source: None }
+        TrajectoryRecord {
+            ret: traj.ret,
+            len: traj.len,
+            context_len,
+            z_context,
+            z: z.clone(),
+            exploration,
+            z_source: None,
+        }
     }
 }
 

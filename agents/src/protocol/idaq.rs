@@ -333,6 +333,7 @@ impl IdaqRun<'_> {
             len: traj.len,
             context_len: pre_len / self.layout.width(),
             z_context: z.rows,
+            z: z.z.clone(),
             exploration: Vec::new(),
             z_source: Some(z.source),
         };

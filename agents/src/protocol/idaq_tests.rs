@@ -160,7 +160,7 @@ fn point_schedule_with_improving_posteriors() {
     assert!(distinct.len() >= 8, "farthest-point selection spreads the picks: {explored:?}");
     for (k, &index) in explored.iter().enumerate() {
         assert_eq!(t[k].z_source, Some(ZSource::TrainTask { index }), "trajectory {}", k + 1);
-        assert_eq!((t[k].context_len, t[k].z_context), (0, None));
+        assert_eq!((t[k].context_len, t[k].z_context, &t[k].z), (0, None, &pool()[index]));
         assert!((t[k].ret - 20.0 * f64::from(pool()[index][1])).abs() < 1e-9);
     }
     let returns: Vec<f64> = t.iter().map(|t| t.ret).collect();
@@ -178,7 +178,7 @@ fn point_schedule_with_improving_posteriors() {
     assert!((t[10].ret - q_best).abs() < 1e-4, "{} vs {q_best}", t[10].ret);
 
     // Trajectory 20 (reported): z* = the z of trajectory 19, the best so far.
-    assert_eq!(t[19].z_source, Some(ZSource::Best { trajectory: 18 }));
+    assert_eq!((t[19].z_source, &t[19].z), (Some(ZSource::Best { trajectory: 18 }), &t[18].z));
     assert_eq!((t[19].ret, t[19].context_len, t[19].z_context), (t[18].ret, 200, Some(180)));
 }
 
@@ -367,6 +367,6 @@ fn reference_values_and_log_serde() {
     // Logs of the other collectors neither write nor need the field.
     let old = r#"{"return":1.5,"len":20,"context_len":0,"z_context":null,"exploration":[]}"#;
     let record: TrajectoryRecord = serde_json::from_str(old).unwrap();
-    assert_eq!(record.z_source, None);
+    assert_eq!((record.z_source, record.z.is_empty()), (None, true));
     assert_eq!(serde_json::to_string(&record).unwrap(), old);
 }

@@ -18,12 +18,16 @@
 //! let idaq = IdaqCollector::reference(&agent, &train_buffers, family.name(), embedding_batch_size, seed)?;
 //! let idaq_result = evaluate(&agent, family, &split.test, &idaq, &|_| None, &cfg, seed)?;
 //! ```
+//!
+//! Every reported trajectory records the z it ran; [`context_shift`] measures how far a
+//! protocol's final z's lie from the z's of the tasks' offline contexts (issue 4).
 
 mod collect;
 mod config;
 mod evaluate;
 mod idaq;
 mod policy;
+mod shift;
 #[cfg(test)]
 mod testkit;
 #[cfg(test)]
@@ -37,3 +41,7 @@ pub use config::{ProtocolConfig, ProtocolError};
 pub use evaluate::{OfflineLookup, ProtocolResult, TaskResult, evaluate};
 pub use idaq::{IdaqCollector, ZSource};
 pub use policy::MetaPolicy;
+pub use shift::{
+    ContextShift, OfflineReference, ShiftConfig, TaskLatents, TaskShift, context_shift, final_latents,
+    offline_reference,
+};

@@ -155,6 +155,21 @@ fn offline_schedules() {
 }
 
 #[test]
+fn every_record_carries_the_z_it_ran() {
+    // CountingPolicy's z is [rows, mean reward]: the prior is [0, 0], a posterior starts with
+    // the rows it was inferred from.
+    let offline = offline_buffer(1, 1, 50, 0.0);
+    for protocol in Protocol::ALL {
+        let p = CountingPolicy::new(1, 1);
+        let log = run(protocol.collector(), &p, &mut LineEnv::new(None), Some(&offline), "cheetah-vel");
+        for t in &log.trajectories {
+            assert_eq!(t.z.len(), 2, "{protocol}");
+            assert_eq!(t.z[0], t.z_context.map_or(0.0, |rows| rows as f32), "{protocol}");
+        }
+    }
+}
+
+#[test]
 fn collectors_reject_missing_or_mismatched_data() {
     let cfg = ProtocolConfig::reference("point-robot").unwrap();
     let p = CountingPolicy::new(2, 2);
@@ -237,6 +252,7 @@ fn log(returns: &[f64]) -> EpisodeLog {
         len: 20,
         context_len: 0,
         z_context: None,
+        z: vec![],
         exploration: vec![],
         z_source: None,
     };

@@ -63,6 +63,9 @@ pub struct AcrossTasks {
     pub worst_task: f64,
     /// Highest task mean.
     pub best_task: f64,
+    /// Mean over tasks of the behaviour metric, when the family has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mean_metric: Option<(String, f64)>,
 }
 
 fn across_tasks(rows: &[TaskInspection]) -> Vec<AcrossTasks> {
@@ -76,6 +79,10 @@ fn across_tasks(rows: &[TaskInspection]) -> Vec<AcrossTasks> {
         .into_iter()
         .map(|((checkpoint, deterministic), cs)| {
             let means: Vec<f64> = cs.iter().map(|c| c.mean_return).collect();
+            let metric = cs[0].mean_metric.as_ref().map(|(name, _)| {
+                let sum: f64 = cs.iter().filter_map(|c| c.mean_metric.as_ref()).map(|(_, v)| v).sum();
+                (name.clone(), sum / cs.len() as f64)
+            });
             AcrossTasks {
                 checkpoint,
                 deterministic,
@@ -84,6 +91,7 @@ fn across_tasks(rows: &[TaskInspection]) -> Vec<AcrossTasks> {
                 mean_return: means.iter().sum::<f64>() / means.len() as f64,
                 worst_task: means.iter().copied().fold(f64::INFINITY, f64::min),
                 best_task: means.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                mean_metric: metric,
             }
         })
         .collect()
@@ -95,11 +103,16 @@ pub fn run(cmd: DatasetCommand) -> anyhow::Result<()> {
         DatasetCommand::Inspect { dir, json, by_checkpoint } => {
             let store = Store::open(&dir)?;
             let split = &store.manifest().split;
+            let metric = omrl_sim::family_by_name(&store.manifest().family)?.behaviour_metric();
             let mut rows = Vec::new();
             for (task, data) in store.verify()? {
                 let half = if split.test.contains(&task) { "test" } else { "train" };
-                rows.push(TaskInspection { task, split: half, checkpoints: data.summaries() });
+                rows.push(TaskInspection { task, split: half, checkpoints: data.summaries(metric.as_ref()) });
             }
+            let metric_header = metric.map_or(String::new(), |m| format!(" mean {} per step |", m.name));
+            let metric_cell =
+                |v: &Option<(String, f64)>| v.as_ref().map_or(String::new(), |(_, x)| format!(" {x:.3} |"));
+            let metric_rule = if metric.is_some() { "---|" } else { "" };
             let m = store.manifest();
             if by_checkpoint {
                 let summary = across_tasks(&rows);
@@ -113,14 +126,20 @@ pub fn run(cmd: DatasetCommand) -> anyhow::Result<()> {
                     rows.len()
                 );
                 println!(
-                    "| checkpoint | policy | tasks | episodes/task | mean return | worst task | best task |"
+                    "| checkpoint | policy | tasks | episodes/task | mean return | worst task | best task |{metric_header}"
                 );
-                println!("|---|---|---|---|---|---|---|");
+                println!("|---|---|---|---|---|---|---|{metric_rule}");
                 for c in &summary {
                     let kind = if c.deterministic { "deterministic" } else { "stochastic" };
                     println!(
-                        "| {} | {kind} | {} | {} | {:.3} | {:.3} | {:.3} |",
-                        c.checkpoint, c.tasks, c.episodes_per_task, c.mean_return, c.worst_task, c.best_task
+                        "| {} | {kind} | {} | {} | {:.3} | {:.3} | {:.3} |{}",
+                        c.checkpoint,
+                        c.tasks,
+                        c.episodes_per_task,
+                        c.mean_return,
+                        c.worst_task,
+                        c.best_task,
+                        metric_cell(&c.mean_metric)
                     );
                 }
                 return Ok(());
@@ -139,14 +158,14 @@ pub fn run(cmd: DatasetCommand) -> anyhow::Result<()> {
                 m.git_revision
             );
             println!(
-                "| task | split | checkpoint | policy | transitions | episodes | mean return | min | max |"
+                "| task | split | checkpoint | policy | transitions | episodes | mean return | min | max |{metric_header}"
             );
-            println!("|---|---|---|---|---|---|---|---|---|");
+            println!("|---|---|---|---|---|---|---|---|---|{metric_rule}");
             for r in &rows {
                 for c in &r.checkpoints {
                     let kind = if c.deterministic { "deterministic" } else { "stochastic" };
                     println!(
-                        "| {} | {} | {} | {kind} | {} | {} | {:.3} | {:.3} | {:.3} |",
+                        "| {} | {} | {} | {kind} | {} | {} | {:.3} | {:.3} | {:.3} |{}",
                         r.task,
                         r.split,
                         c.checkpoint,
@@ -154,7 +173,8 @@ pub fn run(cmd: DatasetCommand) -> anyhow::Result<()> {
                         c.episodes,
                         c.mean_return,
                         c.min_return,
-                        c.max_return
+                        c.max_return,
+                        metric_cell(&c.mean_metric)
                     );
                 }
             }

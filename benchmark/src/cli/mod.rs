@@ -1,6 +1,7 @@
 //! The `omrl` subcommands: argument types (clap) and their drivers. The binary's `main.rs` only
 //! dispatches here, so the commands are testable as library calls.
 
+pub mod analysis;
 pub mod bench;
 pub mod collect;
 pub mod dataset;

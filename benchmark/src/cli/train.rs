@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use crate::analysis::eval_file_name;
 use crate::train::{
     RunSpec, TestProtocol, TrainOptions, eval_command_seed, evaluate_protocol, load_checkpoint, reopen,
     save_eval, train,
@@ -129,17 +130,7 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
     let seed = a.seed.unwrap_or_else(|| eval_command_seed(&spec));
     let result = evaluate_protocol(&learner.eval_policy(), &inputs, &spec, a.protocol, &tasks, seed)?;
     let tasks_name = if a.tasks == TaskSet::Test { "test" } else { "train" };
-    // Non-default budgets get their own file, so the reference-protocol result is never replaced.
-    let variant = match (a.budget, a.random_steps, a.repeats) {
-        (None, None, None) => String::new(),
-        (b, t, r) => format!(
-            "-b{}-t{}-r{}",
-            b.map_or("ref".into(), |v| v.to_string()),
-            t.map_or("ref".into(), |v| v.to_string()),
-            r.map_or("ref".into(), |v| v.to_string())
-        ),
-    };
-    let name = format!("{}-{tasks_name}{variant}.json", a.protocol);
+    let name = eval_file_name(a.protocol, tasks_name, a.budget, a.random_steps, a.repeats);
     let path = save_eval(&a.run, &name, &result)?;
     println!("| task | final return | returns of the reported trajectories |");
     println!("|---|---|---|");

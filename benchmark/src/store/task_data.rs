@@ -117,6 +117,11 @@ pub struct CheckpointSummary {
     pub min_return: f64,
     /// Highest episode return.
     pub max_return: f64,
+    /// Mean over the group's steps of the family's behaviour metric, when it has one
+    /// ([`omrl_sim::BehaviourMetric`]: `|v − v*|` for the cheetah, forward velocity for hopper
+    /// and walker).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mean_metric: Option<(String, f64)>,
 }
 
 impl TaskData {
@@ -166,8 +171,9 @@ impl TaskData {
     }
 
     /// Episode returns grouped by (checkpoint, deterministic), in checkpoint order.
-    pub fn summaries(&self) -> Vec<CheckpointSummary> {
-        let mut groups: BTreeMap<(u32, bool), (usize, Vec<f64>)> = BTreeMap::new();
+    pub fn summaries(&self, metric: Option<&omrl_sim::BehaviourMetric>) -> Vec<CheckpointSummary> {
+        // Per (checkpoint, policy kind): transitions, episode returns, the metric's step sum.
+        let mut groups: BTreeMap<(u32, bool), (usize, Vec<f64>, f64)> = BTreeMap::new();
         let mut i = 0;
         while i < self.len() {
             let ep = self.episode[i];
@@ -179,10 +185,16 @@ impl TaskData {
             let g = groups.entry((self.checkpoint[start], self.deterministic[start])).or_default();
             g.0 += i - start;
             g.1.push(ret);
+            if let Some(m) = metric {
+                let a = self.action_dim;
+                g.2 += (start..i)
+                    .map(|k| (m.per_step)(f64::from(self.rewards[k]), &self.actions[k * a..(k + 1) * a]))
+                    .sum::<f64>();
+            }
         }
         groups
             .into_iter()
-            .map(|((checkpoint, deterministic), (transitions, rets))| CheckpointSummary {
+            .map(|((checkpoint, deterministic), (transitions, rets, metric_sum))| CheckpointSummary {
                 checkpoint,
                 deterministic,
                 transitions,
@@ -190,6 +202,7 @@ impl TaskData {
                 mean_return: rets.iter().sum::<f64>() / rets.len() as f64,
                 min_return: rets.iter().copied().fold(f64::INFINITY, f64::min),
                 max_return: rets.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                mean_metric: metric.map(|m| (m.name.to_owned(), metric_sum / transitions as f64)),
             })
             .collect()
     }
@@ -430,7 +443,7 @@ pub(crate) mod tests {
 
     #[test]
     fn summaries_group_by_checkpoint_and_policy() {
-        let s = sample(false).summaries();
+        let s = sample(false).summaries(None);
         assert_eq!(s.len(), 3);
         assert_eq!(
             (s[0].checkpoint, s[0].deterministic, s[0].episodes, s[0].transitions),
@@ -440,6 +453,11 @@ pub(crate) mod tests {
         assert_eq!((s[1].checkpoint, s[1].deterministic), (2000, true));
         assert_eq!(s[1].mean_return, -3.0);
         assert_eq!(s[2].max_return, -5.0);
+        assert_eq!(s[0].mean_metric, None);
+        // Point-Robot's metric is −r per step: 3 steps returning −6 in all are 2 from the goal.
+        let metric = omrl_sim::family_by_name("point-robot").unwrap().behaviour_metric();
+        let s = sample(false).summaries(metric.as_ref());
+        assert_eq!(s[0].mean_metric, Some(("distance to goal".to_owned(), 2.0)));
     }
 
     #[test]

@@ -14,7 +14,7 @@ use super::env::{LocoEnv, TaskRules, sq_norm};
 use super::{Backend, Profile, make_physics};
 use crate::model::{ModelDesc, PhysParams, Physics, robots};
 use crate::point_robot::linspace;
-use crate::{Env, TaskFamily, TaskParams, TaskSplit};
+use crate::{BehaviourMetric, Env, TaskFamily, TaskParams, TaskSplit, action_sq_norm};
 
 /// Number of tasks.
 pub const NUM_TASKS: usize = 40;
@@ -102,6 +102,11 @@ impl TaskRules for CheetahRules {
 }
 
 impl TaskFamily for CheetahVel {
+    /// `|v − v*| = −r − 0.05·‖a‖²` per step (the control range is `[−1, 1]`, so agent and env
+    /// actions coincide).
+    fn behaviour_metric(&self) -> Option<BehaviourMetric> {
+        Some(BehaviourMetric { name: "|v − v*|", per_step: |r, a| -r - CTRL_COST * action_sq_norm(a) })
+    }
     fn name(&self) -> &str {
         "cheetah-vel"
     }

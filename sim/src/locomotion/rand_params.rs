@@ -43,7 +43,7 @@ use super::env::{LocoEnv, TaskRules, sq_norm};
 use super::{Backend, Profile, make_physics};
 use crate::model::{ModelDesc, PhysParams, Physics, robots};
 use crate::mt19937::Mt19937;
-use crate::{Env, TaskFamily, TaskParams, TaskSplit};
+use crate::{BehaviourMetric, Env, TaskFamily, TaskParams, TaskSplit, action_sq_norm};
 
 /// Number of tasks.
 pub const NUM_TASKS: usize = 40;
@@ -219,6 +219,13 @@ fn flatten(rows: &[[f64; 3]]) -> Vec<f64> {
 }
 
 impl TaskFamily for RandParams {
+    /// Forward velocity `Δx/dt = r − 1 + 1e-3·‖a‖²` per step (control range `[−1, 1]`).
+    fn behaviour_metric(&self) -> Option<BehaviourMetric> {
+        Some(BehaviourMetric {
+            name: "forward velocity",
+            per_step: |r, a| r - 1.0 + 1e-3 * action_sq_norm(a),
+        })
+    }
     fn name(&self) -> &str {
         self.robot.family_name()
     }

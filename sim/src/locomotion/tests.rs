@@ -117,3 +117,42 @@ fn replays_are_bit_identical_and_clones_continue_identically() {
         assert_eq!(env.step(&a), twin.step(&a));
     }
 }
+
+/// The behaviour metric read back from rewards and actions: a cheetah left at rest (zero action)
+/// has `|v − v*| ≈ v*` (task 39: v* = 3), an unpowered hopper or walker barely moves, and random
+/// actions give
+/// finite values with `|v − v*| ≥ 0`.
+#[test]
+fn behaviour_metrics_follow_the_reward() {
+    let families: Vec<Box<dyn TaskFamily>> =
+        vec![Box::new(CheetahVel::default()), Box::new(RandParams::hopper()), Box::new(RandParams::walker())];
+    for family in &families {
+        let metric = family.behaviour_metric().expect("locomotion families have a metric");
+        let mut env = family.make_env(39);
+        let mut rng = stream(3, &["metric", family.name()]);
+        let mean_at_rest = {
+            env.reset(&mut rng);
+            let zero = vec![0.0f64; env.action_dim()];
+            let values: Vec<f64> =
+                (0..20).map(|_| (metric.per_step)(env.step(&zero).reward, &vec![0.0; zero.len()])).collect();
+            values[10..].iter().sum::<f64>() / 10.0
+        };
+        env.reset(&mut rng);
+        for _ in 0..50 {
+            let a: Vec<f64> = (0..env.action_dim()).map(|_| rng.random_range(-1.0..=1.0)).collect();
+            let step = env.step(&a);
+            let v = (metric.per_step)(step.reward, &a.iter().map(|&x| x as f32).collect::<Vec<_>>());
+            assert!(
+                v.is_finite() && (family.name() != "cheetah-vel" || v >= -1e-9),
+                "{}: {v}",
+                family.name()
+            );
+            if step.terminated || step.truncated {
+                env.reset(&mut rng);
+            }
+        }
+        // Left alone, the cheetah settles (|v| < 0.1) and the hopper tips over slowly (−0.14 m/s).
+        let (expected, tolerance) = if family.name() == "cheetah-vel" { (3.0, 0.1) } else { (0.0, 0.3) };
+        assert!((mean_at_rest - expected).abs() < tolerance, "{}: {mean_at_rest} at rest", family.name());
+    }
+}
