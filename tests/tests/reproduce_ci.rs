@@ -1,14 +1,16 @@
-//! `omrl reproduce` on a tiny grid (ci profile, one seed): every method × every protocol, the
-//! tables with the paper's numbers, the context-shift table and the t-SNE figures, and that a
-//! second invocation reuses everything and writes the same tables and figures.
+//! `omrl reproduce point-robot` on a tiny grid (ci profile, one seed): the five datasets, every
+//! paper table with the published numbers, every method × every protocol of each dataset, the
+//! context-shift tables and the t-SNE figures, and that a second invocation reuses everything and
+//! writes the same outputs.
 
-use omrl_bench::reproduce::{ReproduceOptions, reproduce};
+use omrl_bench::reproduce::{ReproduceOptions, Suite, reproduce};
 
 #[test]
-fn ci_reproduction_covers_every_method_and_protocol_and_resumes() {
+fn ci_reproduction_fills_every_paper_table_and_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let opts = ReproduceOptions {
-        family: "point-robot".into(),
+        suite: "point-robot".into(),
+        tables: None,
         profile: "ci".into(),
         seeds: 1,
         jobs: 2,
@@ -18,26 +20,37 @@ fn ci_reproduction_covers_every_method_and_protocol_and_resumes() {
         progress: false,
     };
     let cells = reproduce(&opts).unwrap();
-    let methods = omrl_agents::methods::REGISTRY.len();
-    assert_eq!(cells.len(), methods * 4);
+    let studies = Suite::named("point-robot", None).unwrap().studies();
+    let runs: usize = studies.iter().map(|s| s.methods.len()).sum();
+    assert_eq!(cells.len(), runs * 4, "every run under every protocol");
     assert!(cells.iter().all(|c| c.per_seed.len() == 1 && c.per_seed[0].is_finite()));
-    let csro_np = cells.iter().find(|c| c.method == "csro" && c.protocol == "np").unwrap();
-    assert_eq!(csro_np.paper.map(|p| (p.0, p.1)), Some((-6.4, 0.8)));
+    let csro_np =
+        cells.iter().find(|c| c.family == "point-robot" && c.method == "csro" && c.protocol == "np");
+    assert_eq!(csro_np.unwrap().paper.map(|p| (p.0, p.1)), Some((-6.4, 0.8)));
     let md = std::fs::read_to_string(opts.out.join("tables.md")).unwrap();
-    for m in omrl_agents::methods::REGISTRY {
-        assert!(md.contains(&format!("| {} |", m.name)), "{md}");
+    for heading in ["## Table 1", "## Table 2", "## Ablations", "## Table 7", "## IDAQ on Sparse-Point-Robot"]
+    {
+        assert!(md.contains(heading), "{heading} missing:\n{md}");
     }
-    // The context-shift table (every method × protocol + the offline baseline) and a t-SNE per
+    assert!(
+        md.contains("| Setting C (OOD test goals) | `focal` @ idaq |") && md.contains("| 1.3 ± 0.2 |"),
+        "{md}"
+    );
+    // The context-shift tables (every method × protocol + the offline baseline) and a t-SNE per
     // method of 10 tasks × 10 Np contexts (the ci profile's [figures]).
     assert!(md.contains("## Context shift") && md.contains("linear-probe task accuracy"), "{md}");
     let shift: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(opts.out.join("shift.json")).unwrap()).unwrap();
-    assert_eq!(shift["cells"].as_array().unwrap().len(), methods * 5);
+        serde_json::from_slice(&std::fs::read(opts.out.join("point-robot/shift.json")).unwrap()).unwrap();
+    assert_eq!(shift["cells"].as_array().unwrap().len(), studies[0].methods.len() * 5);
     let accuracy = &shift["cells"][0]["summary"]["probe_accuracy"]["mean"];
     assert!(accuracy.as_f64().is_some_and(|a| (0.0..=1.0).contains(&a)), "{accuracy}");
+    let paper_rows = std::fs::read_to_string(opts.out.join("paper-tables.csv")).unwrap();
+    assert!(paper_rows.lines().any(|l| l.starts_with("table7,\"IDAQ")), "{paper_rows}");
     let outputs = |opts: &ReproduceOptions| {
-        let mut names = vec!["tables.json".to_owned(), "shift.json".to_owned()];
-        names.extend(omrl_agents::methods::REGISTRY.iter().map(|m| format!("tsne-{}.svg", m.name)));
+        let mut names = vec!["tables.json".to_owned(), "paper-tables.csv".to_owned()];
+        for s in &studies {
+            names.extend(s.methods.iter().map(|m| format!("{}/tsne-{m}.svg", s.family)));
+        }
         names.into_iter().map(|n| std::fs::read(opts.out.join(n)).unwrap()).collect::<Vec<_>>()
     };
     let first = outputs(&opts);

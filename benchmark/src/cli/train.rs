@@ -152,24 +152,30 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
 /// Arguments of `omrl reproduce`.
 #[derive(Debug, Args)]
 pub struct ReproduceArgs {
-    /// Task family, e.g. point-robot.
-    pub family: String,
+    /// `point-robot`: the paper's Point-Robot material (Tables 1, 2, 7, the Figure 6 ablations,
+    /// the IDAQ settings table; five datasets). Any other family name: its Tables 1 and 2.
+    pub suite: String,
     /// Profile for the datasets and the training runs.
     #[arg(long, default_value = "fast")]
     pub profile: String,
+    /// Only these tables (comma-separated ids: table1, table2, ablation, table7, idaq-settings);
+    /// only the datasets and runs they need are made.
+    #[arg(long, value_delimiter = ',')]
+    pub tables: Option<Vec<String>>,
     /// Seeds 0..K of every method.
     #[arg(long, default_value_t = 3)]
     pub seeds: u64,
     /// Training runs at once (each also uses the cores for its matrix products).
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
-    /// Dataset store (default data/FAMILY-PROFILE; collected if missing, resumed if partial).
-    #[arg(long)]
-    pub data: Option<PathBuf>,
-    /// Directory of the run directories (default runs/FAMILY-PROFILE).
-    #[arg(long)]
-    pub runs: Option<PathBuf>,
-    /// Where the tables go (default results/FAMILY/PROFILE).
+    /// Directory of the dataset stores, one per family: DATA/FAMILY-PROFILE (collected if
+    /// missing, resumed if partial).
+    #[arg(long, default_value = "data")]
+    pub data: PathBuf,
+    /// Directory of the runs: RUNS/FAMILY-PROFILE/METHOD-sSEED.
+    #[arg(long, default_value = "runs")]
+    pub runs: PathBuf,
+    /// Where the tables go (default results/SUITE/PROFILE).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// No progress output.
@@ -179,16 +185,16 @@ pub struct ReproduceArgs {
 
 /// Runs `omrl reproduce`.
 pub fn run_reproduce(a: ReproduceArgs) -> anyhow::Result<()> {
-    use crate::reproduce::{ReproduceOptions, default_data, default_out, default_runs, reproduce};
-    omrl_sim::family_by_name(&a.family)?;
+    use crate::reproduce::{ReproduceOptions, default_out, reproduce};
     let opts = ReproduceOptions {
-        data: a.data.unwrap_or_else(|| default_data(&a.family, &a.profile)),
-        runs: a.runs.unwrap_or_else(|| default_runs(&a.family, &a.profile)),
-        out: a.out.unwrap_or_else(|| default_out(&a.family, &a.profile)),
-        family: a.family,
+        out: a.out.unwrap_or_else(|| default_out(&a.suite, &a.profile)),
+        suite: a.suite,
+        tables: a.tables,
         profile: a.profile,
         seeds: a.seeds,
         jobs: a.jobs,
+        data: a.data,
+        runs: a.runs,
         progress: !a.quiet,
     };
     reproduce(&opts)?;

@@ -10,6 +10,7 @@ use serde::Serialize;
 use super::load::{ORDER, RunData, TaskSet, summary_of};
 use super::paper::{PaperValue, paper_value};
 use super::stats::MeanStd;
+use crate::train::TestProtocol;
 
 /// One row: a protocol on a task set.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -82,7 +83,7 @@ pub fn final_rows(runs: &[RunData]) -> Vec<Row> {
             label: label(p),
             ours: MeanStd::of(&values).expect("at least one run"),
             per_run: values,
-            paper: paper_value(&spec.method, &spec.family, p),
+            paper: paper_value(&spec.method, &spec.family, TestProtocol::Reference(p)),
             source: describe_sources(&sources),
         });
     }

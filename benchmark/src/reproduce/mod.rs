@@ -1,0 +1,236 @@
+//! `omrl reproduce SUITE`: the paper's comparison in one command (issue 4). For every dataset
+//! the suite's tables need ([`suite`]), collect (or reuse) it, train each of its methods × seed,
+//! score every run under every test protocol and measure its context shift, then write the
+//! paper's tables with the published numbers beside ours, the full method × protocol matrix of
+//! each dataset, the context-shift tables and a t-SNE per method ([`crate::analysis`]). Every
+//! step resumes: finished tasks, iterations and evaluations are kept, so an interrupted
+//! reproduction continues where it stopped and ends with the same tables.
+
+pub mod suite;
+mod tables;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::Context;
+use omrl_agents::protocol::Protocol;
+use serde::Serialize;
+
+pub use self::suite::{PaperTable, Row, Study, Suite};
+use self::tables::write_outputs;
+use crate::analysis::LoadedRun;
+use crate::analysis::figure::write_tsne;
+use crate::analysis::shift::{RunShift, run_shift};
+use crate::collect::{CollectOptions, collect};
+use crate::profile::Profile;
+use crate::report::paper::paper_value;
+use crate::report::stats::MeanStd;
+use crate::train::{TestProtocol, TrainOptions, train};
+
+/// The test protocols every run is scored under, with the paper's column names.
+pub const PROTOCOLS: [(TestProtocol, &str); 4] = [
+    (TestProtocol::Reference(Protocol::Np), "w/ Np"),
+    (TestProtocol::Reference(Protocol::Online), "w/o Np (online, prior z)"),
+    (TestProtocol::Reference(Protocol::Offline), "offline context (Table 1 context A)"),
+    (TestProtocol::Idaq, "IDAQ's collection"),
+];
+
+/// What `omrl reproduce` was asked to do.
+#[derive(Debug, Clone)]
+pub struct ReproduceOptions {
+    /// `point-robot` (the paper's Point-Robot tables) or a family name ([`Suite::named`]).
+    pub suite: String,
+    /// Table ids to produce (all of the suite's when `None`).
+    pub tables: Option<Vec<String>>,
+    /// Profile name or path (datasets and training).
+    pub profile: String,
+    /// Seeds 0..seeds.
+    pub seeds: u64,
+    /// Runs trained at once.
+    pub jobs: usize,
+    /// Directory of the dataset stores: `DATA/<family>-<profile>`.
+    pub data: PathBuf,
+    /// Directory of the runs: `RUNS/<family>-<profile>/<method>-s<seed>`.
+    pub runs: PathBuf,
+    /// Where the tables go.
+    pub out: PathBuf,
+    /// Show progress.
+    pub progress: bool,
+}
+
+impl ReproduceOptions {
+    /// The dataset store of `family`.
+    pub fn store(&self, family: &str) -> PathBuf {
+        self.data.join(format!("{family}-{}", profile_stem(&self.profile)))
+    }
+
+    /// The run directory of `method` and `seed` on `family`'s data.
+    pub fn run_dir(&self, family: &str, method: &str, seed: u64) -> PathBuf {
+        self.runs.join(format!("{family}-{}", profile_stem(&self.profile))).join(format!("{method}-s{seed}"))
+    }
+}
+
+/// Our numbers for one (family, method, protocol): per-seed final returns and context shift.
+#[derive(Debug, Clone, Serialize)]
+pub struct Cell {
+    /// Family of the data.
+    pub family: String,
+    /// Method.
+    pub method: String,
+    /// Protocol name.
+    pub protocol: String,
+    /// Per-seed final returns (test tasks), by seed.
+    pub per_seed: Vec<f64>,
+    /// Mean ± sample std over seeds.
+    pub ours: Option<MeanStd>,
+    /// The paper's number, where it published one.
+    pub paper: Option<(f64, f64, &'static str)>,
+}
+
+/// One run's final return per protocol name, and its context shift.
+type RunScores = (BTreeMap<String, f64>, RunShift);
+
+/// Every finished run's scores, by (family, method, seed).
+pub type Scores = BTreeMap<(String, String, u64), RunScores>;
+
+/// Trains (or resumes) one run, scores it under every protocol and measures its context shift,
+/// reusing finished evaluations.
+fn run_one(opts: &ReproduceOptions, family: &str, method: &str, seed: u64) -> anyhow::Result<RunScores> {
+    let out = opts.run_dir(family, method, seed);
+    let train_opts = TrainOptions {
+        data: opts.store(family),
+        family: Some(family.to_owned()),
+        method: method.to_owned(),
+        seed,
+        profile: opts.profile.clone(),
+        out: out.clone(),
+        resume: true,
+        max_iterations: None,
+        progress: false,
+    };
+    train(&train_opts).with_context(|| format!("training {}", out.display()))?;
+    // The data and the trained policy are loaded once and only if some evaluation is missing.
+    let mut run = LoadedRun::open(&out)?;
+    let results = PROTOCOLS
+        .iter()
+        .map(|&(protocol, _)| run.test_result(protocol, None))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let finals = results.iter().map(|r| (r.protocol.clone(), r.average_return)).collect();
+    Ok((finals, run_shift(&mut run, &results)?))
+}
+
+/// Runs `jobs` on `workers` threads, stopping at the first error.
+fn run_all(opts: &ReproduceOptions, jobs: &[(&str, &str, u64)]) -> anyhow::Result<Scores> {
+    let results: Mutex<Scores> = Mutex::new(BTreeMap::new());
+    let next = Mutex::new(0usize);
+    let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    std::thread::scope(|scope| {
+        for _ in 0..opts.jobs.max(1) {
+            scope.spawn(|| {
+                loop {
+                    let i = {
+                        let mut n = next.lock().expect("no worker panicked");
+                        *n += 1;
+                        *n - 1
+                    };
+                    let Some(&(family, method, seed)) = jobs.get(i) else { break };
+                    if failure.lock().expect("no worker panicked").is_some() {
+                        break;
+                    }
+                    if opts.progress {
+                        eprintln!("[{}/{}] {family}: {method} seed {seed}", i + 1, jobs.len());
+                    }
+                    match run_one(opts, family, method, seed) {
+                        Ok(f) => {
+                            let key = (family.to_owned(), method.to_owned(), seed);
+                            results.lock().expect("no worker panicked").insert(key, f);
+                        }
+                        Err(e) => *failure.lock().expect("no worker panicked") = Some(e),
+                    }
+                }
+            });
+        }
+    });
+    match failure.into_inner().expect("no worker panicked") {
+        Some(e) => Err(e),
+        None => Ok(results.into_inner().expect("no worker panicked")),
+    }
+}
+
+/// Our cell for (family, method, protocol) from the scores.
+pub fn cell(scores: &Scores, seeds: u64, family: &str, method: &str, protocol: TestProtocol) -> Cell {
+    let name = protocol.to_string();
+    let per_seed: Vec<f64> = (0..seeds)
+        .filter_map(|s| scores.get(&(family.to_owned(), method.to_owned(), s))?.0.get(&name).copied())
+        .collect();
+    Cell {
+        family: family.to_owned(),
+        method: method.to_owned(),
+        protocol: name,
+        ours: MeanStd::of(&per_seed),
+        per_seed,
+        paper: paper_value(method, family, protocol).map(|v| (v.mean, v.std, v.source)),
+    }
+}
+
+/// Runs the whole reproduction and writes its outputs into `opts.out` (see [`tables`]);
+/// returns every (family, method, protocol) cell of the studies.
+pub fn reproduce(opts: &ReproduceOptions) -> anyhow::Result<Vec<Cell>> {
+    let start = Instant::now();
+    let suite = Suite::named(&opts.suite, opts.tables.as_deref())?;
+    let profile = Profile::load(&opts.profile)?;
+    let studies = suite.studies();
+    for study in &studies {
+        collect(&CollectOptions {
+            family: study.family.clone(),
+            out: opts.store(&study.family),
+            profile_name: opts.profile.clone(),
+            config: profile.collect_for(&study.family).clone(),
+            tasks: None,
+            jobs: opts.jobs.max(1),
+            seed: 0,
+            progress: opts.progress,
+        })
+        .with_context(|| format!("collecting {}", opts.store(&study.family).display()))?;
+    }
+    let jobs: Vec<(&str, &str, u64)> = studies
+        .iter()
+        .flat_map(|s| {
+            s.methods.iter().flat_map(move |&m| (0..opts.seeds).map(move |k| (s.family.as_str(), m, k)))
+        })
+        .collect();
+    let scores = run_all(opts, &jobs)?;
+    // Figure 8: one t-SNE per study and method, of its seed-0 run.
+    if opts.seeds > 0 {
+        for study in &studies {
+            let dir = opts.out.join(&study.family);
+            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+            for m in &study.methods {
+                let mut run = LoadedRun::open(&opts.run_dir(&study.family, m, 0))?;
+                write_tsne(&mut run, &profile.figures, &dir.join(format!("tsne-{m}.svg")))?;
+            }
+        }
+    }
+    let cells: Vec<Cell> = studies
+        .iter()
+        .flat_map(|s| {
+            s.methods
+                .iter()
+                .flat_map(|m| PROTOCOLS.iter().map(|&(p, _)| cell(&scores, opts.seeds, &s.family, m, p)))
+        })
+        .collect();
+    write_outputs(opts, &suite, &studies, &scores, &cells, start.elapsed().as_secs_f64())?;
+    Ok(cells)
+}
+
+/// The default tables directory: `results/<suite>/<profile>`.
+pub fn default_out(suite: &str, profile: &str) -> PathBuf {
+    Path::new("results").join(suite).join(profile_stem(profile))
+}
+
+/// A profile's short name: the built-in name, or a file's stem.
+fn profile_stem(profile: &str) -> String {
+    Path::new(profile).file_stem().map_or(profile.to_owned(), |s| s.to_string_lossy().into_owned())
+}

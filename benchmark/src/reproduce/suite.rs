@@ -1,0 +1,223 @@
+//! What `omrl reproduce SUITE` trains and reports (issue 4): the paper's tables as rows of
+//! (family, method, protocol), and from them the studies — one dataset per family and the
+//! methods trained on it. `point-robot` is the paper's Point-Robot material (Tables 1, 2 and 7,
+//! the Figure 6 ablations and the IDAQ settings table); any other family name gives its Table 1
+//! and Table 2 rows.
+//!
+//! Rows reuse runs where the training is the same: IDAQ trains as FOCAL (baselines.md §5), so
+//! its rows are the `focal` runs under IDAQ's collection, and CSRO without minMI trains exactly
+//! as FOCAL (`csro-no-minmi` and `focal` have equal `ci` snapshots), so the ablation's
+//! "w/o minMI" rows are the `focal` runs under Np and online.
+
+use anyhow::bail;
+use omrl_agents::protocol::Protocol;
+
+use crate::train::TestProtocol;
+
+/// The methods of the paper's main comparison (Table 2) that omrl provides; BOReL is not yet
+/// registered.
+pub const TABLE_2_METHODS: [&str; 4] = ["csro", "focal", "offpearl", "corro"];
+
+const NP: TestProtocol = TestProtocol::Reference(Protocol::Np);
+const ONLINE: TestProtocol = TestProtocol::Reference(Protocol::Online);
+const OFFLINE: TestProtocol = TestProtocol::Reference(Protocol::Offline);
+
+/// One row of a paper table: what it is called and which runs under which protocol give it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Row {
+    /// The row's name as the paper gives it.
+    pub label: String,
+    /// Family of the runs' dataset.
+    pub family: String,
+    /// Registered method of the runs.
+    pub method: &'static str,
+    /// Test protocol.
+    pub protocol: TestProtocol,
+}
+
+/// One of the paper's tables.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PaperTable {
+    /// Short id (`--tables`): `table1`, `table2`, `ablation`, `table7`, `idaq-settings`.
+    pub id: &'static str,
+    /// Heading.
+    pub title: String,
+    /// Rows in the paper's order.
+    pub rows: Vec<Row>,
+}
+
+/// One dataset and the methods trained on it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Study {
+    /// Family.
+    pub family: String,
+    /// Methods, in the order the tables first name them.
+    pub methods: Vec<&'static str>,
+}
+
+/// A reproduction: its tables.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Suite {
+    /// `point-robot` or a family name.
+    pub name: String,
+    /// The selected tables.
+    pub tables: Vec<PaperTable>,
+}
+
+fn row(label: impl Into<String>, family: &str, method: &'static str, protocol: TestProtocol) -> Row {
+    Row { label: label.into(), family: family.to_owned(), method, protocol }
+}
+
+/// Table 1 (context A = the offline data, context B = online) for FOCAL and OffPearl.
+fn table1(family: &str) -> PaperTable {
+    let rows = [("FOCAL", "focal"), ("OffPearl", "offpearl")]
+        .into_iter()
+        .flat_map(|(name, m)| {
+            [
+                row(format!("{name}, context A (offline)"), family, m, OFFLINE),
+                row(format!("{name}, context B (online)"), family, m, ONLINE),
+            ]
+        })
+        .collect();
+    PaperTable { id: "table1", title: format!("Table 1 — context A vs context B, {family}"), rows }
+}
+
+/// Table 2 (w/ and w/o Np) for every method, and IDAQ's row (the paper's CSRO vs IDAQ table).
+fn table2(family: &str) -> PaperTable {
+    let mut rows: Vec<Row> = TABLE_2_METHODS
+        .iter()
+        .flat_map(|&m| {
+            [row(format!("{m} w/ Np"), family, m, NP), row(format!("{m} w/o Np"), family, m, ONLINE)]
+        })
+        .collect();
+    rows.push(row("IDAQ (focal runs, IDAQ's collection)", family, "focal", TestProtocol::Idaq));
+    PaperTable { id: "table2", title: format!("Table 2 — online test phase, {family}"), rows }
+}
+
+/// The paper's Point-Robot tables.
+fn point_robot() -> Vec<PaperTable> {
+    let p = "point-robot";
+    let ablation = PaperTable {
+        id: "ablation",
+        title: "Ablations (Figure 6), point-robot".into(),
+        rows: vec![
+            row("CSRO", p, "csro", NP),
+            row("CSRO w/o Np", p, "csro", ONLINE),
+            row("CSRO w/o minMI (= focal runs)", p, "focal", NP),
+            row("CSRO w/o both (= focal runs)", p, "focal", ONLINE),
+        ],
+    };
+    let sparse = "sparse-point-robot";
+    let table7 = PaperTable {
+        id: "table7",
+        title: "Table 7 — Sparse-Point-Robot".into(),
+        rows: vec![
+            row("CSRO (Np)", sparse, "csro", NP),
+            row("FOCAL", sparse, "focal", ONLINE),
+            row("OffPearl", sparse, "offpearl", ONLINE),
+            row("IDAQ (focal runs, IDAQ's collection)", sparse, "focal", TestProtocol::Idaq),
+        ],
+    };
+    let settings = PaperTable {
+        id: "idaq-settings",
+        title: "IDAQ on Sparse-Point-Robot and settings A, B, C".into(),
+        rows: [
+            ("Sparse-Point-Robot", sparse),
+            ("Setting A (radius 0.05)", "sparse-point-robot-idaq-a"),
+            ("Setting B (nearest train goals removed)", "sparse-point-robot-idaq-b"),
+            ("Setting C (OOD test goals)", "sparse-point-robot-idaq-c"),
+        ]
+        .into_iter()
+        .map(|(label, f)| row(label, f, "focal", TestProtocol::Idaq))
+        .collect(),
+    };
+    vec![table1(p), table2(p), ablation, table7, settings]
+}
+
+impl Suite {
+    /// The suite `name` with the tables whose ids are in `only` (every table when `None`).
+    /// Errors: an unknown suite or family name, or an unknown or empty table selection.
+    pub fn named(name: &str, only: Option<&[String]>) -> anyhow::Result<Self> {
+        let mut tables = if name == "point-robot" {
+            point_robot()
+        } else {
+            omrl_sim::family_by_name(name)?;
+            vec![table1(name), table2(name)]
+        };
+        if let Some(only) = only {
+            let known: Vec<&str> = tables.iter().map(|t| t.id).collect();
+            if let Some(bad) = only.iter().find(|id| !known.contains(&id.as_str())) {
+                bail!("--tables: no table `{bad}` in `{name}` (known: {})", known.join(", "));
+            }
+            tables.retain(|t| only.iter().any(|id| id == t.id));
+        }
+        if tables.is_empty() {
+            bail!("--tables selects no table of `{name}`");
+        }
+        Ok(Self { name: name.to_owned(), tables })
+    }
+
+    /// The datasets and runs the tables need: each family once, in first-mention order, with
+    /// its methods in first-mention order.
+    pub fn studies(&self) -> Vec<Study> {
+        let mut studies: Vec<Study> = Vec::new();
+        for r in self.tables.iter().flat_map(|t| &t.rows) {
+            match studies.iter_mut().find(|s| s.family == r.family) {
+                Some(s) if !s.methods.contains(&r.method) => s.methods.push(r.method),
+                Some(_) => {}
+                None => studies.push(Study { family: r.family.clone(), methods: vec![r.method] }),
+            }
+        }
+        studies
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::paper::paper_value;
+
+    #[test]
+    fn point_robot_needs_five_datasets_and_reuses_focal_for_idaq_and_the_ablation() {
+        let suite = Suite::named("point-robot", None).unwrap();
+        let studies = suite.studies();
+        let families: Vec<&str> = studies.iter().map(|s| s.family.as_str()).collect();
+        assert_eq!(
+            families,
+            [
+                "point-robot",
+                "sparse-point-robot",
+                "sparse-point-robot-idaq-a",
+                "sparse-point-robot-idaq-b",
+                "sparse-point-robot-idaq-c"
+            ]
+        );
+        assert_eq!(studies[0].methods, ["focal", "offpearl", "csro", "corro"]);
+        assert_eq!(studies[1].methods, ["csro", "focal", "offpearl"]);
+        assert_eq!(studies[4].methods, ["focal"]);
+        for r in suite.tables.iter().flat_map(|t| &t.rows) {
+            omrl_sim::family_by_name(&r.family).unwrap();
+            omrl_agents::methods::method_by_name(r.method).unwrap();
+        }
+        // Every row of Tables 2 and 7 and the IDAQ settings has its published number.
+        for t in suite.tables.iter().filter(|t| ["table2", "table7", "idaq-settings"].contains(&t.id)) {
+            for r in &t.rows {
+                assert!(paper_value(r.method, &r.family, r.protocol).is_some(), "{}: {}", t.id, r.label);
+            }
+        }
+    }
+
+    #[test]
+    fn selection_and_other_families() {
+        let only = ["table7".to_owned()];
+        let suite = Suite::named("point-robot", Some(&only)).unwrap();
+        assert_eq!(suite.tables.len(), 1);
+        assert_eq!(suite.studies()[0].family, "sparse-point-robot");
+        let cheetah = Suite::named("cheetah-vel", None).unwrap();
+        assert_eq!(cheetah.studies().len(), 1);
+        assert_eq!(cheetah.studies()[0].methods.len(), 4);
+        let e = Suite::named("point-robot", Some(&["table9".to_owned()])).unwrap_err().to_string();
+        assert!(e.contains("table9") && e.contains("table7"), "{e}");
+        assert!(Suite::named("cartpole", None).is_err());
+    }
+}

@@ -1,0 +1,221 @@
+//! The outputs of `omrl reproduce` in `OUT/`:
+//! - `tables.md`: the paper's tables (ours beside the published number, with each row's context
+//!   shift), then per dataset the full method × protocol matrix and its context-shift tables,
+//!   then the provenance;
+//! - `tables.json` (everything), `paper-tables.csv` (the paper tables' rows) and `tables.csv`
+//!   (the matrices);
+//! - per dataset `OUT/<family>/shift.csv|json` and the t-SNE figures `tsne-<method>.svg|csv`.
+
+use std::fmt::Write as _;
+
+use serde::Serialize;
+
+use super::{Cell, PROTOCOLS, ReproduceOptions, Scores, Study, Suite, cell};
+use crate::analysis::shift::{RunShift, ShiftSummary, ShiftTable};
+use crate::atomic::write_atomic;
+use crate::provenance::{GIT_REVISION, OMRL_VERSION};
+use crate::report::document::machine;
+use crate::report::stats::MeanStd;
+
+/// One row of a paper table with our numbers.
+#[derive(Debug, Clone, Serialize)]
+struct RowResult {
+    label: String,
+    #[serde(flatten)]
+    cell: Cell,
+    shift: ShiftSummary,
+}
+
+/// A paper table with our numbers.
+#[derive(Debug, Clone, Serialize)]
+struct TableResult {
+    id: &'static str,
+    title: String,
+    rows: Vec<RowResult>,
+}
+
+/// `mean ± std (n k)` or `—`.
+fn show(v: Option<MeanStd>) -> String {
+    v.map_or("—".to_owned(), |m| format!("{} (n {})", m.display(2), m.n))
+}
+
+fn paper_cell(c: &Cell) -> String {
+    c.paper.map_or("—".to_owned(), |(m, s, _)| format!("{m} ± {s}"))
+}
+
+fn opt(v: Option<MeanStd>) -> String {
+    v.map_or("—".to_owned(), |m| m.display(2))
+}
+
+/// The paper tables filled in from `scores`.
+fn table_results(suite: &Suite, scores: &Scores, seeds: u64) -> Vec<TableResult> {
+    suite
+        .tables
+        .iter()
+        .map(|t| TableResult {
+            id: t.id,
+            title: t.title.clone(),
+            rows: t
+                .rows
+                .iter()
+                .map(|r| {
+                    let name = r.protocol.to_string();
+                    let shifts: Vec<_> = (0..seeds)
+                        .filter_map(|s| {
+                            scores.get(&(r.family.clone(), r.method.to_owned(), s))?.1.protocols.get(&name)
+                        })
+                        .collect();
+                    RowResult {
+                        label: r.label.clone(),
+                        cell: cell(scores, seeds, &r.family, r.method, r.protocol),
+                        shift: ShiftSummary::of(&shifts),
+                    }
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+/// Writes every output (module docs).
+pub(super) fn write_outputs(
+    opts: &ReproduceOptions,
+    suite: &Suite,
+    studies: &[Study],
+    scores: &Scores,
+    cells: &[Cell],
+    wall_s: f64,
+) -> anyhow::Result<()> {
+    let tables = table_results(suite, scores, opts.seeds);
+    let mut md = String::new();
+    let _ = writeln!(md, "# `omrl reproduce {}` — profile `{}`\n", opts.suite, opts.profile);
+    let _ = writeln!(
+        md,
+        "Final return on the test tasks (last reported trajectory, mean over repeats and tasks, \
+         reference-csro.md §4.5). Ours: mean ± sample std over the finished seeds of 0..{} (n = how \
+         many); paper: the CSRO paper's number. Context shift of each row (measured, see below): \
+         normalised distance of the protocol's z's from the offline z's (0 none, 1 = another task's) \
+         and linear-probe task accuracy.\n",
+        opts.seeds
+    );
+    for t in &tables {
+        let _ = writeln!(md, "## {}\n", t.title);
+        let _ = writeln!(
+            md,
+            "| row | runs | ours | paper | shift: normalised distance | shift: probe accuracy |"
+        );
+        let _ = writeln!(md, "|---|---|---|---|---|---|");
+        for r in &t.rows {
+            let _ = writeln!(
+                md,
+                "| {} | `{}` @ {} | {} | {} | {} | {} |",
+                r.label,
+                r.cell.method,
+                r.cell.protocol,
+                show(r.cell.ours),
+                paper_cell(&r.cell),
+                opt(r.shift.normalised_distance),
+                opt(r.shift.probe_accuracy)
+            );
+        }
+        md.push('\n');
+    }
+    let columns: Vec<(String, String)> =
+        PROTOCOLS.iter().map(|(p, l)| (p.to_string(), (*l).to_owned())).collect();
+    for study in studies {
+        let _ = writeln!(md, "## {}: every method under every test protocol\n", study.family);
+        let mut header = "| method |".to_owned();
+        for (_, label) in PROTOCOLS {
+            let _ = write!(header, " {label}: ours | paper |");
+        }
+        let _ = writeln!(md, "{header}\n|---|{}", "---|---|".repeat(PROTOCOLS.len()));
+        for m in &study.methods {
+            let _ = write!(md, "| {m} |");
+            for (p, _) in PROTOCOLS {
+                let name = p.to_string();
+                let c =
+                    cells.iter().find(|c| c.family == study.family && c.method == *m && c.protocol == name);
+                let (ours, paper) =
+                    c.map_or(("—".to_owned(), "—".to_owned()), |c| (show(c.ours), paper_cell(c)));
+                let _ = write!(md, " {ours} | {paper} |");
+            }
+            md.push('\n');
+        }
+        let runs: Vec<(&str, &RunShift)> = scores
+            .iter()
+            .filter(|((f, _, _), _)| *f == study.family)
+            .map(|((_, m, _), (_, s))| (m.as_str(), s))
+            .collect();
+        let shift = ShiftTable::new(&study.methods, &columns, &runs);
+        md.push_str(&shift.markdown());
+        let dir = opts.out.join(&study.family);
+        std::fs::create_dir_all(&dir)?;
+        shift.write(&dir)?;
+        let _ = writeln!(
+            md,
+            "\nt-SNE of each method's test-task representations (paper Figure 8; seed 0, the z's of \
+             independent Np runs): `{}/tsne-<method>.svg`, points in `tsne-<method>.csv`.\n",
+            study.family
+        );
+    }
+    let _ = writeln!(md, "## Provenance\n");
+    let tables_arg = opts.tables.as_ref().map_or(String::new(), |t| format!(" --tables {}", t.join(",")));
+    let _ = writeln!(
+        md,
+        "- command: `omrl reproduce {} --profile {} --seeds {} --jobs {}{tables_arg}`",
+        opts.suite, opts.profile, opts.seeds, opts.jobs
+    );
+    let _ = writeln!(md, "- omrl {OMRL_VERSION}, git revision {GIT_REVISION}");
+    let _ = writeln!(md, "- machine: {}", machine());
+    let _ = writeln!(md, "- wall time of this invocation: {wall_s:.0} s (finished work is reused)");
+    std::fs::create_dir_all(&opts.out)?;
+    write_atomic(&opts.out.join("tables.md"), md.as_bytes())?;
+    let json = serde_json::json!({ "suite": opts.suite, "profile": opts.profile, "seeds": opts.seeds, "tables": tables, "cells": cells });
+    write_atomic(&opts.out.join("tables.json"), serde_json::to_string_pretty(&json)?.as_bytes())?;
+    write_atomic(&opts.out.join("tables.csv"), cells_csv(cells).as_bytes())?;
+    write_atomic(&opts.out.join("paper-tables.csv"), rows_csv(&tables).as_bytes())?;
+    Ok(())
+}
+
+/// `n,mean,sample_std` of a cell (empty fields when it has no seed).
+fn stats_fields(c: &Cell) -> String {
+    let (n, mean, std) = c.ours.map_or((0, String::new(), String::new()), |m| {
+        (m.n, m.mean.to_string(), m.std.map_or(String::new(), |s| s.to_string()))
+    });
+    let (pm, ps) = c.paper.map_or((String::new(), String::new()), |(m, s, _)| (m.to_string(), s.to_string()));
+    format!("{n},{mean},{std},{pm},{ps}")
+}
+
+fn cells_csv(cells: &[Cell]) -> String {
+    let mut csv = "family,method,protocol,n,mean,sample_std,paper_mean,paper_std,per_seed\n".to_owned();
+    for c in cells {
+        let seeds: Vec<String> = c.per_seed.iter().map(f64::to_string).collect();
+        let _ =
+            writeln!(csv, "{},{},{},{},{}", c.family, c.method, c.protocol, stats_fields(c), seeds.join(" "));
+    }
+    csv
+}
+
+fn rows_csv(tables: &[TableResult]) -> String {
+    let mut csv = "table,row,family,method,protocol,n,mean,sample_std,paper_mean,paper_std,\
+                   normalised_distance,probe_accuracy\n"
+        .to_owned();
+    let mean = |m: Option<MeanStd>| m.map_or(String::new(), |m| m.mean.to_string());
+    for t in tables {
+        for r in &t.rows {
+            let c = &r.cell;
+            let _ = writeln!(
+                csv,
+                "{},\"{}\",{},{},{},{},{},{}",
+                t.id,
+                r.label,
+                c.family,
+                c.method,
+                c.protocol,
+                stats_fields(c),
+                mean(r.shift.normalised_distance),
+                mean(r.shift.probe_accuracy)
+            );
+        }
+    }
+    csv
+}
