@@ -55,7 +55,7 @@ impl TaskSplit {
 /// tracks its target velocity", "hopper and walker move forward").
 #[derive(Debug, Clone, Copy)]
 pub struct BehaviourMetric {
-    /// Column name, e.g. `|v − v*|`.
+    /// Column name, e.g. `abs(v − v*)` (no `|`: it heads Markdown table columns).
     pub name: &'static str,
     /// The value of one step from `(reward, action)`.
     pub per_step: fn(f64, &[f32]) -> f64,

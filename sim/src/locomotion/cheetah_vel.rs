@@ -105,7 +105,7 @@ impl TaskFamily for CheetahVel {
     /// `|v − v*| = −r − 0.05·‖a‖²` per step (the control range is `[−1, 1]`, so agent and env
     /// actions coincide).
     fn behaviour_metric(&self) -> Option<BehaviourMetric> {
-        Some(BehaviourMetric { name: "|v − v*|", per_step: |r, a| -r - CTRL_COST * action_sq_norm(a) })
+        Some(BehaviourMetric { name: "abs(v − v*)", per_step: |r, a| -r - CTRL_COST * action_sq_norm(a) })
     }
     fn name(&self) -> &str {
         "cheetah-vel"
