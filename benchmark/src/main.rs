@@ -8,9 +8,11 @@ use omrl_bench::cli;
 /// omrl — a deterministic, pure-Rust benchmark suite for offline meta-reinforcement learning
 /// (CSRO, NeurIPS 2023, and its baselines).
 ///
-/// Typical first run:
+/// Typical first run (the paper's Point-Robot tables, resumable):
+///   omrl reproduce point-robot --profile fast
+/// or step by step:
 ///   omrl collect point-robot --profile fast --out data/point-robot
-///   omrl dataset inspect data/point-robot
+///   omrl train --data data/point-robot --method csro --profile fast --seed 0 --out runs/csro-s0
 #[derive(Debug, Parser)]
 #[command(name = "omrl", version, about, long_about, verbatim_doc_comment)]
 struct Args {
@@ -54,14 +56,17 @@ enum Command {
     /// Example: omrl train --data data/point-robot --profile fast --seed 0 --out runs/csro-s0
     #[command(verbatim_doc_comment)]
     Train(cli::train::TrainArgs),
-    /// Reproduce the paper's comparison: datasets, every method × seed, every protocol, tables.
+    /// Reproduce the paper's tables: datasets, methods × seeds, every protocol, tables.
     ///
-    /// Collects (or reuses) the datasets, trains every registered method (`omrl methods`) for
-    /// seeds 0..K, scores each run under Np, the online prior protocol, the offline context and
-    /// IDAQ's collection, and writes OUT/tables.md (+ .json, .csv) with the paper's numbers
-    /// beside ours. Interrupted, the same command continues where it stopped.
+    /// SUITE `point-robot` is the paper's Point-Robot material: Tables 1, 2 and 7, the Figure 6
+    /// ablations and the IDAQ settings table, over five datasets (dense, sparse, IDAQ settings
+    /// A/B/C); any other family name gives its Tables 1 and 2. Collects (or reuses) each dataset,
+    /// trains the tables' methods for seeds 0..K, scores each run under Np, the online prior
+    /// protocol, the offline context and IDAQ's collection with its measured context shift, and
+    /// writes OUT/tables.md (+ .json, .csv, per-dataset shift tables and t-SNE figures) with the
+    /// paper's numbers beside ours. Interrupted, the same command continues where it stopped.
     ///
-    /// Example: omrl reproduce point-robot --profile fast --seeds 3
+    /// Example: omrl reproduce point-robot --profile fast --seeds 3 --tables table1,table2
     #[command(verbatim_doc_comment)]
     Reproduce(cli::train::ReproduceArgs),
     /// Evaluate a trained run under one test protocol; writes `RUN/eval/<protocol>-<tasks>.json`.
@@ -82,7 +87,19 @@ enum Command {
     Bench(cli::bench::BenchCommand),
 }
 
+/// Restores the default action of SIGPIPE, which Rust programs ignore, so that `omrl … | head`
+/// ends quietly when the reader closes the pipe instead of panicking in `println!`.
+#[cfg(unix)]
+fn end_quietly_on_closed_pipe() {
+    // SAFETY: called first in `main`, before any thread exists; SIG_DFL is a valid action.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    #[cfg(unix)]
+    end_quietly_on_closed_pipe();
     // Large tensors otherwise cost a page-fault storm per allocation (results are unaffected).
     omrl_agents::alloc::retain_freed_memory();
     let args = Args::parse();

@@ -276,3 +276,23 @@ fn train_and_eval_reject_bad_input_clearly() {
     let o = omrl(&["eval", r, "--protocol", "npp"]);
     assert!(!o.status.success() && stderr(&o).contains("npp"), "{}", stderr(&o));
 }
+
+/// A reader that closes the pipe early (`omrl envs | head -1`) ends omrl quietly, not with a
+/// panic in `println!`.
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_pipe_is_not_a_panic() {
+    use std::io::Read;
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_omrl"))
+        .arg("methods")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let mut err = String::new();
+    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    child.wait().unwrap();
+    assert!(!err.contains("panicked"), "{err}");
+}
