@@ -120,8 +120,11 @@ pub struct StoreWriter {
 
 impl StoreWriter {
     /// Creates `dir` for `family` made by `generator`, or resumes it if it already holds a store
-    /// of the same family and generator. A store of another family or generator is an error (the
-    /// data would mix two runs). Stale temp files of an interrupted run are removed.
+    /// of the same family, seed and collection config. The profile's *name* is provenance only:
+    /// two profiles with the same collection settings (say `fast` and a longer-training copy of
+    /// it) make the same bytes, so either resumes the other's store, which keeps its first name.
+    /// Another family, seed or config is an error (the data would mix two runs). Stale temp files
+    /// of an interrupted run are removed.
     pub fn create_or_resume(
         dir: impl AsRef<Path>,
         family: &dyn TaskFamily,
@@ -142,10 +145,10 @@ impl StoreWriter {
                     ),
                 ));
             }
-            if existing.generator != generator {
+            if (existing.generator.seed, &existing.generator.config) != (generator.seed, &generator.config) {
                 return Err(StoreError::mismatch(
                     &manifest_path,
-                    "this store was made with another profile, config or seed; use another --out (or delete it)",
+                    "this store was made with another seed or collection config; use another --out (or delete it)",
                 ));
             }
             existing
@@ -280,7 +283,14 @@ mod tests {
         assert!(!w.is_done(5).unwrap());
         assert!(!dir.path().join(".task_07.safetensors.1.tmp").exists());
         let e = StoreWriter::create_or_resume(dir.path(), &PointRobot::dense(), generator(2)).unwrap_err();
-        assert!(e.to_string().contains("another profile, config or seed"), "{e}");
+        assert!(e.to_string().contains("another seed or collection config"), "{e}");
+        let other_config = Generator { config: serde_json::json!({ "lr": 1 }), ..generator(1) };
+        assert!(StoreWriter::create_or_resume(dir.path(), &PointRobot::dense(), other_config).is_err());
+        // The same settings under another profile name resume the store, which keeps its name.
+        let renamed = Generator { profile: "copy-of-ci.toml".into(), ..generator(1) };
+        let mut w = StoreWriter::create_or_resume(dir.path(), &PointRobot::dense(), renamed).unwrap();
+        assert!(w.is_done(0).unwrap());
+        assert_eq!(Store::open(dir.path()).unwrap().manifest().generator.profile, "ci");
         let e = StoreWriter::create_or_resume(dir.path(), &PointRobot::idaq_setting_a(), generator(1))
             .unwrap_err();
         assert!(e.to_string().contains("holds `point-robot`"), "{e}");
