@@ -15,6 +15,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
 use omrl_agents::protocol::Protocol;
 use serde::Serialize;
 
@@ -121,8 +122,15 @@ fn run_one(opts: &ReproduceOptions, family: &str, method: &str, seed: u64) -> an
     Ok((finals, run_shift(&mut run, &results)?))
 }
 
-/// Runs `jobs` on `workers` threads, stopping at the first error.
+/// Runs `jobs` on `opts.jobs` threads, stopping at the first error, with a bar over the runs
+/// (finished runs are reused, so a resumed reproduction moves quickly over them).
 fn run_all(opts: &ReproduceOptions, jobs: &[(&str, &str, u64)]) -> anyhow::Result<Scores> {
+    let bar = if opts.progress { ProgressBar::new(jobs.len() as u64) } else { ProgressBar::hidden() };
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {pos}/{len} runs · ETA {eta} · {msg}")
+            .expect("a valid template"),
+    );
+    let running: Mutex<Vec<String>> = Mutex::new(Vec::new());
     let results: Mutex<Scores> = Mutex::new(BTreeMap::new());
     let next = Mutex::new(0usize);
     let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
@@ -139,10 +147,20 @@ fn run_all(opts: &ReproduceOptions, jobs: &[(&str, &str, u64)]) -> anyhow::Resul
                     if failure.lock().expect("no worker panicked").is_some() {
                         break;
                     }
-                    if opts.progress {
-                        eprintln!("[{}/{}] {family}: {method} seed {seed}", i + 1, jobs.len());
+                    let label = format!("{family}: {method} seed {seed}");
+                    {
+                        let mut now = running.lock().expect("no worker panicked");
+                        now.push(label.clone());
+                        bar.set_message(now.join(", "));
                     }
-                    match run_one(opts, family, method, seed) {
+                    let outcome = run_one(opts, family, method, seed);
+                    {
+                        let mut now = running.lock().expect("no worker panicked");
+                        now.retain(|l| *l != label);
+                        bar.set_message(now.join(", "));
+                        bar.inc(1);
+                    }
+                    match outcome {
                         Ok(f) => {
                             let key = (family.to_owned(), method.to_owned(), seed);
                             results.lock().expect("no worker panicked").insert(key, f);
@@ -153,6 +171,7 @@ fn run_all(opts: &ReproduceOptions, jobs: &[(&str, &str, u64)]) -> anyhow::Resul
             });
         }
     });
+    bar.finish_and_clear();
     match failure.into_inner().expect("no worker panicked") {
         Some(e) => Err(e),
         None => Ok(results.into_inner().expect("no worker panicked")),
