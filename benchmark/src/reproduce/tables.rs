@@ -8,6 +8,7 @@
 
 use std::fmt::Write as _;
 
+use anyhow::Context;
 use serde::Serialize;
 
 use super::{Cell, PROTOCOLS, ReproduceOptions, Scores, Study, Suite, cell};
@@ -148,7 +149,7 @@ pub(super) fn write_outputs(
         let shift = ShiftTable::new(&study.methods, &columns, &runs);
         md.push_str(&shift.markdown());
         let dir = opts.out.join(&study.family);
-        std::fs::create_dir_all(&dir)?;
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         shift.write(&dir)?;
         let _ = writeln!(
             md,
@@ -167,7 +168,7 @@ pub(super) fn write_outputs(
     let _ = writeln!(md, "- omrl {OMRL_VERSION}, git revision {GIT_REVISION}");
     let _ = writeln!(md, "- machine: {}", machine());
     let _ = writeln!(md, "- wall time of this invocation: {wall_s:.0} s (finished work is reused)");
-    std::fs::create_dir_all(&opts.out)?;
+    std::fs::create_dir_all(&opts.out).with_context(|| format!("creating {}", opts.out.display()))?;
     write_atomic(&opts.out.join("tables.md"), md.as_bytes())?;
     let json = serde_json::json!({ "suite": opts.suite, "profile": opts.profile, "seeds": opts.seeds, "tables": tables, "cells": cells });
     write_atomic(&opts.out.join("tables.json"), serde_json::to_string_pretty(&json)?.as_bytes())?;
