@@ -61,6 +61,20 @@ pub struct TaskBuffer {
     critic_rewards: Option<Vec<f32>>,
     next_obs: Vec<f32>,
     terminals: Vec<f32>,
+    episodes: Vec<Episode>,
+}
+
+/// One stored trajectory of a [`TaskBuffer`]: its rows and the collection group it came from
+/// (the behaviour checkpoint), for methods that read contiguous sequences (BOReL, baselines.md
+/// §4.4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Episode {
+    /// First row.
+    pub start: usize,
+    /// Rows.
+    pub len: usize,
+    /// Collection group (checkpoint label); 0 when the loader did not say.
+    pub group: u32,
 }
 
 impl TaskBuffer {
@@ -116,6 +130,30 @@ impl TaskBuffer {
         self.terminals.push(if terminal { 1.0 } else { 0.0 });
     }
 
+    /// Starts a new trajectory of collection `group` at the next pushed row (see
+    /// [`TaskBuffer::episodes`]).
+    pub fn begin_episode(&mut self, group: u32) {
+        self.episodes.push(Episode { start: self.len(), len: 0, group });
+    }
+
+    /// The stored trajectories in row order. Without [`TaskBuffer::begin_episode`] marks, a
+    /// trajectory ends at each terminal row (and at the last row), all in group 0.
+    pub fn episodes(&self) -> Vec<Episode> {
+        let mut out = if self.episodes.is_empty() {
+            let mut starts = vec![0];
+            starts.extend((0..self.len()).filter(|&i| self.terminals[i] > 0.5).map(|i| i + 1));
+            starts.into_iter().map(|start| Episode { start, len: 0, group: 0 }).collect()
+        } else {
+            self.episodes.clone()
+        };
+        let ends: Vec<usize> = out.iter().skip(1).map(|e| e.start).chain([self.len()]).collect();
+        for (e, end) in out.iter_mut().zip(ends) {
+            e.len = end - e.start;
+        }
+        out.retain(|e| e.len > 0);
+        out
+    }
+
     /// Observation of row `i`.
     pub fn obs(&self, i: usize) -> &[f32] {
         &self.obs[i * self.obs_dim..(i + 1) * self.obs_dim]
@@ -155,6 +193,19 @@ impl TaskBuffer {
         (0..n).map(|_| rng.random_range(0..self.len())).collect()
     }
 
+    /// `n` consecutive row indices from the start of a uniformly drawn trajectory, running on
+    /// into the next trajectories (and from the last row back to the first): the contiguous
+    /// context a recurrent belief reads (BOReL's offline protocol, baselines.md §4.4).
+    ///
+    /// # Panics
+    /// If the buffer is empty.
+    pub fn contiguous_indices(&self, n: usize, rng: &mut impl Rng) -> Vec<usize> {
+        assert!(!self.is_empty(), "cannot sample from an empty task buffer");
+        let episodes = self.episodes();
+        let start = episodes[rng.random_range(0..episodes.len())].start;
+        (0..n).map(|k| (start + k) % self.len()).collect()
+    }
+
     /// Appends the context rows of `indices` to `out` in `layout`.
     pub fn context_rows(&self, indices: &[usize], layout: &ContextLayout, out: &mut Vec<f32>) {
         for &i in indices {
@@ -181,6 +232,8 @@ pub struct SacBatch {
     pub next_obs: Vec<f32>,
     /// `[T·B]`, 1.0 where the stored row is terminal.
     pub terminals: Vec<f32>,
+    /// `[T·B]`, each row's index in its task's buffer (for per-transition beliefs, BOReL).
+    pub rows: Vec<usize>,
 }
 
 /// Draws `per_task` transitions with replacement from each of `buffers`, in order (§3.1).
@@ -196,6 +249,7 @@ pub fn sample_sac(buffers: &[&TaskBuffer], per_task: usize, rng: &mut impl Rng) 
         rewards: Vec::with_capacity(rows),
         next_obs: Vec::with_capacity(rows * o),
         terminals: Vec::with_capacity(rows),
+        rows: Vec::with_capacity(rows),
     };
     for buf in buffers {
         for i in buf.sample_indices(per_task, rng) {
@@ -204,6 +258,7 @@ pub fn sample_sac(buffers: &[&TaskBuffer], per_task: usize, rng: &mut impl Rng) 
             b.rewards.push(buf.critic_reward(i));
             b.next_obs.extend_from_slice(buf.next_obs(i));
             b.terminals.push(buf.terminal(i));
+            b.rows.push(i);
         }
     }
     b
@@ -249,6 +304,7 @@ mod tests {
             assert_eq!(batch.rewards[r], x * 10.0);
             assert_eq!(batch.next_obs[2 * r], x + 0.5);
             assert_eq!(batch.terminals[r], if x % 100.0 == 4.0 { 1.0 } else { 0.0 });
+            assert_eq!(batch.rows[r] as f32, x % 100.0, "row {r}'s index in its buffer");
         }
     }
 
@@ -260,6 +316,30 @@ mod tests {
         let mut out = Vec::new();
         a.context_rows(&[2], &ContextLayout { obs_dim: 2, action_dim: 1, with_next_obs: false }, &mut out);
         assert_eq!(out[3], 20.0);
+    }
+
+    #[test]
+    fn episodes_come_from_marks_or_else_from_terminals() {
+        let mut two = buffer(0.0);
+        for k in 0..3 {
+            two.push(&[0.0, 0.0], &[0.5], 0.0, &[0.0, 0.0], k == 2);
+        }
+        let lens =
+            |b: &TaskBuffer| b.episodes().iter().map(|e| (e.start, e.len, e.group)).collect::<Vec<_>>();
+        assert_eq!(lens(&two), vec![(0, 5, 0), (5, 3, 0)]);
+        let mut marked = TaskBuffer::new(1, 1);
+        for (group, len) in [(7, 2), (7, 3), (9, 1)] {
+            marked.begin_episode(group);
+            for _ in 0..len {
+                marked.push(&[0.0], &[0.0], 0.0, &[0.0], false);
+            }
+        }
+        marked.begin_episode(9);
+        assert_eq!(lens(&marked), vec![(0, 2, 7), (2, 3, 7), (5, 1, 9)]);
+        for seed in 0..20 {
+            let rows = marked.contiguous_indices(4, &mut stream(seed, &["c"]));
+            assert!([vec![0, 1, 2, 3], vec![2, 3, 4, 5], vec![5, 0, 1, 2]].contains(&rows), "{rows:?}");
+        }
     }
 
     #[test]

@@ -89,15 +89,16 @@ pub fn save_learner(learner: &MetaLearner, dir: &Path) -> Result<(), CheckpointE
 }
 
 /// Restores a learner saved by [`save_learner`] from `dir`. The saved method and config must
-/// equal `method` and `cfg` (a run resumed under another config is an error, not a silent mix).
+/// equal `method` and `cfg`, up to the sections the method does not read (a run resumed under
+/// another config is an error, not a silent mix).
 pub fn load_learner(dir: &Path, method: &str, cfg: &MetaConfig) -> Result<MetaLearner, CheckpointError> {
     let path = dir.join(STATE);
     let text = std::fs::read_to_string(&path).map_err(|e| CheckpointError::new(&path, e))?;
     let state: LearnerState = serde_json::from_str(&text).map_err(|e| CheckpointError::new(&path, e))?;
-    if state.method != method || &state.config != cfg {
+    let spec = method_by_name(method).map_err(|e| CheckpointError::new(&path, e))?;
+    if state.method != method || state.config.without_unread(spec.reads) != cfg.without_unread(spec.reads) {
         return Err(CheckpointError::new(&path, "was saved by a different method or meta-training config"));
     }
-    let spec = method_by_name(method).map_err(|e| CheckpointError::new(&path, e))?;
     // Any weights will do: every parameter (and its id) is replaced by the files'.
     let mut rng = omrl_sim::seeding::stream(0, &["checkpoint", "placeholder"]);
     let mut learner = MetaLearner::new(spec, cfg, state.layout, &mut rng);

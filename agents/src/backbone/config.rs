@@ -170,6 +170,84 @@ impl Default for CorroObjective {
     }
 }
 
+/// BOReL's belief VAE and its pre-training (baselines.md §4.1–§4.2, §4.4): the recurrent encoder
+/// over `(a, s', r)`, the decoders, the ELBO weights and the epoch schedule, trained on the train
+/// tasks before meta-training and frozen after.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BorelObjective {
+    /// Belief width (`task_embedding_size`, 5); the backbone sees `[μ, log σ²]`, twice as wide.
+    pub latent: usize,
+    /// Action embedding width (16).
+    pub action_embed: usize,
+    /// State embedding width (32).
+    pub state_embed: usize,
+    /// Reward embedding width (16).
+    pub reward_embed: usize,
+    /// GRU hidden width (128).
+    pub gru_hidden: usize,
+    /// Hidden layers of each decoder (`[32, 32]`).
+    pub decoder_hidden: Vec<usize>,
+    /// Decode s' too (`decode_state`): BOReL ships no config for the dynamics-varying hopper and
+    /// walker; baselines.md §4.4 recommends it there (off elsewhere).
+    pub decode_state: bool,
+    /// Weight of the reward reconstruction (`rew_loss_coeff`, 1).
+    pub reward_loss_weight: f64,
+    /// Weight of the state reconstruction (`state_loss_coeff`, 1).
+    pub state_loss_weight: f64,
+    /// Weight of the KL terms (`kl_weight`, 0.05).
+    pub kl_weight: f64,
+    /// Episodes per training sequence: 2 consecutive same-checkpoint episodes with the hidden
+    /// state carried across the join (BOReL's `max_rollouts_per_task`, the default), or 1.
+    pub sequence_episodes: usize,
+    /// Passes over the train sequences (`num_iters`, 100).
+    pub epochs: usize,
+    /// Sequences per task in one step (`vae_batch_num_rollouts_per_task`, 8).
+    pub sequences_per_batch: usize,
+    /// Tasks in one step (`tasks_batch_size`: point 8, cheetah 4).
+    pub tasks_per_batch: usize,
+    /// Decode from this many latents per sequence, drawn with replacement and shared by the
+    /// batch (VariBAD's `vae_subsample_elbos`); `None` decodes from all of them (BOReL).
+    pub subsample_elbos: Option<usize>,
+    /// Adam learning rate of the VAE (`lr_vae`, 3e-4).
+    pub lr: f64,
+}
+
+impl Default for BorelObjective {
+    /// BOReL's Half-Cheetah-Vel values.
+    fn default() -> Self {
+        Self {
+            latent: 5,
+            action_embed: 16,
+            state_embed: 32,
+            reward_embed: 16,
+            gru_hidden: 128,
+            decoder_hidden: vec![32, 32],
+            decode_state: false,
+            reward_loss_weight: 1.0,
+            state_loss_weight: 1.0,
+            kl_weight: 0.05,
+            sequence_episodes: 2,
+            epochs: 100,
+            sequences_per_batch: 8,
+            tasks_per_batch: 4,
+            subsample_elbos: None,
+            lr: 3e-4,
+        }
+    }
+}
+
+/// A method-specific section of [`MetaConfig`] (see `MethodSpec::reads`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Section {
+    /// `pearl`, read by OffPearl.
+    Pearl,
+    /// `corro`, read by CORRO.
+    Corro,
+    /// `borel`, read by BOReL.
+    Borel,
+}
+
 /// Everything that defines offline meta-training on one family (reference-csro.md §3, §5).
 ///
 /// Read from TOML profiles as overrides of [`MetaConfig::reference`], so unknown keys are
@@ -239,6 +317,9 @@ pub struct MetaConfig {
     /// CORRO's pre-training (used only by the `corro` methods).
     #[serde(default)]
     pub corro: CorroObjective,
+    /// BOReL's belief VAE (used only by the `borel` method).
+    #[serde(default)]
+    pub borel: BorelObjective,
     /// Outer-loop iterations (`num_iterations`: point 65, others 105).
     pub num_iterations: usize,
     /// Training steps per iteration (`num_train_steps_per_itr`: 1000, ant 2000).
@@ -293,6 +374,7 @@ fn mujoco_default() -> MetaConfig {
         },
         pearl: PearlObjective::default(),
         corro: CorroObjective::default(),
+        borel: BorelObjective::default(),
         num_iterations: 105,
         num_train_steps_per_itr: 1000,
     }
@@ -313,6 +395,7 @@ impl MetaConfig {
                 c.brac.use_brac = false;
                 c.csro.club_loss_weight = 25.0;
                 c.num_iterations = 65;
+                c.borel.tasks_per_batch = 8;
             }
             "cheetah-vel" => {
                 c.embedding_batch_size = 100;
@@ -336,6 +419,7 @@ impl MetaConfig {
                 c.csro.club_loss_weight = 25.0;
                 c.corro.cvae_hidden = 128;
                 c.corro.cvae_latent = 64;
+                c.borel.decode_state = true;
                 if family == "walker-rand-params" {
                     c.latent_size = 40;
                 }
@@ -363,6 +447,14 @@ impl MetaConfig {
             ("corro.cvae_batch", self.corro.cvae_batch),
             ("corro.cvae_hidden", self.corro.cvae_hidden),
             ("corro.cvae_latent", self.corro.cvae_latent),
+            ("borel.latent", self.borel.latent),
+            ("borel.action_embed", self.borel.action_embed),
+            ("borel.state_embed", self.borel.state_embed),
+            ("borel.reward_embed", self.borel.reward_embed),
+            ("borel.gru_hidden", self.borel.gru_hidden),
+            ("borel.sequences_per_batch", self.borel.sequences_per_batch),
+            ("borel.tasks_per_batch", self.borel.tasks_per_batch),
+            ("borel.subsample_elbos", self.borel.subsample_elbos.unwrap_or(1)),
         ];
         if let Some((name, _)) = positive.iter().find(|(_, v)| *v == 0) {
             return Err(format!("`{name}` must be positive"));
@@ -388,9 +480,16 @@ impl MetaConfig {
             ("brac.c_lr", self.brac.c_lr),
             ("corro.lr", self.corro.lr),
             ("corro.temperature", self.corro.temperature),
+            ("borel.lr", self.borel.lr),
         ];
         if let Some((name, v)) = rates.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
             return Err(format!("`{name}` = {v} must be a positive learning rate"));
+        }
+        if !(1..=2).contains(&self.borel.sequence_episodes) {
+            return Err(format!(
+                "`borel.sequence_episodes` = {} must be 1 or 2",
+                self.borel.sequence_episodes
+            ));
         }
         if self.brac.use_brac && self.brac.c_iter == 0 {
             return Err("`brac.c_iter` must be positive when `brac.use_brac` is on".into());
@@ -399,6 +498,23 @@ impl MetaConfig {
             return Err(format!("`brac.alpha_max` = {} must be ≥ 0", self.brac.alpha_max));
         }
         Ok(())
+    }
+
+    /// The config with every method-specific section not in `reads` at its default: what defines
+    /// a run of a method that reads only those (so a profile override of another method's section
+    /// does not make older runs "different").
+    pub fn without_unread(&self, reads: &[Section]) -> Self {
+        let mut c = self.clone();
+        if !reads.contains(&Section::Pearl) {
+            c.pearl = PearlObjective::default();
+        }
+        if !reads.contains(&Section::Corro) {
+            c.corro = CorroObjective::default();
+        }
+        if !reads.contains(&Section::Borel) {
+            c.borel = BorelObjective::default();
+        }
+        c
     }
 
     /// The checkpoint labels selected by [`MetaConfig::checkpoints`], in order.

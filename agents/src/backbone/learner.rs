@@ -14,12 +14,14 @@ use rand::seq::index;
 use super::brac::{kl_dual_estimate, output_penalty, read_alpha};
 use super::losses::{policy_loss, q_target, twin_q_loss, v_loss};
 use super::{ContextLayout, MetaConfig, TaskBuffer, sample_context, sample_sac};
-use crate::methods::{Method, MethodSpec, PretrainProgress, PretrainStage, TaskInference};
+use crate::methods::{
+    Encoded, EncoderLoss, Method, MethodSpec, PretrainProgress, PretrainStage, Representation, TaskInference,
+};
 use crate::nn::{
     LogStdBound, Mlp, MlpConfig, MlpInit, TanhCorrection, TanhGaussian, f32_tensor, host, normal_noise,
     scalar, soft_update, target_copy, uniform_noise,
 };
-use crate::protocol::MetaPolicy;
+use crate::protocol::{BeliefFilter, MetaPolicy};
 
 /// Adam's ε: PyTorch's default (burn's is 1e-5); betas are PyTorch's defaults (§3.4).
 const ADAM_EPS: f32 = 1e-8;
@@ -59,8 +61,15 @@ pub struct BackboneModel {
 
 impl BackboneModel {
     /// Fresh networks with rlkit's init (§3.2), drawn from `rng` in field order.
-    pub fn new(cfg: &MetaConfig, layout: &ContextLayout, rng: &mut impl Rng, device: &Device) -> Self {
-        let (o, a, l) = (layout.obs_dim, layout.action_dim, cfg.latent_size);
+    /// `z_width` is the width of the method's z ([`Method::z_width`]).
+    pub fn new(
+        cfg: &MetaConfig,
+        layout: &ContextLayout,
+        z_width: usize,
+        rng: &mut impl Rng,
+        device: &Device,
+    ) -> Self {
+        let (o, a, l) = (layout.obs_dim, layout.action_dim, z_width);
         let net = vec![cfg.net_size; cfg.hidden_layers];
         Self {
             critics: Critics {
@@ -189,6 +198,18 @@ fn broadcast_z(z: Tensor<2>, b: usize) -> Tensor<2> {
     z.unsqueeze_dim::<3>(1).repeat_dim(1, b).reshape([t * b, l])
 }
 
+/// The z of one training step's SAC rows (§3.3 step 2).
+struct StepZ {
+    /// `[T·B, W]`, with gradient into a task-level encoder.
+    z_b: Tensor<2>,
+    /// The same, detached.
+    z_sg: Tensor<2>,
+    /// What V̄ sees with s' (plain device): sg(z) for task-level z, z_{t+1} for beliefs.
+    z_next: Tensor<2>,
+    /// A task-level encoder's output and the context it encoded.
+    task: Option<(Encoded, Tensor<2>)>,
+}
+
 impl MetaLearner {
     /// A fresh learner of `spec`'s method for data in `layout`; weights from `rng` (§3.2: the
     /// method's encoder side first, then Q1, Q2, V, the policy and c), target V a copy of V.
@@ -208,7 +229,7 @@ impl MetaLearner {
         assert_eq!(layout.with_next_obs, cfg.use_next_obs_in_context, "context layout and config disagree");
         let device = Device::flex().autodiff();
         let method = (spec.build)(cfg, &layout, rng, &device);
-        let model = BackboneModel::new(cfg, &layout, rng, &device);
+        let model = BackboneModel::new(cfg, &layout, method.z_width(cfg), rng, &device);
         Self {
             spec,
             method,
@@ -292,7 +313,7 @@ impl MetaLearner {
             inference: self.method.inference(),
             policy: self.model.policy.valid(),
             layout: self.layout,
-            latent: self.cfg.latent_size,
+            latent: self.method.z_width(&self.cfg),
         }
     }
 
@@ -307,6 +328,10 @@ impl MetaLearner {
         progress: &mut PretrainProgress<'_>,
     ) -> Vec<PretrainStage> {
         assert_eq!(self.steps, 0, "pre-training comes before the first training step");
+        assert!(
+            !train.is_empty() && train.iter().all(|b| !b.is_empty()),
+            "pre-training reads non-empty train buffers"
+        );
         self.method.pretrain(train, rng, progress)
     }
 
@@ -317,8 +342,8 @@ impl MetaLearner {
 
     /// One training step on a meta-batch of `meta_batch` distinct tasks drawn from `train`
     /// (the train tasks' buffers, indexed 0..), every random number from `rng` in this order:
-    /// task indices, SAC batch, context, the method's encoder noise (if any), policy noise, then
-    /// per dual-critic step (a fresh SAC
+    /// task indices, SAC batch, context and the method's encoder noise (task-level encoders only;
+    /// per-transition beliefs draw nothing), policy noise, then per dual-critic step (a fresh SAC
     /// batch and policy noise from the second on) the interpolation weights.
     /// Returns the step's diagnostics when `want_stats` (they cost host reads).
     ///
@@ -337,49 +362,73 @@ impl MetaLearner {
         let plain = dev.clone().inner();
         assert!(train.len() >= t, "{} train tasks cannot fill a meta-batch of {t}", train.len());
 
-        // 1. Meta-batch of T distinct tasks (`mb_replace = False`), SAC batch and context.
+        // 1. Meta-batch of T distinct tasks (`mb_replace = False`) and SAC batch.
         let task_ids = index::sample(rng, train.len(), t).into_vec();
         let buffers: Vec<&TaskBuffer> = task_ids.iter().map(|&i| &train[i]).collect();
         let batch = sample_sac(&buffers, b, rng);
-        let context = sample_context(&buffers, n, &self.layout, rng);
         let rows = t * b;
         let obs = f32_tensor(batch.obs.clone(), [rows, o], &dev);
         let actions = f32_tensor(batch.actions.clone(), [rows, a], &dev);
         let next_obs = f32_tensor(batch.next_obs.clone(), [rows, o], &plain);
-        let ctx = f32_tensor(context, [t * n, self.layout.width()], &dev);
 
-        // 2. z per task from the method's encoder (CSRO: mean_n φ(C)), broadcast to the SAC rows;
-        //    the policy sees sg(z).
-        let encoded = self.method.encode(ctx.clone(), t, rng);
-        let z_b = broadcast_z(encoded.z.clone(), b);
-        let z_sg = z_b.clone().detach();
+        // 2. z per SAC row: the method's task-level z of a context (CSRO: mean_n φ(C)) broadcast to
+        //    the task's rows, or the method's belief per transition (BOReL, whose V̄ sees z_{t+1}).
+        //    The policy, V and c see sg(z).
+        let zw = self.method.z_width(&cfg);
+        let step_z = match self.method.representation() {
+            Representation::Task(encoder) => {
+                let context = sample_context(&buffers, n, &self.layout, rng);
+                let ctx = f32_tensor(context, [t * n, self.layout.width()], &dev);
+                let encoded = encoder.encode(ctx.clone(), t, rng);
+                let z_b = broadcast_z(encoded.z.clone(), b);
+                StepZ {
+                    z_sg: z_b.clone().detach(),
+                    z_next: z_b.clone().detach().inner(),
+                    z_b,
+                    task: Some((encoded, ctx)),
+                }
+            }
+            Representation::Transition(beliefs) => {
+                let (z, z_next) = beliefs.beliefs(train, &task_ids, &batch.rows);
+                let z = f32_tensor(z, [rows, zw], &dev);
+                StepZ { z_b: z.clone(), z_sg: z, z_next: f32_tensor(z_next, [rows, zw], &plain), task: None }
+            }
+        };
+        let z_sg = step_z.z_sg.clone();
         let eps = normal_noise(rows, a, rng, &dev);
         let dist = self.policy_dist(&self.model.policy, obs.clone(), z_sg.clone());
         let sample = dist.rsample_with(eps, TanhCorrection::RLKIT);
 
         // 4. Dual critic: c_iter Adam steps on −mean D̂(s, sg ã, a, sg z) + penalty, the 2nd and
-        //    later on fresh SAC batches with fresh policy samples (same context and z).
+        //    later on fresh SAC batches with fresh policy samples (same context and task z; a
+        //    per-transition z is looked up for the fresh rows).
         let mut dual_loss_value = None;
         if cfg.brac.use_brac {
             for k in 0..cfg.brac.c_iter {
-                let (s_k, a_k, ap_k) = if k == 0 {
-                    (obs.clone(), actions.clone(), sample.action.clone().detach())
+                let (s_k, a_k, ap_k, z_k) = if k == 0 {
+                    (obs.clone(), actions.clone(), sample.action.clone().detach(), z_sg.clone())
                 } else {
                     let fresh = sample_sac(&buffers, b, rng);
+                    let z_k = match self.method.representation() {
+                        Representation::Task(_) => z_sg.clone(),
+                        Representation::Transition(beliefs) => {
+                            f32_tensor(beliefs.beliefs(train, &task_ids, &fresh.rows).0, [rows, zw], &dev)
+                        }
+                    };
                     let s_k = f32_tensor(fresh.obs, [rows, o], &dev);
                     let a_k = f32_tensor(fresh.actions, [rows, a], &dev);
                     let eps = normal_noise(rows, a, rng, &plain);
                     let policy = self.model.policy.valid();
-                    let d = self.policy_dist(&policy, s_k.clone().inner(), z_sg.clone().inner());
+                    let d = self.policy_dist(&policy, s_k.clone().inner(), z_k.clone().inner());
                     let ap = Tensor::from_inner(d.rsample_with(eps, TanhCorrection::RLKIT).action);
-                    (s_k, a_k, ap)
+                    (s_k, a_k, ap, z_k)
                 };
                 let mix = uniform_noise(rows, 1, rng, &dev);
                 let a_int = ap_k.clone().add(a_k.clone().sub(ap_k.clone()).mul(mix));
                 let c = &self.model.dual;
-                let c_b = c.forward(cat(vec![s_k.clone(), a_k, z_sg.clone()]));
-                let c_p = c.forward(cat(vec![s_k.clone(), ap_k, z_sg.clone()]));
-                let c_int = c.forward(cat(vec![s_k, a_int, z_sg.clone()]));
+                let c_b = c.forward(cat(vec![s_k.clone(), a_k, z_k.clone()]));
+                let c_p = c.forward(cat(vec![s_k.clone(), ap_k, z_k.clone()]));
+                let c_int = c.forward(cat(vec![s_k, a_int, z_k]));
                 let loss = kl_dual_estimate(c_b, c_p)
                     .mean()
                     .neg()
@@ -400,11 +449,17 @@ impl MetaLearner {
             kl_dual_estimate(c_b, c_p)
         });
 
-        // 6. V target V̄(s', z) without gradient (value penalty off in every config, §6 item 14).
-        let v_next = self.v_target.forward(cat(vec![next_obs, z_sg.clone().inner()]));
+        // 6. V target V̄(s', z') without gradient (value penalty off in every config, §6 item 14);
+        //    z' is the task's z, or the belief after the transition.
+        let v_next = self.v_target.forward(cat(vec![next_obs, step_z.z_next.clone()]));
 
         // 7–10. The method's auxiliary updates and encoder loss (CSRO: q_ψ step, λ·minMI, 10·DML).
-        let enc = self.method.encoder_loss(&encoded, &ctx, &task_ids, &mut self.optim, want_stats);
+        let enc = match (self.method.representation(), &step_z.task) {
+            (Representation::Task(encoder), Some((encoded, ctx))) => {
+                encoder.encoder_loss(encoded, ctx, &task_ids, &mut self.optim, want_stats)
+            }
+            _ => EncoderLoss::default(),
+        };
 
         // 11. Q step on y = ρr + (1 − d)γV̄(s', z); Q sees z itself only with allow_backward_z.
         //     One backward of (Q loss + encoder loss) gives Q1/Q2 their Bellman gradients and the
@@ -412,7 +467,7 @@ impl MetaLearner {
         let rewards = f32_tensor(batch.rewards.clone(), [rows, 1], &plain);
         let terminals = f32_tensor(batch.terminals.clone(), [rows, 1], &plain);
         let y = q_target(rewards, terminals, v_next, cfg.reward_scale, cfg.discount);
-        let z_q = if cfg.allow_backward_z { z_b } else { z_sg.clone() };
+        let z_q = if cfg.allow_backward_z { step_z.z_b.clone() } else { z_sg.clone() };
         let (q1, q2) = self.model.critics.forward(cat(vec![obs.clone(), actions.clone(), z_q]));
         let y = Tensor::from_inner(y);
         let qf_loss = twin_q_loss(q1.clone(), q2, y);
@@ -425,7 +480,9 @@ impl MetaLearner {
         let mut grads = total.backward();
         let critic_grads = GradientsParams::from_module(&mut grads, &self.model.critics);
         self.model.critics = self.optim.step(cfg.qf_lr, self.model.critics.clone(), critic_grads);
-        self.method.step_encoder(&mut grads, &mut self.optim);
+        if let Representation::Task(encoder) = self.method.representation() {
+            encoder.step_encoder(&mut grads, &mut self.optim);
+        }
 
         // 12. Q_new = min(Q1, Q2)(s, ã, sg z) with the updated Q networks.
         let (n1, n2) = self.model.critics.clone().no_grad().forward(cat(vec![
@@ -477,8 +534,16 @@ impl MetaLearner {
         self.steps += 1;
 
         let (vf_loss, policy_loss, v_predictions, log_pis, policy_mu, policy_log_std) = stats_values?;
-        let first = host(encoded.embeddings.inner().narrow(0, 0, n).narrow(1, 0, cfg.latent_size));
-        let l = cfg.latent_size;
+        // The first task's per-row representation: its context embeddings, or its SAC rows' z.
+        let (first, n, l) = match &step_z.task {
+            Some((encoded, _)) => (
+                encoded.embeddings.clone().inner().narrow(0, 0, n).narrow(1, 0, cfg.latent_size),
+                n,
+                cfg.latent_size,
+            ),
+            None => (step_z.z_sg.clone().inner().narrow(0, 0, b), b, zw),
+        };
+        let first = host(first);
         let z_mean_train: Vec<f32> =
             (0..l).map(|j| (0..n).map(|i| first[i * l + j]).sum::<f32>() / n as f32).collect();
         let z_variance_train = (0..l)
@@ -536,6 +601,10 @@ impl MetaPolicy for EvalPolicy {
 
     fn infer(&self, context: &[f32], rng: &mut dyn RngCore) -> Vec<f32> {
         self.inference.infer(context, rng)
+    }
+
+    fn belief_filter(&self) -> Option<&dyn BeliefFilter> {
+        self.inference.belief_filter()
     }
 
     fn act(&self, obs: &[f64], z: &[f32], deterministic: bool, rng: &mut dyn RngCore) -> Vec<f64> {

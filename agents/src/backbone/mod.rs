@@ -11,11 +11,11 @@ mod config;
 mod learner;
 pub mod losses;
 
-pub use buffer::{ContextLayout, SacBatch, TaskBuffer, sample_context, sample_sac};
+pub use buffer::{ContextLayout, Episode, SacBatch, TaskBuffer, sample_context, sample_sac};
 pub use checkpoint::{CheckpointError, load_learner, load_module, save_learner, save_module};
 pub use config::{
-    BracConfig, ClubVariance, CorroNegatives, CorroObjective, CriticReward, CsroObjective, DmlAveraging,
-    MetaConfig, PearlObjective,
+    BorelObjective, BracConfig, ClubVariance, CorroNegatives, CorroObjective, CriticReward, CsroObjective,
+    DmlAveraging, MetaConfig, PearlObjective, Section,
 };
 pub(crate) use learner::adam;
 pub use learner::{BackboneModel, Critics, EvalPolicy, MetaLearner, StepStats, Summary};

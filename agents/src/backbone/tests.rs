@@ -157,6 +157,8 @@ fn every_registered_method_trains_saves_and_resumes() {
         cfg.corro.cvae_steps = 3;
         cfg.corro.queries = 4;
         cfg.corro.cvae_batch = 8;
+        cfg.borel.epochs = 2;
+        cfg.borel.gru_hidden = 8;
         (spec.configure)(&mut cfg);
         let l = layout(&cfg);
         let buffers = data(&l);
@@ -186,5 +188,11 @@ fn every_registered_method_trains_saves_and_resumes() {
         steps(&mut resumed, 2..3);
         assert_eq!(fingerprint(&resumed), fingerprint(&straight), "{}", spec.name);
         assert!(load_learner(dir.path(), "focal-x", &cfg).is_err());
+        // Another method's section does not define this method's run; its own does.
+        let mut other = cfg.clone();
+        other.borel.kl_weight *= 2.0;
+        other.corro.temperature *= 2.0;
+        let reads_them = spec.reads.contains(&Section::Borel) || spec.reads.contains(&Section::Corro);
+        assert_eq!(load_learner(dir.path(), spec.name, &other).is_err(), reads_them, "{}", spec.name);
     }
 }

@@ -13,6 +13,7 @@ pub const SPEC: MethodSpec = MethodSpec {
     description: "FOCAL: mean tanh encoder trained by the distance-metric loss only; online prior protocol",
     section: "baselines.md §2",
     default_protocol: Protocol::Online,
+    reads: &[],
     configure: |cfg| encoder_switches(cfg, false, true, false),
     build: csro::build,
 };

@@ -15,6 +15,7 @@
 //!     description: "CSRO's encoder trained by the TD error only",
 //!     section: "baselines.md §0 item 3",
 //!     default_protocol: Protocol::Online,
+//!     reads: &[],
 //!     configure: |cfg| encoder_switches(cfg, false, false, true),
 //!     build: csro::build,
 //! };
@@ -23,6 +24,7 @@
 //! A method with its own encoder implements [`Method`] on its own networks instead of reusing
 //! `csro::build`.
 
+pub mod borel;
 pub mod corro;
 pub mod csro;
 pub mod focal;
@@ -35,8 +37,8 @@ pub use burn::tensor::Gradients;
 use burn::tensor::{Device, Tensor};
 use rand::RngCore;
 
-use crate::backbone::{CheckpointError, ContextLayout, MetaConfig, TaskBuffer};
-use crate::protocol::Protocol;
+use crate::backbone::{CheckpointError, ContextLayout, MetaConfig, Section, TaskBuffer};
+use crate::protocol::{BeliefFilter, Protocol};
 
 /// The training-time task representation of a meta-batch (§3.3 step 2).
 #[derive(Debug, Clone)]
@@ -75,6 +77,12 @@ pub trait TaskInference: Send + Sync {
     /// The posterior z from context rows `[n ≥ 1, D]`, row-major; probabilistic encoders sample
     /// it with `rng`.
     fn infer(&self, context: &[f32], rng: &mut dyn RngCore) -> Vec<f32>;
+
+    /// The step-by-step belief, for methods whose z follows every transition (BOReL); `None` by
+    /// default.
+    fn belief_filter(&self) -> Option<&dyn BeliefFilter> {
+        None
+    }
 }
 
 /// One stage of a method's pre-training (baselines.md §8 item 5: reported apart from the
@@ -112,8 +120,8 @@ pub type PretrainProgress<'a> = dyn FnMut(&str, usize, usize) + 'a;
 /// What a method adds to the backbone during training (baselines.md §0 items 1–4).
 pub trait Method: Send {
     /// Trains the method's networks that come before meta-training (baselines.md §0 item 4:
-    /// CORRO's CVAE and encoder) on the train tasks' buffers, every draw from `rng`; returns one
-    /// summary per stage. The default has no pre-training.
+    /// CORRO's CVAE and encoder, BOReL's VAE) on the train tasks' buffers, every draw from `rng`;
+    /// returns one summary per stage. The default has no pre-training.
     fn pretrain(
         &mut self,
         _train: &[TaskBuffer],
@@ -123,6 +131,39 @@ pub trait Method: Send {
         Vec::new()
     }
 
+    /// Where the backbone's z comes from during training: a task-level z from a context (every
+    /// method but BOReL) or a belief per transition (BOReL, baselines.md §4.4).
+    fn representation(&mut self) -> Representation<'_>;
+
+    /// Width of the z the backbone's networks see next to the state: `latent_size` for task-level
+    /// encoders, BOReL's `2·latent_size` (`[μ, log σ²]`).
+    fn z_width(&self, cfg: &MetaConfig) -> usize {
+        cfg.latent_size
+    }
+
+    /// The encoder for the test protocols (a plain-device copy).
+    fn inference(&self) -> Box<dyn TaskInference>;
+
+    /// Writes the method's networks into `dir`.
+    fn save(&self, dir: &Path) -> Result<(), CheckpointError>;
+
+    /// Replaces the method's networks by those saved in `dir`.
+    fn load(&mut self, dir: &Path) -> Result<(), CheckpointError>;
+}
+
+/// A method's training-time task representation (baselines.md §0 item 1), borrowed from it.
+pub enum Representation<'a> {
+    /// One z per task, from a context of independent transitions (§3.3 step 2), broadcast to the
+    /// task's SAC rows; the encoder has its own losses and Adam step.
+    Task(&'a mut dyn TaskEncoder),
+    /// One z per SAC row and one per next state, from a frozen belief over the row's trajectory
+    /// (BOReL's hyper-states `s⁺ = [s, z_t]`, `s'⁺ = [s', z_{t+1}]`); no encoder loss and no
+    /// context sampling in meta-training.
+    Transition(&'a mut dyn TransitionBeliefs),
+}
+
+/// A task-level context encoder and its objective (§3.3 steps 2, 7–11).
+pub trait TaskEncoder: Send {
     /// §3.3 step 2: the task representation of a context `[T·N, D]` of `tasks` tasks;
     /// probabilistic encoders draw their reparameterisation noise from `rng`.
     fn encode(&self, context: Tensor<2>, tasks: usize, rng: &mut dyn RngCore) -> Encoded;
@@ -141,15 +182,15 @@ pub trait Method: Send {
 
     /// §3.3 step 11: the encoder's Adam step on the gradients of the joint backward.
     fn step_encoder(&mut self, grads: &mut Gradients, optim: &mut ModuleOptimizer);
+}
 
-    /// The encoder for the test protocols (a plain-device copy).
-    fn inference(&self) -> Box<dyn TaskInference>;
-
-    /// Writes the method's networks into `dir`.
-    fn save(&self, dir: &Path) -> Result<(), CheckpointError>;
-
-    /// Replaces the method's networks by those saved in `dir`.
-    fn load(&mut self, dir: &Path) -> Result<(), CheckpointError>;
+/// Per-transition beliefs of the train tasks' rows (BOReL, baselines.md §4.3–§4.4), fixed during
+/// meta-training.
+pub trait TransitionBeliefs: Send {
+    /// The belief before and after each of `rows` (task-major, `rows.len() / task_ids.len()` per
+    /// task, indices into `train[task_ids[k]]`): two row-major `[rows, z_width]` blocks, `z_t`
+    /// (the prior at a sequence's first row) and `z_{t+1}` (after the row's own transition).
+    fn beliefs(&mut self, train: &[TaskBuffer], task_ids: &[usize], rows: &[usize]) -> (Vec<f32>, Vec<f32>);
 }
 
 /// A registered method: its name, what it is, and how it is built.
@@ -164,6 +205,9 @@ pub struct MethodSpec {
     /// The protocol its paper evaluates it with (Np for CSRO, the online prior protocol for the
     /// baselines; every method runs under every protocol).
     pub default_protocol: Protocol,
+    /// The method-specific config sections it reads beyond the backbone's and CSRO's switches;
+    /// the others do not define its runs ([`MetaConfig::without_unread`]).
+    pub reads: &'static [Section],
     /// Changes the reference config into this method's (so `run.json` shows what really ran).
     pub configure: fn(&mut MetaConfig),
     /// Builds the method's networks for `layout`, drawing weights from `rng`.
@@ -193,6 +237,7 @@ pub const REGISTRY: &[MethodSpec] = &[
     offpearl::DETERMINISTIC,
     corro::SPEC,
     corro::REWARD_RANDOMIZE,
+    borel::SPEC,
 ];
 
 /// An unknown method name.

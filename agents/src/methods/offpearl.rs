@@ -14,7 +14,11 @@ use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor};
 use rand::RngCore;
 
-use super::{Encoded, EncoderLoss, Gradients, Method, MethodSpec, TaskInference, csro, encoder_switches};
+use super::{
+    Encoded, EncoderLoss, Gradients, Method, MethodSpec, Representation, TaskEncoder, TaskInference, csro,
+    encoder_switches,
+};
+use crate::backbone::Section;
 use crate::backbone::brac::softplus;
 use crate::backbone::{CheckpointError, ContextLayout, MetaConfig, PearlObjective, load_module, save_module};
 use crate::nn::{Mlp, MlpConfig, MlpInit, f32_tensor, host, normal, normal_noise, scalar};
@@ -26,6 +30,7 @@ pub const SPEC: MethodSpec = MethodSpec {
     description: "Offline PEARL: product-of-Gaussians encoder, KL to the prior + Bellman gradient; online prior protocol",
     section: "baselines.md §1.2",
     default_protocol: Protocol::Online,
+    reads: &[Section::Pearl],
     configure: |cfg| encoder_switches(cfg, false, false, true),
     build,
 };
@@ -36,6 +41,7 @@ pub const DETERMINISTIC: MethodSpec = MethodSpec {
     description: "Offline PEARL, deterministic form (ERTRL): mean tanh encoder trained by the Bellman error; online prior protocol",
     section: "baselines.md §0, §1.2 (pearl_deterministic)",
     default_protocol: Protocol::Online,
+    reads: &[],
     configure: |cfg| encoder_switches(cfg, false, false, true),
     build: csro::build,
 };
@@ -93,7 +99,7 @@ pub fn kl_to_prior(mean: Tensor<2>, var: Tensor<2>, prior_std: f64) -> Tensor<1>
     terms.sum().mul_scalar(0.5)
 }
 
-impl Method for Pearl {
+impl TaskEncoder for Pearl {
     fn encode(&self, context: Tensor<2>, tasks: usize, rng: &mut dyn RngCore) -> Encoded {
         let embeddings = self.encoder.forward(context);
         let (mean, var) = product_of_gaussians(embeddings.clone(), tasks);
@@ -119,6 +125,12 @@ impl Method for Pearl {
     fn step_encoder(&mut self, grads: &mut Gradients, optim: &mut ModuleOptimizer) {
         let g = GradientsParams::from_module(grads, &self.encoder);
         self.encoder = optim.step(self.context_lr, self.encoder.clone(), g);
+    }
+}
+
+impl Method for Pearl {
+    fn representation(&mut self) -> Representation<'_> {
+        Representation::Task(self)
     }
 
     fn inference(&self) -> Box<dyn TaskInference> {

@@ -46,6 +46,9 @@ pub enum MlpInit {
         /// Half-width of the last layer's uniform init.
         last_layer_bound: f64,
     },
+    /// PyTorch's `nn.Linear` default on every layer: weight and bias `U(±1/√in_features)`
+    /// (VariBAD's and BOReL's embeddings, heads and decoders, baselines.md §4.1–§4.2).
+    Torch,
 }
 
 impl MlpInit {
@@ -61,6 +64,10 @@ impl MlpInit {
                 (w, init::uniform(out, last_layer_bound, rng))
             }
             Self::FanIn { .. } => (init::fanin_weight(inp, out, rng), vec![0.1; out]),
+            Self::Torch => {
+                let bound = 1.0 / (inp as f64).sqrt();
+                (init::uniform(inp * out, bound, rng), init::uniform(out, bound, rng))
+            }
         }
     }
 }

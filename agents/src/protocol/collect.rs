@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use super::config::{ProtocolConfig, ProtocolError};
 use super::idaq::ZSource;
-use super::policy::MetaPolicy;
+use super::policy::{BeliefFilter, MetaPolicy};
 use crate::backbone::{ContextLayout, TaskBuffer};
 
 /// One reported trajectory of a run: its return and length and what z it was conditioned on
@@ -89,13 +89,16 @@ pub trait ContextCollector: Sync {
     ) -> Result<EpisodeLog, ProtocolError>;
 }
 
-/// The context and the z of one run (§4.1): starts empty with the prior.
+/// The context and the z of one run (§4.1): starts empty with the prior. For a policy with a
+/// [`BeliefFilter`] the filter's state follows the context row by row and z is always the belief
+/// over the whole context (no posterior threshold, baselines.md §4.4).
 struct RunState<'p> {
     policy: &'p dyn MetaPolicy,
     layout: ContextLayout,
     context: Vec<f32>,
     z: Vec<f32>,
     z_context: Option<usize>,
+    belief: Option<Vec<f32>>,
 }
 
 impl<'p> RunState<'p> {
@@ -107,24 +110,55 @@ impl<'p> RunState<'p> {
         rng: &mut dyn RngCore,
     ) -> Result<Self, ProtocolError> {
         let layout = check_run(policy, env, cfg)?;
-        Ok(Self { policy, layout, context: Vec::new(), z: policy.prior(rng), z_context: None })
+        let belief = policy.belief_filter().map(|f| f.initial());
+        Ok(Self { policy, layout, context: Vec::new(), z: policy.prior(rng), z_context: None, belief })
     }
 
     fn rows(&self) -> usize {
         self.context.len() / self.layout.width()
     }
 
-    /// `infer_posterior` on the whole accumulated context (§4.1).
+    /// Appends context rows that do not come from a rollout (the offline protocol's), feeding
+    /// them to the belief filter if there is one.
+    fn extend_context(&mut self, rows: &[f32]) {
+        if let (Some(filter), Some(state)) = (self.policy.belief_filter(), self.belief.as_mut()) {
+            for row in rows.chunks(self.layout.width()) {
+                filter.update(state, row);
+            }
+        }
+        self.context.extend_from_slice(rows);
+    }
+
+    /// `infer_posterior` on the whole accumulated context (§4.1); the filter's z for a belief.
     fn reinfer(&mut self, rng: &mut dyn RngCore) {
-        self.z = self.policy.infer(&self.context, rng);
+        self.z = match (self.policy.belief_filter(), &self.belief) {
+            (Some(filter), Some(state)) => filter.z(state),
+            _ => self.policy.infer(&self.context, rng),
+        };
         self.z_context = Some(self.rows());
     }
 
     /// The §4.1 posterior update after a reported trajectory: z is re-inferred once the
-    /// `reported` transitions so far reach `num_exp_traj_eval · max_path_length`.
+    /// `reported` transitions so far reach `num_exp_traj_eval · max_path_length`; a belief is
+    /// always current.
     fn update_after(&mut self, cfg: &ProtocolConfig, reported: usize, rng: &mut dyn RngCore) {
-        if reported >= cfg.posterior_threshold() {
+        if reported >= cfg.posterior_threshold() || (self.belief.is_some() && self.rows() > 0) {
             self.reinfer(rng);
+        }
+    }
+
+    /// The z of a trajectory that starts now: the current z, filtered step by step from the
+    /// current belief for a policy with a filter.
+    fn trajectory_z(&self) -> StepZ<'p> {
+        StepZ { z: self.z.clone(), filter: self.policy.belief_filter().zip(self.belief.clone()) }
+    }
+
+    /// Takes the belief a trajectory that joined the context ended with.
+    fn adopt(&mut self, z: StepZ<'p>) {
+        if let Some((_, state)) = z.filter {
+            self.belief = Some(state);
+            self.z = z.z;
+            self.z_context = Some(self.rows());
         }
     }
 
@@ -138,18 +172,53 @@ impl<'p> RunState<'p> {
         accumulate: bool,
         exploration: Vec<ExplorationRecord>,
     ) -> TrajectoryRecord {
-        let (policy, context_len, z) = (self.policy, self.rows(), &self.z);
-        let sink = accumulate.then_some((&self.layout, &mut self.context));
-        let traj = rollout(env, max_len, rng, sink, |_, obs, rng| policy.act(obs, z, true, rng));
-        let z_context = self.z_context;
+        let (policy, context_len, z) = (self.policy, self.rows(), self.z.clone());
+        let mut step_z = self.trajectory_z();
+        let sink = accumulate.then_some(&mut self.context);
+        let traj = rollout(env, max_len, rng, &self.layout, sink, &mut step_z, |_, obs, z, rng| {
+            policy.act(obs, z, true, rng)
+        });
+        if accumulate {
+            self.adopt(step_z);
+        }
         TrajectoryRecord {
             ret: traj.ret,
             len: traj.len,
             context_len,
-            z_context,
-            z: z.clone(),
+            z_context: self.z_context_at_start(context_len),
+            z,
             exploration,
             z_source: None,
+        }
+    }
+
+    /// The `z_context` a trajectory that started with `context_len` rows ran on.
+    fn z_context_at_start(&self, context_len: usize) -> Option<usize> {
+        match &self.belief {
+            Some(_) => (context_len > 0).then_some(context_len),
+            None => self.z_context,
+        }
+    }
+}
+
+/// The z one trajectory acts on (§4.1): fixed, or with a [`BeliefFilter`] the belief after each
+/// of the trajectory's transitions (BAMDP semantics, baselines.md §4.4).
+pub(super) struct StepZ<'p> {
+    z: Vec<f32>,
+    filter: Option<(&'p dyn BeliefFilter, Vec<f32>)>,
+}
+
+impl StepZ<'_> {
+    /// A z held for the whole trajectory.
+    pub(super) fn fixed(z: Vec<f32>) -> Self {
+        Self { z, filter: None }
+    }
+
+    /// Feeds one transition's context row to the filter, if any.
+    fn observe(&mut self, row: &[f32]) {
+        if let Some((filter, state)) = &mut self.filter {
+            filter.update(state, row);
+            self.z = filter.z(state);
         }
     }
 }
@@ -195,25 +264,40 @@ pub(super) struct Rollout {
 }
 
 /// One trajectory (§4.1): `env.reset()`, then steps until `terminated || truncated` or
-/// `max_len` steps, with actions from `act(t, obs, rng)`. With `sink` every transition is
-/// appended to the context as a row `[s, a, r(, s')]` (raw reward, agent-space action).
+/// `max_len` steps, with actions from `act(t, obs, z, rng)`. Every transition becomes a context
+/// row `[s, a, r(, s')]` in `layout` (raw reward, agent-space action), appended to `sink` if
+/// given and fed to `z` (which changes only for a belief filter).
 pub(super) fn rollout(
     env: &mut dyn Env,
     max_len: usize,
     rng: &mut dyn RngCore,
-    mut sink: Option<(&ContextLayout, &mut Vec<f32>)>,
-    mut act: impl FnMut(usize, &[f64], &mut dyn RngCore) -> Vec<f64>,
+    layout: &ContextLayout,
+    mut sink: Option<&mut Vec<f32>>,
+    z: &mut StepZ<'_>,
+    mut act: impl FnMut(usize, &[f64], &[f32], &mut dyn RngCore) -> Vec<f64>,
 ) -> Rollout {
     let to_f32 = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
     let mut obs = env.reset(rng);
     let mut out = Rollout { ret: 0.0, len: 0 };
+    let mut row = Vec::with_capacity(layout.width());
     while out.len < max_len {
-        let action = act(out.len, &obs, rng);
+        let action = act(out.len, &obs, &z.z, rng);
         let step = env.step(&action);
         out.ret += step.reward;
         out.len += 1;
-        if let Some((layout, context)) = sink.as_mut() {
-            layout.push_row(context, &to_f32(&obs), &to_f32(&action), step.reward as f32, &to_f32(&step.obs));
+        if sink.is_some() || z.filter.is_some() {
+            row.clear();
+            layout.push_row(
+                &mut row,
+                &to_f32(&obs),
+                &to_f32(&action),
+                step.reward as f32,
+                &to_f32(&step.obs),
+            );
+            if let Some(context) = sink.as_mut() {
+                context.extend_from_slice(&row);
+            }
+            z.observe(&row);
         }
         obs = step.obs;
         if step.terminated || step.truncated {
@@ -282,18 +366,27 @@ impl ContextCollector for NpCollector {
             let mut explored = 0;
             while explored < cfg.max_path_length {
                 let mut random_steps = 0;
-                let z = &st.z;
-                let sink = Some((&st.layout, &mut st.context));
-                let traj = rollout(env, cfg.max_path_length, rng, sink, |t, obs, rng| {
-                    if total + t < threshold {
-                        random_steps += 1;
-                        (0..action_dim).map(|_| rng.random_range(-1.0..1.0)).collect()
-                    } else {
-                        policy.act(obs, z, false, rng)
-                    }
-                });
+                let z_context = st.z_context_at_start(st.rows());
+                let mut step_z = st.trajectory_z();
+                let sink = Some(&mut st.context);
+                let traj = rollout(
+                    env,
+                    cfg.max_path_length,
+                    rng,
+                    &st.layout,
+                    sink,
+                    &mut step_z,
+                    |t, obs, z, rng| {
+                        if total + t < threshold {
+                            random_steps += 1;
+                            (0..action_dim).map(|_| rng.random_range(-1.0..1.0)).collect()
+                        } else {
+                            policy.act(obs, z, false, rng)
+                        }
+                    },
+                );
+                st.adopt(step_z);
                 explored += traj.len;
-                let z_context = st.z_context;
                 exploration.push(ExplorationRecord { ret: traj.ret, len: traj.len, random_steps, z_context });
             }
             let record = st.reported_trajectory(env, cfg.max_path_length, rng, false, exploration);
@@ -331,8 +424,14 @@ impl ContextCollector for OfflineCollector {
             return Err(ProtocolError::EmptyOffline);
         }
         Ok(report_until_budget(cfg, |_| {
-            let indices = buffer.sample_indices(cfg.max_path_length, &mut rng);
-            buffer.context_rows(&indices, &st.layout, &mut st.context);
+            let indices = if st.belief.is_some() {
+                buffer.contiguous_indices(cfg.max_path_length, &mut rng)
+            } else {
+                buffer.sample_indices(cfg.max_path_length, &mut rng)
+            };
+            let mut rows = Vec::with_capacity(indices.len() * st.layout.width());
+            buffer.context_rows(&indices, &st.layout, &mut rows);
+            st.extend_context(&rows);
             st.reinfer(rng);
             st.reported_trajectory(env, cfg.max_path_length, rng, false, Vec::new())
         }))

@@ -7,7 +7,8 @@ use rand::{Rng, RngCore};
 use serde::{Deserialize, Serialize};
 
 use super::collect::{
-    ContextCollector, EpisodeLog, TrajectoryRecord, check_run, check_width, report_until_budget, rollout,
+    ContextCollector, EpisodeLog, StepZ, TrajectoryRecord, check_run, check_width, report_until_budget,
+    rollout,
 };
 use super::config::{POINT_FAMILIES, ProtocolConfig, ProtocolError};
 use super::policy::MetaPolicy;
@@ -56,6 +57,9 @@ const OTHER_EXPLORATION: usize = 2;
 /// `embedding_batch_size` transitions drawn i.i.d. with replacement, all from the stream
 /// `stream(seed, &["eval", "idaq", "pool"])`. Build a new collector for every evaluation, since
 /// the pool depends on the policy.
+///
+/// z is held for a whole trajectory, also for a policy with a [`super::BeliefFilter`] (whose
+/// beliefs here come from [`MetaPolicy::infer`] of the contexts above).
 ///
 /// **One run** ([`ContextCollector::run`]) starts with an empty context, no best trajectory and
 /// an empty list U of used z's, and reports trajectories while fewer than `num_steps_per_eval`
@@ -325,9 +329,12 @@ impl IdaqRun<'_> {
         }
 
         let (policy, pre_len) = (self.policy, self.context.len());
-        let sink = Some((&self.layout, &mut self.context));
+        let mut step_z = StepZ::fixed(z.z.clone());
+        let sink = Some(&mut self.context);
         let traj =
-            rollout(env, cfg.max_path_length, rng, sink, |_, obs, rng| policy.act(obs, &z.z, true, rng));
+            rollout(env, cfg.max_path_length, rng, &self.layout, sink, &mut step_z, |_, obs, z, rng| {
+                policy.act(obs, z, true, rng)
+            });
         let record = TrajectoryRecord {
             ret: traj.ret,
             len: traj.len,

@@ -22,6 +22,8 @@
 //! Every reported trajectory records the z it ran; [`context_shift`] measures how far a
 //! protocol's final z's lie from the z's of the tasks' offline contexts (issue 4).
 
+#[cfg(test)]
+mod belief_tests;
 mod collect;
 mod config;
 mod evaluate;
@@ -40,7 +42,7 @@ pub use collect::{
 pub use config::{ProtocolConfig, ProtocolError};
 pub use evaluate::{OfflineLookup, ProtocolResult, TaskResult, evaluate};
 pub use idaq::{IdaqCollector, ZSource};
-pub use policy::MetaPolicy;
+pub use policy::{BeliefFilter, MetaPolicy};
 pub use shift::{
     ContextShift, OfflineReference, ShiftConfig, TaskLatents, TaskShift, context_shift, final_latents,
     offline_reference,

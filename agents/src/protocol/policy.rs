@@ -29,4 +29,27 @@ pub trait MetaPolicy: Sync {
     /// The action for observation `obs` under task representation `z`: `tanh(μ)` when
     /// `deterministic`, else a sample of the tanh-Gaussian with noise from `rng` (§3.2).
     fn act(&self, obs: &[f64], z: &[f32], deterministic: bool, rng: &mut dyn RngCore) -> Vec<f64>;
+
+    /// The recurrent belief whose z follows every transition, for agents that have one (BOReL,
+    /// baselines.md §4.4); `None` (the default) for agents whose z changes only when a collector
+    /// re-infers it.
+    fn belief_filter(&self) -> Option<&dyn BeliefFilter> {
+        None
+    }
+}
+
+/// A belief updated one transition at a time (BOReL's GRU, baselines.md §4.1, §4.4): the
+/// collectors carry its state across the run's context and, within a trajectory, act on the
+/// belief after each step (BAMDP semantics). [`MetaPolicy::infer`] of a context equals the z of
+/// the state after feeding its rows in order from [`BeliefFilter::initial`], and
+/// [`MetaPolicy::prior`] the z of the initial state.
+pub trait BeliefFilter: Sync {
+    /// The state before any transition.
+    fn initial(&self) -> Vec<f32>;
+
+    /// The state after one more context row (in the policy's [`ContextLayout`]).
+    fn update(&self, state: &mut Vec<f32>, row: &[f32]);
+
+    /// The z of `state`.
+    fn z(&self, state: &[f32]) -> Vec<f32>;
 }

@@ -6,7 +6,7 @@ use std::sync::Mutex;
 use omrl_sim::{Env, Step};
 use rand::{Rng, RngCore};
 
-use super::MetaPolicy;
+use super::{BeliefFilter, MetaPolicy};
 use crate::backbone::{ContextLayout, TaskBuffer};
 
 /// One `act` call: whether it was deterministic and `z[0]` (the rows z came from, 0 = prior).
@@ -17,9 +17,11 @@ pub(super) struct ActCall {
 }
 
 /// z = `[rows, mean reward of the rows]`; action = `tanh(obs + z[1])` per component, plus
-/// uniform noise when stochastic. Records every call.
+/// uniform noise when stochastic. Records every call. The filtering variant computes the same z
+/// step by step through a [`BeliefFilter`] (state `[rows, reward sum]`).
 pub(super) struct CountingPolicy {
     layout: ContextLayout,
+    filtering: bool,
     pub acts: Mutex<Vec<ActCall>>,
     pub infers: Mutex<Vec<usize>>,
 }
@@ -27,7 +29,11 @@ pub(super) struct CountingPolicy {
 impl CountingPolicy {
     pub fn new(obs_dim: usize, action_dim: usize) -> Self {
         let layout = ContextLayout { obs_dim, action_dim, with_next_obs: false };
-        Self { layout, acts: Mutex::default(), infers: Mutex::default() }
+        Self { layout, filtering: false, acts: Mutex::default(), infers: Mutex::default() }
+    }
+
+    pub fn filtering(obs_dim: usize, action_dim: usize) -> Self {
+        Self { filtering: true, ..Self::new(obs_dim, action_dim) }
     }
 
     pub fn acts(&self) -> Vec<ActCall> {
@@ -57,6 +63,10 @@ impl MetaPolicy for CountingPolicy {
         vec![rows as f32, mean]
     }
 
+    fn belief_filter(&self) -> Option<&dyn BeliefFilter> {
+        self.filtering.then_some(self as &dyn BeliefFilter)
+    }
+
     fn act(&self, obs: &[f64], z: &[f32], deterministic: bool, rng: &mut dyn RngCore) -> Vec<f64> {
         self.acts.lock().unwrap().push(ActCall { deterministic, z_rows: z[0] });
         (0..self.layout.action_dim)
@@ -65,6 +75,21 @@ impl MetaPolicy for CountingPolicy {
                 ((obs[i % obs.len()] + f64::from(z[1])).tanh() + noise).clamp(-1.0, 1.0)
             })
             .collect()
+    }
+}
+
+impl BeliefFilter for CountingPolicy {
+    fn initial(&self) -> Vec<f32> {
+        vec![0.0, 0.0]
+    }
+
+    fn update(&self, state: &mut Vec<f32>, row: &[f32]) {
+        state[0] += 1.0;
+        state[1] += row[self.layout.obs_dim + self.layout.action_dim];
+    }
+
+    fn z(&self, state: &[f32]) -> Vec<f32> {
+        vec![state[0], if state[0] > 0.0 { state[1] / state[0] } else { 0.0 }]
     }
 }
 

@@ -14,9 +14,8 @@ use omrl_agents::protocol::Protocol;
 
 use crate::train::TestProtocol;
 
-/// The methods of the paper's main comparison (Table 2) that omrl provides; BOReL is not yet
-/// registered.
-pub const TABLE_2_METHODS: [&str; 4] = ["csro", "focal", "offpearl", "corro"];
+/// The methods of the paper's main comparison (Table 2).
+pub const TABLE_2_METHODS: [&str; 5] = ["csro", "focal", "offpearl", "corro", "borel"];
 
 const NP: TestProtocol = TestProtocol::Reference(Protocol::Np);
 const ONLINE: TestProtocol = TestProtocol::Reference(Protocol::Online);
@@ -192,7 +191,7 @@ mod tests {
                 "sparse-point-robot-idaq-c"
             ]
         );
-        assert_eq!(studies[0].methods, ["focal", "offpearl", "csro", "corro"]);
+        assert_eq!(studies[0].methods, ["focal", "offpearl", "csro", "corro", "borel"]);
         assert_eq!(studies[1].methods, ["csro", "focal", "offpearl"]);
         assert_eq!(studies[4].methods, ["focal"]);
         for r in suite.tables.iter().flat_map(|t| &t.rows) {
@@ -215,7 +214,7 @@ mod tests {
         assert_eq!(suite.studies()[0].family, "sparse-point-robot");
         let cheetah = Suite::named("cheetah-vel", None).unwrap();
         assert_eq!(cheetah.studies().len(), 1);
-        assert_eq!(cheetah.studies()[0].methods.len(), 4);
+        assert_eq!(cheetah.studies()[0].methods.len(), 5);
         let e = Suite::named("point-robot", Some(&["table9".to_owned()])).unwrap_err().to_string();
         assert!(e.contains("table9") && e.contains("table7"), "{e}");
         assert!(Suite::named("cartpole", None).is_err());

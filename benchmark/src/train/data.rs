@@ -44,6 +44,7 @@ fn select(data: &TaskData, labels: &BTreeSet<u32>, cfg: &MetaConfig) -> (TaskBuf
     let mut buffer = TaskBuffer::new(o, a);
     let mut critic = Vec::new();
     let mut episodes: BTreeMap<u32, BTreeSet<u32>> = BTreeMap::new();
+    let mut previous = None;
     for i in 0..data.len() {
         let label = data.checkpoint[i];
         if data.deterministic[i] || !labels.contains(&label) {
@@ -54,6 +55,10 @@ fn select(data: &TaskData, labels: &BTreeSet<u32>, cfg: &MetaConfig) -> (TaskBuf
             continue;
         }
         seen.insert(data.episode[i]);
+        if previous != Some((label, data.episode[i])) {
+            buffer.begin_episode(label);
+            previous = Some((label, data.episode[i]));
+        }
         let last = i + 1 == data.len() || data.episode[i + 1] != data.episode[i];
         let terminal = if cfg.terminal_on_timeout { last } else { data.terminated[i] };
         buffer.push(
@@ -183,6 +188,10 @@ mod tests {
         // terminal_on_timeout: the last row of every episode.
         let terminals: Vec<f32> = (0..b.len()).map(|i| b.terminal(i)).collect();
         assert_eq!(terminals, [0.0, 0.0, 1.0].repeat(4));
+        // Each selected episode is one stored trajectory of its checkpoint.
+        let episodes: Vec<(usize, usize, u32)> =
+            b.episodes().iter().map(|e| (e.start, e.len, e.group)).collect();
+        assert_eq!(episodes, vec![(0, 3, 200), (3, 3, 200), (6, 3, 300), (9, 3, 300)]);
     }
 
     #[test]

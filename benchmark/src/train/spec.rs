@@ -5,6 +5,7 @@ use std::path::Path;
 
 use anyhow::Context;
 use omrl_agents::backbone::MetaConfig;
+use omrl_agents::methods::method_by_name;
 use omrl_agents::protocol::ProtocolConfig;
 use serde::{Deserialize, Serialize};
 
@@ -49,13 +50,18 @@ pub struct RunSpec {
 }
 
 impl RunSpec {
-    /// The fields that must agree for a run to be resumed: everything but provenance and the
-    /// data path (the data itself is pinned by its checksum).
+    /// The fields that must agree for a run to be resumed: everything but provenance, the
+    /// data path (the data itself is pinned by its checksum) and the config sections of other
+    /// methods (`MethodSpec::reads`).
     pub fn same_run(&self, other: &RunSpec) -> bool {
         let strip = |s: &RunSpec| RunSpec {
             omrl_version: String::new(),
             git_revision: String::new(),
             data_dir: String::new(),
+            config: match method_by_name(&s.method) {
+                Ok(m) => s.config.without_unread(m.reads),
+                Err(_) => s.config.clone(),
+            },
             ..s.clone()
         };
         strip(self) == strip(other)

@@ -26,9 +26,10 @@ use rand::{Rng, RngCore};
 use self::losses::{cvae_loss, info_nce};
 use super::csro::{MeanEncoder, task_means};
 use super::{
-    Encoded, EncoderLoss, Gradients, Method, MethodSpec, PretrainProgress, PretrainStage, TaskInference,
-    encoder_switches,
+    Encoded, EncoderLoss, Gradients, Method, MethodSpec, PretrainProgress, PretrainStage, Representation,
+    TaskEncoder, TaskInference, encoder_switches,
 };
+use crate::backbone::Section;
 use crate::backbone::{
     CheckpointError, ContextLayout, CorroNegatives, CorroObjective, MetaConfig, TaskBuffer, adam,
     load_module, save_module,
@@ -42,6 +43,7 @@ pub const SPEC: MethodSpec = MethodSpec {
     description: "CORRO: (s,a,r,s') encoder pre-trained by InfoNCE against CVAE negatives, then frozen; online prior protocol",
     section: "baselines.md §3.5",
     default_protocol: Protocol::Online,
+    reads: &[Section::Corro],
     configure: |cfg| configure(cfg, CorroNegatives::Generative),
     build,
 };
@@ -52,6 +54,7 @@ pub const REWARD_RANDOMIZE: MethodSpec = MethodSpec {
     description: "CORRO with reward-randomisation negatives r + N(0, 0.5²) instead of the CVAE; online prior protocol",
     section: "baselines.md §3.2, §3.5",
     default_protocol: Protocol::Online,
+    reads: &[Section::Corro],
     configure: |cfg| configure(cfg, CorroNegatives::RewardRandomize),
     build,
 };
@@ -270,29 +273,7 @@ impl Corro {
     }
 }
 
-impl Method for Corro {
-    fn pretrain(
-        &mut self,
-        train: &[TaskBuffer],
-        rng: &mut dyn RngCore,
-        progress: &mut PretrainProgress<'_>,
-    ) -> Vec<PretrainStage> {
-        assert!(
-            !train.is_empty() && train.iter().all(|b| !b.is_empty()),
-            "CORRO pre-trains on non-empty train buffers"
-        );
-        let mut stages = Vec::new();
-        let cvae = self.train_cvae(train, rng, progress);
-        if !cvae.is_empty() {
-            stages.push(PretrainStage::of("cvae", &cvae));
-        }
-        let infonce = self.train_encoder(train, rng, progress);
-        if !infonce.is_empty() {
-            stages.push(PretrainStage::of("infonce", &infonce));
-        }
-        stages
-    }
-
+impl TaskEncoder for Corro {
     fn encode(&self, context: Tensor<2>, tasks: usize, _rng: &mut dyn RngCore) -> Encoded {
         // Stage C: the frozen encoder, outside the autodiff graph.
         let embeddings = Tensor::from_inner(l2_normalise(self.encoder.valid().forward(context.inner())));
@@ -311,6 +292,30 @@ impl Method for Corro {
     }
 
     fn step_encoder(&mut self, _grads: &mut Gradients, _optim: &mut ModuleOptimizer) {}
+}
+
+impl Method for Corro {
+    fn pretrain(
+        &mut self,
+        train: &[TaskBuffer],
+        rng: &mut dyn RngCore,
+        progress: &mut PretrainProgress<'_>,
+    ) -> Vec<PretrainStage> {
+        let mut stages = Vec::new();
+        let cvae = self.train_cvae(train, rng, progress);
+        if !cvae.is_empty() {
+            stages.push(PretrainStage::of("cvae", &cvae));
+        }
+        let infonce = self.train_encoder(train, rng, progress);
+        if !infonce.is_empty() {
+            stages.push(PretrainStage::of("infonce", &infonce));
+        }
+        stages
+    }
+
+    fn representation(&mut self) -> Representation<'_> {
+        Representation::Task(self)
+    }
 
     fn inference(&self) -> Box<dyn TaskInference> {
         Box::new(MeanEncoder::new(self.encoder.valid(), self.latent, true))

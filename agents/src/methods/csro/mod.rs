@@ -17,7 +17,10 @@ use burn::tensor::{Device, Tensor};
 use rand::RngCore;
 
 use self::losses::{club_moments, club_nll, dml, min_mi};
-use super::{Encoded, EncoderLoss, Gradients, Method, MethodSpec, TaskInference, encoder_switches};
+use super::{
+    Encoded, EncoderLoss, Gradients, Method, MethodSpec, Representation, TaskEncoder, TaskInference,
+    encoder_switches,
+};
 use crate::backbone::{CheckpointError, ContextLayout, CsroObjective, MetaConfig, load_module, save_module};
 use crate::nn::{Activation, Mlp, MlpConfig, MlpInit, f32_tensor, host, l2_normalise, scalar};
 use crate::protocol::Protocol;
@@ -28,6 +31,7 @@ pub const SPEC: MethodSpec = MethodSpec {
     description: "CSRO: mean tanh encoder trained by λ·minMI (CLUB) + 10·DML; Np context collection",
     section: "reference-csro.md §3.3, §4.3",
     default_protocol: Protocol::Np,
+    reads: &[],
     configure: |cfg| encoder_switches(cfg, true, true, false),
     build,
 };
@@ -40,6 +44,7 @@ pub const NO_MINMI: MethodSpec = MethodSpec {
     description: "CSRO without the minMI term (ablation, paper Figure 6): DML only; Np context collection",
     section: "csro-neurips2023.tex §5.4; reference-csro.md §3.6",
     default_protocol: Protocol::Np,
+    reads: &[],
     configure: |cfg| encoder_switches(cfg, false, true, false),
     build,
 };
@@ -90,7 +95,7 @@ impl Csro {
     }
 }
 
-impl Method for Csro {
+impl TaskEncoder for Csro {
     fn encode(&self, context: Tensor<2>, tasks: usize, _rng: &mut dyn RngCore) -> Encoded {
         let embeddings = self.nets.encoder.forward(context);
         Encoded { z: task_means(embeddings.clone(), tasks), embeddings, posterior: None }
@@ -148,6 +153,12 @@ impl Method for Csro {
     fn step_encoder(&mut self, grads: &mut Gradients, optim: &mut ModuleOptimizer) {
         let g = GradientsParams::from_module(grads, &self.nets.encoder);
         self.nets.encoder = optim.step(self.context_lr, self.nets.encoder.clone(), g);
+    }
+}
+
+impl Method for Csro {
+    fn representation(&mut self) -> Representation<'_> {
+        Representation::Task(self)
     }
 
     fn inference(&self) -> Box<dyn TaskInference> {
