@@ -424,17 +424,29 @@ impl ContextCollector for OfflineCollector {
             return Err(ProtocolError::EmptyOffline);
         }
         Ok(report_until_budget(cfg, |_| {
-            let indices = if st.belief.is_some() {
-                buffer.contiguous_indices(cfg.max_path_length, &mut rng)
-            } else {
-                buffer.sample_indices(cfg.max_path_length, &mut rng)
-            };
+            let indices = offline_indices(policy, buffer, cfg.max_path_length, &mut rng);
             let mut rows = Vec::with_capacity(indices.len() * st.layout.width());
             buffer.context_rows(&indices, &st.layout, &mut rows);
             st.extend_context(&rows);
             st.reinfer(rng);
             st.reported_trajectory(env, cfg.max_path_length, rng, false, Vec::new())
         }))
+    }
+}
+
+/// `n` rows of an offline buffer as a context: i.i.d. with replacement (§4.4), or for a policy
+/// with a [`BeliefFilter`] consecutive rows from a trajectory start (baselines.md §4.4: i.i.d.
+/// rows are meaningless for a recurrent belief).
+pub(super) fn offline_indices(
+    policy: &dyn MetaPolicy,
+    buffer: &TaskBuffer,
+    n: usize,
+    rng: &mut impl Rng,
+) -> Vec<usize> {
+    if policy.belief_filter().is_some() {
+        buffer.contiguous_indices(n, rng)
+    } else {
+        buffer.sample_indices(n, rng)
     }
 }
 

@@ -3,7 +3,8 @@
 //! task's *offline* data, the contexts it was trained on (reference-csro.md §3.1, §4.4).
 //!
 //! For each test task t, [`offline_reference`] draws independent offline contexts (rows i.i.d.
-//! with replacement from the task's offline buffer, as the offline protocol does, §4.4) and infers
+//! with replacement from the task's offline buffer, as the offline protocol does, §4.4; for a
+//! belief filter, consecutive rows from a trajectory start, as its offline protocol does) and infers
 //! one z from each: a *fit* set and a *held-out* set. [`final_latents`] takes the z each repeat of
 //! a protocol ended with (its last reported trajectory's z, §4.5). [`context_shift`] compares them:
 //!
@@ -22,7 +23,7 @@ use omrl_sim::seeding::stream;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::collect::check_width;
+use super::collect::{check_width, offline_indices};
 use super::config::{ProtocolConfig, ProtocolError};
 use super::evaluate::ProtocolResult;
 use super::policy::MetaPolicy;
@@ -67,8 +68,8 @@ pub struct OfflineReference {
 }
 
 /// Draws the offline reference: for each `(task, buffer)` and sample k in
-/// `0..fit_per_task + held_out_per_task`, `context_rows` rows i.i.d. with replacement from the
-/// buffer and z = `policy.infer` of them, all from the stream `stream(seed, &["shift", "offline",
+/// `0..fit_per_task + held_out_per_task`, `context_rows` rows of the buffer as the offline
+/// protocol draws them (i.i.d. with replacement; contiguous for a belief filter) and z = `policy.infer` of them, all from the stream `stream(seed, &["shift", "offline",
 /// task, k])` (decimal), so the result does not depend on the thread count. Samples
 /// `0..fit_per_task` are the fit set, the rest the held-out set.
 ///
@@ -103,7 +104,8 @@ pub fn offline_reference(
         .map(|&(task, buffer, k)| {
             let mut rng = stream(seed, &["shift", "offline", &task.to_string(), &k.to_string()]);
             let mut context = Vec::with_capacity(cfg.context_rows * layout.width());
-            buffer.context_rows(&buffer.sample_indices(cfg.context_rows, &mut rng), &layout, &mut context);
+            let indices = offline_indices(policy, buffer, cfg.context_rows, &mut rng);
+            buffer.context_rows(&indices, &layout, &mut context);
             policy.infer(&context, &mut rng)
         })
         .collect();
