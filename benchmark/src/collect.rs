@@ -12,6 +12,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use omrl_agents::sac::{BehaviourConfig, BehaviourProgress, BehaviourRun, train_behaviour};
 use omrl_sim::TaskFamily;
 
+use crate::progress::milestone;
 use crate::store::{Generator, StoreWriter, TaskData};
 
 /// What to collect.
@@ -167,6 +168,7 @@ pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
                             let mut done = collected.lock().expect("unpoisoned");
                             done.push(task);
                             overall.set_message(format!("{}/{total} tasks", done.len()));
+                            milestone(opts.progress, &format!("{}: task {task} written ({}/{total})", opts.family, done.len()));
                         }
                         Err(e) => {
                             failed.store(true, Ordering::Relaxed);

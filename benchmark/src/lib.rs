@@ -8,13 +8,15 @@
 //! - [`report`]: `omrl report` — results beside the paper's, curves and provenance of runs.
 //! - [`analysis`]: `omrl shift` — the measured context shift and the t-SNE figure of test-task
 //!   representations.
-//! - [`atomic`], [`provenance`]: atomic file writes; version and git revision of results.
+//! - [`atomic`], [`provenance`], [`progress`]: atomic file writes; version and git revision of
+//!   results; progress lines where the bars cannot show.
 
 pub mod analysis;
 pub mod atomic;
 pub mod cli;
 pub mod collect;
 pub mod profile;
+pub mod progress;
 pub mod provenance;
 pub mod report;
 pub mod reproduce;

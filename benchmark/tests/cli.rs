@@ -225,9 +225,12 @@ fn train_killed_with_sigkill_resumes_to_the_same_bits() {
     let o = Command::new(env!("CARGO_BIN_EXE_omrl")).args(args(&killed)).output().unwrap();
     assert!(!o.status.success() && stderr(&o).contains("--resume"), "{}", stderr(&o));
     let mut resume = args(&killed);
+    resume.retain(|a| a != "--quiet");
     resume.push("--resume".into());
     let o = Command::new(env!("CARGO_BIN_EXE_omrl")).args(&resume).output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
+    // Not on a terminal, progress is one line per iteration instead of a bar.
+    assert!(stderr(&o).contains("iteration 6/6"), "{}", stderr(&o));
     assert_eq!(timeless_progress(&killed), timeless_progress(&straight));
 
     // eval writes its result file; report renders the run.

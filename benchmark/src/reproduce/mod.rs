@@ -26,6 +26,7 @@ use crate::analysis::figure::write_tsne;
 use crate::analysis::shift::{RunShift, run_shift};
 use crate::collect::{CollectOptions, collect};
 use crate::profile::Profile;
+use crate::progress::milestone;
 use crate::report::paper::paper_value;
 use crate::report::stats::MeanStd;
 use crate::train::{TestProtocol, TrainOptions, train};
@@ -154,6 +155,8 @@ fn run_all(opts: &ReproduceOptions, jobs: &[(&str, &str, u64)]) -> anyhow::Resul
                         bar.set_message(now.join(", "));
                     }
                     let outcome = run_one(opts, family, method, seed);
+                    let done = if outcome.is_ok() { "done" } else { "failed" };
+                    milestone(opts.progress, &format!("{label}: {done}"));
                     {
                         let mut now = running.lock().expect("no worker panicked");
                         now.retain(|l| *l != label);

@@ -29,6 +29,7 @@ use super::spec::{
 };
 use crate::atomic::write_atomic;
 use crate::profile::Profile;
+use crate::progress::milestone;
 use crate::provenance::{GIT_REVISION, OMRL_VERSION};
 use crate::store::Store;
 
@@ -371,6 +372,8 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
             eval_time_s: start.elapsed().as_secs_f64(),
         });
         save_checkpoint(run, &learner, &records)?;
+        let line = format!("{}: {train_time_s:.1} s training", last_eval_message(it + 1, planned, &records));
+        milestone(opts.progress, &format!("{}: {line}", run.display()));
     }
     bar.finish_with_message(last_eval_message(records.len(), planned, &records));
     Ok(TrainReport { iterations_done: records.len(), iterations_planned: planned, records })
@@ -410,6 +413,17 @@ fn fresh_learner(
         },
     );
     bar.finish_and_clear();
+    for s in &stages {
+        let line = format!(
+            "{} pre-training {}: {} steps, loss {:.4} → {:.4}",
+            run.display(),
+            s.name,
+            s.steps,
+            s.first_loss,
+            s.last_loss
+        );
+        milestone(progress, &line);
+    }
     if !stages.is_empty() {
         let report = serde_json::json!({ "stages": stages, "wall_time_s": start.elapsed().as_secs_f64() });
         write_atomic(&run.join(PRETRAIN_FILE), serde_json::to_string_pretty(&report)?.as_bytes())?;
