@@ -45,7 +45,7 @@ impl ContextLayout {
 /// columns and a terminal flag per row.
 ///
 /// The reference marks `terminal = 1` on the last row of every stored trajectory, time-limit ends
-/// included (§2.5, §6 item 16); [`TaskBuffer::push_episode`] takes the flag per row so the
+/// included (§2.5, §6 item 16); [`TaskBuffer::push`] takes the flag per row so the
 /// loader decides (`terminal_on_timeout`).
 ///
 /// Sparse families keep two rewards (baselines.md §7): the reported (sparse) one, which contexts

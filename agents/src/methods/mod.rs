@@ -22,7 +22,10 @@
 //! // and in REGISTRY: bellman_only::SPEC,
 //! ```
 //! A method with its own encoder implements [`Method`] on its own networks instead of reusing
-//! `csro::build`.
+//! `csro::build`: a task-level encoder also implements [`TaskEncoder`] and returns
+//! [`Representation::Task`] (CSRO, OffPearl, CORRO); a per-transition belief implements
+//! [`TransitionBeliefs`] and returns [`Representation::Transition`], and its test-time
+//! [`TaskInference`] offers a [`BeliefFilter`] (BOReL).
 
 pub mod borel;
 pub mod corro;
