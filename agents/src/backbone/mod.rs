@@ -10,6 +10,7 @@ mod checkpoint;
 mod config;
 mod learner;
 pub mod losses;
+mod stats;
 
 pub use buffer::{ContextLayout, Episode, SacBatch, TaskBuffer, sample_context, sample_sac};
 pub use checkpoint::{CheckpointError, load_learner, load_module, save_learner, save_module};
@@ -18,7 +19,8 @@ pub use config::{
     DmlAveraging, MetaConfig, PearlObjective, Section,
 };
 pub(crate) use learner::adam;
-pub use learner::{BackboneModel, Critics, EvalPolicy, MetaLearner, StepStats, Summary};
+pub use learner::{BackboneModel, Critics, EvalPolicy, MetaLearner};
+pub use stats::{StepStats, Summary};
 
 #[cfg(test)]
 mod tests;
