@@ -1,6 +1,6 @@
 //! `omrl reproduce point-robot` on a tiny grid (ci profile, one seed): the five datasets, every
 //! paper table with the published numbers, every method × every protocol of each dataset, the
-//! context-shift tables and the t-SNE figures, and that a second invocation reuses everything and
+//! context-shift tables, the learning curves and the t-SNE figures, and that a second invocation reuses everything and
 //! writes the same outputs.
 
 use omrl_bench::reproduce::{ReproduceOptions, Suite, reproduce};
@@ -50,12 +50,17 @@ fn ci_reproduction_fills_every_paper_table_and_resumes() {
         let mut names = vec!["tables.json".to_owned(), "paper-tables.csv".to_owned()];
         for s in &studies {
             names.extend(s.methods.iter().map(|m| format!("{}/tsne-{m}.svg", s.family)));
+            names.extend(s.methods.iter().map(|m| format!("{}/curves-{m}.svg", s.family)));
         }
         names.into_iter().map(|n| std::fs::read(opts.out.join(n)).unwrap()).collect::<Vec<_>>()
     };
     let first = outputs(&opts);
     let svg = String::from_utf8(first[2].clone()).unwrap();
     assert_eq!(svg.matches("<circle").count(), 100 + 10, "100 points and 10 legend marks");
+    let curves = std::fs::read_to_string(opts.out.join("point-robot/curves-borel.svg")).unwrap();
+    for protocol in ["online", "offline", "np"] {
+        assert!(curves.contains(&format!("{protocol} (n = 1)")), "{protocol} curve missing");
+    }
     // Everything is reused the second time: the same numbers and figures.
     reproduce(&opts).unwrap();
     assert!(outputs(&opts) == first);

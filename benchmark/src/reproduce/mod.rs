@@ -24,10 +24,13 @@ use self::tables::write_outputs;
 use crate::analysis::LoadedRun;
 use crate::analysis::figure::write_tsne;
 use crate::analysis::shift::{RunShift, run_shift};
+use crate::atomic::write_atomic;
 use crate::collect::{CollectOptions, collect};
 use crate::profile::Profile;
 use crate::progress::milestone;
+use crate::report::load::load_run;
 use crate::report::paper::paper_value;
+use crate::report::plot::{Labels, learning_series, render_svg};
 use crate::report::stats::MeanStd;
 use crate::train::{TestProtocol, TrainOptions, train};
 
@@ -224,12 +227,13 @@ pub fn reproduce(opts: &ReproduceOptions) -> anyhow::Result<Vec<Cell>> {
         })
         .collect();
     let scores = run_all(opts, &jobs)?;
-    // Figure 8: one t-SNE per study and method, of its seed-0 run.
+    // Per study and method: the learning curves over the seeds, and Figure 8's t-SNE of seed 0.
     if opts.seeds > 0 {
         for study in &studies {
             let dir = opts.out.join(&study.family);
             std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
             for m in &study.methods {
+                write_learning_curves(opts, &study.family, m, &dir.join(format!("curves-{m}.svg")))?;
                 let mut run = LoadedRun::open(&opts.run_dir(&study.family, m, 0))?;
                 write_tsne(&mut run, &profile.figures, &dir.join(format!("tsne-{m}.svg")))?;
             }
@@ -245,6 +249,23 @@ pub fn reproduce(opts: &ReproduceOptions) -> anyhow::Result<Vec<Cell>> {
         .collect();
     write_outputs(opts, &suite, &studies, &scores, &cells, start.elapsed().as_secs_f64())?;
     Ok(cells)
+}
+
+/// `method`'s learning curves on `family` (test-task return of every evaluated iteration per
+/// protocol, mean ± std over the seeds) as an SVG at `svg`.
+fn write_learning_curves(
+    opts: &ReproduceOptions,
+    family: &str,
+    method: &str,
+    svg: &Path,
+) -> anyhow::Result<()> {
+    let runs = (0..opts.seeds)
+        .map(|k| load_run(&opts.run_dir(family, method, k)))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let title = format!("{family}: {method}, profile {}, {} seeds", opts.profile, opts.seeds);
+    let labels = Labels { title: &title, x: "iteration", y: "average return on the test tasks" };
+    let text = render_svg(labels, &learning_series(&runs))?;
+    write_atomic(svg, text.as_bytes()).with_context(|| format!("writing {}", svg.display()))
 }
 
 /// The default tables directory: `results/<suite>/<profile>`.
