@@ -7,8 +7,8 @@ use rand::{Rng, RngCore};
 use serde::{Deserialize, Serialize};
 
 use super::collect::{
-    ContextCollector, EpisodeLog, StepZ, TrajectoryRecord, check_run, check_width, report_until_budget,
-    rollout,
+    ContextCollector, EpisodeLog, StepZ, TrajectoryRecord, check_run, check_width, offline_indices,
+    report_until_budget, rollout,
 };
 use super::config::{POINT_FAMILIES, ProtocolConfig, ProtocolError};
 use super::policy::MetaPolicy;
@@ -54,12 +54,13 @@ const OTHER_EXPLORATION: usize = 2;
 ///
 /// **Candidate pool.** [`IdaqCollector::new`] computes Z_train once per evaluation call
 /// (`sample_trained_zs`): for each train buffer in order, z_i = `policy.infer` of
-/// `embedding_batch_size` transitions drawn i.i.d. with replacement, all from the stream
+/// `embedding_batch_size` transitions drawn i.i.d. with replacement (contiguous for a belief filter), all from the stream
 /// `stream(seed, &["eval", "idaq", "pool"])`. Build a new collector for every evaluation, since
 /// the pool depends on the policy.
 ///
 /// z is held for a whole trajectory, also for a policy with a [`super::BeliefFilter`] (whose
-/// beliefs here come from [`MetaPolicy::infer`] of the contexts above).
+/// beliefs here come from [`MetaPolicy::infer`] of the contexts above, and whose pool contexts
+/// are contiguous offline rows, as its offline protocol draws them).
 ///
 /// **One run** ([`ContextCollector::run`]) starts with an empty context, no best trajectory and
 /// an empty list U of used z's, and reports trajectories while fewer than `num_steps_per_eval`
@@ -133,11 +134,8 @@ impl IdaqCollector {
         for (i, buffer) in train.iter().enumerate() {
             check_train_buffer(i, buffer, &layout)?;
             let mut context = Vec::with_capacity(embedding_batch_size * layout.width());
-            buffer.context_rows(
-                &buffer.sample_indices(embedding_batch_size, &mut rng),
-                &layout,
-                &mut context,
-            );
+            let indices = offline_indices(policy, buffer, embedding_batch_size, &mut rng);
+            buffer.context_rows(&indices, &layout, &mut context);
             pool.push(policy.infer(&context, &mut rng));
         }
         Self::from_pool(pool, candidates_k)
