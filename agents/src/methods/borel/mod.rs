@@ -24,7 +24,7 @@ use std::path::Path;
 
 use burn::module::Module;
 use burn::optim::GradientsParams;
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::Device;
 use rand::RngCore;
 use rand::seq::SliceRandom;
 
@@ -37,7 +37,7 @@ use crate::backbone::Section;
 use crate::backbone::{
     BorelObjective, CheckpointError, ContextLayout, MetaConfig, TaskBuffer, adam, load_module, save_module,
 };
-use crate::nn::{host, scalar};
+use crate::nn::{f32_tensor, host, scalar};
 use crate::protocol::{BeliefFilter, Protocol};
 
 /// BOReL without reward relabelling.
@@ -202,7 +202,9 @@ impl Borel {
                 let seqs = sequences(buf, self.objective.sequence_episodes);
                 let picked: Vec<(usize, &[usize])> = seqs.iter().map(|s| (task, s.as_slice())).collect();
                 let b = batch(train, &picked);
-                let (mu, logvar) = latents(&encoder, &b, &plain);
+                let [_, actions, rewards, next_obs] = b.tensors(&plain);
+                let (mu, logvar) = encoder.latents(&b, [&actions, &next_obs, &rewards]);
+                let (mu, logvar) = (host(mu), host(logvar));
                 let (l, steps) = (self.objective.latent, b.t + 1);
                 let mut out =
                     RowBeliefs { before: vec![0.0; buf.len() * 2 * l], after: vec![0.0; buf.len() * 2 * l] };
@@ -219,18 +221,6 @@ impl Borel {
             })
             .collect()
     }
-}
-
-/// `(μ, log σ²)` of every step `0…T` of a batch's sequences, host `[e·(T+1)·L]` each.
-fn latents(encoder: &BeliefEncoder, b: &SequenceBatch, device: &Device) -> (Vec<f32>, Vec<f32>) {
-    let rows = b.e * b.t;
-    let (o, a) = (b.obs.len() / rows, b.actions.len() / rows);
-    let tensor = |v: &[f32], w: usize| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [rows, w]), device);
-    let inputs = encoder.inputs(tensor(&b.actions, a), tensor(&b.next_obs, o), tensor(&b.rewards, 1));
-    let hs = encoder.hidden_states(inputs, b.e, b.t);
-    let width = hs.dims()[2];
-    let (mu, logvar) = encoder.heads(hs.reshape([b.e * (b.t + 1), width]));
-    (host(mu), host(logvar))
 }
 
 impl TransitionBeliefs for Borel {
@@ -302,13 +292,13 @@ impl BeliefFilter for BeliefInference {
         let (o, a) = (self.layout.obs_dim, self.layout.action_dim);
         assert_eq!(row.len(), self.layout.width(), "a context row is [s, a, r, s']");
         let dev = Device::flex();
-        let t = |v: &[f32]| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [1, v.len()]), &dev);
+        let t = |v: &[f32]| f32_tensor(v.to_vec(), [1, v.len()], &dev);
         let x = self.encoder.inputs(t(&row[o..o + a]), t(&row[o + a + 1..]), t(&row[o + a..o + a + 1]));
         *state = host(self.encoder.gru.step(x, t(state)));
     }
 
     fn z(&self, state: &[f32]) -> Vec<f32> {
-        let h = Tensor::<2>::from_data(TensorData::new(state.to_vec(), [1, state.len()]), &Device::flex());
+        let h = f32_tensor(state.to_vec(), [1, state.len()], &Device::flex());
         let (mu, logvar) = self.encoder.heads(h);
         let mut z = host(mu);
         z.extend(host(logvar));

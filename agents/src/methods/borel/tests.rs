@@ -2,6 +2,8 @@
 //! training beliefs against the test-time filter, pre-training that learns the task from one
 //! reward, determinism, and a frozen VAE during meta-training.
 
+use burn::tensor::{Tensor, TensorData};
+
 use super::vae::{GruCell, gaussian_kl};
 use super::*;
 use crate::backbone::MetaLearner;

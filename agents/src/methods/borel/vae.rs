@@ -10,7 +10,7 @@ use burn::tensor::{Device, Int, Tensor, TensorData};
 use rand::Rng;
 
 use crate::backbone::BorelObjective;
-use crate::nn::{Activation, Mlp, MlpConfig, MlpInit, init};
+use crate::nn::{Activation, Mlp, MlpConfig, MlpInit, f32_tensor, init, normal_noise};
 
 /// A linear layer `inp → out` with PyTorch's default init (`U(±1/√fan_in)`, where `fan_in` may
 /// be wider than `inp` for one block of a layer split over its input), or orthogonal weights and
@@ -117,6 +117,19 @@ impl BeliefEncoder {
     /// `(μ, log σ²)` of hidden states `[n, H]`.
     pub fn heads(&self, h: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
         (self.mu.forward(h.clone()), self.logvar.forward(h))
+    }
+
+    /// `(μ, log σ²)` `[e, T + 1, L]` of every step `0…T` of `batch`'s sequences, from its
+    /// `[actions, next_obs, rewards]` tensors ([`SequenceBatch::tensors`]).
+    pub fn latents(&self, batch: &SequenceBatch, parts: [&Tensor<2>; 3]) -> (Tensor<3>, Tensor<3>) {
+        let (e, t) = (batch.e, batch.t);
+        let [actions, next_obs, rewards] = parts;
+        let inputs = self.inputs(actions.clone(), next_obs.clone(), rewards.clone());
+        let hs = self.hidden_states(inputs, e, t);
+        let width = hs.dims()[2];
+        let (mu, logvar) = self.heads(hs.reshape([e * (t + 1), width]));
+        let l = mu.dims()[1];
+        (mu.reshape([e, t + 1, l]), logvar.reshape([e, t + 1, l]))
     }
 
     /// Hidden states `h_0 = 0, h_1, …, h_T` of `e` sequences of `t` steps, from GRU inputs
@@ -255,6 +268,16 @@ pub struct SequenceBatch {
     pub next_obs: Vec<f32>,
 }
 
+impl SequenceBatch {
+    /// `[obs, actions, rewards, next_obs]` as `[e·t, ·]` tensors on `device`.
+    pub fn tensors(&self, device: &Device) -> [Tensor<2>; 4] {
+        let rows = self.e * self.t;
+        let (o, a) = (self.obs.len() / rows, self.actions.len() / rows);
+        [(&self.obs, o), (&self.actions, a), (&self.rewards, 1), (&self.next_obs, o)]
+            .map(|(v, w)| f32_tensor(v.clone(), [rows, w], device))
+    }
+}
+
 /// The ELBO terms of one batch, each a mean over sequences.
 #[derive(Debug)]
 pub struct Elbo {
@@ -317,18 +340,10 @@ impl BeliefVae {
         device: &Device,
     ) -> Elbo {
         let (e, t) = (batch.e, batch.t);
-        let (obs_dim, act_dim) = (batch.obs.len() / (e * t), batch.actions.len() / (e * t));
-        let tensor =
-            |v: &[f32], w: usize| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [e * t, w]), device);
-        let (obs, actions) = (tensor(&batch.obs, obs_dim), tensor(&batch.actions, act_dim));
-        let (rewards, next_obs) = (tensor(&batch.rewards, 1), tensor(&batch.next_obs, obs_dim));
-
-        let inputs = self.encoder.inputs(actions.clone(), next_obs.clone(), rewards.clone());
-        let hs = self.encoder.hidden_states(inputs, e, t);
-        let width = hs.dims()[2];
-        let (mu, logvar) = self.encoder.heads(hs.reshape([e * (t + 1), width]));
+        let obs_dim = batch.obs.len() / (e * t);
+        let [obs, actions, rewards, next_obs] = batch.tensors(device);
+        let (mu, logvar) = self.encoder.latents(batch, [&actions, &next_obs, &rewards]);
         let l = o.latent;
-        let (mu, logvar) = (mu.reshape([e, t + 1, l]), logvar.reshape([e, t + 1, l]));
 
         let mask = |rows: usize, keep: &dyn Fn(usize, usize) -> bool| {
             let v: Vec<f32> =
@@ -357,8 +372,7 @@ impl BeliefVae {
             }
         };
         let k = mu_d.dims()[1];
-        let eps: Vec<f32> = (0..e * k * l).map(|_| crate::nn::normal(rng) as f32).collect();
-        let eps = Tensor::<3>::from_data(TensorData::new(eps, [e, k, l]), device);
+        let eps = normal_noise(e * k, l, rng, device).reshape([e, k, l]);
         let z = mu_d.add(logvar_d.mul_scalar(0.5).exp().mul(eps));
 
         let features = self.reward.features(obs.clone(), actions.clone(), next_obs.clone());
