@@ -197,6 +197,14 @@ impl Profile {
         };
         let cfg = resolve(&base, &self.train, "train", family)?;
         cfg.validate().map_err(|e| anyhow::anyhow!("train config of {family}: {e}"))?;
+        let train_tasks = omrl_sim::family_by_name(family)?.split().train.len();
+        if cfg.meta_batch > train_tasks {
+            bail!(
+                "train config of {family}: meta_batch = {} distinct tasks, but the family has only \
+                 {train_tasks} train tasks",
+                cfg.meta_batch
+            );
+        }
         Ok(cfg)
     }
 
@@ -247,6 +255,17 @@ mod tests {
         assert_eq!((cheetah.num_iterations, cheetah.brac.c_iter, cheetah.brac.alpha_init), (7, 1, 50.0));
         assert_eq!(p.meta_config("hopper-rand-params").unwrap().num_iterations, 9);
         assert_eq!(p.meta_config("point-robot").unwrap(), MetaConfig::reference("point-robot").unwrap());
+    }
+
+    #[test]
+    fn meta_batch_must_fit_the_train_tasks() {
+        // IDAQ setting B has 15 train tasks: the reference's 16 is lowered for it, and a profile
+        // that raises it again is refused when it is loaded.
+        let p = Profile::load("paper").unwrap();
+        assert_eq!(p.meta_config("sparse-point-robot-idaq-b").unwrap().meta_batch, 15);
+        let text = format!("{}\n[train.sparse-point-robot-idaq-b]\nmeta_batch = 16\n", BUILTIN[0].1);
+        let e = format!("{:#}", Profile::parse(&text, "m.toml").unwrap_err());
+        assert!(e.contains("m.toml") && e.contains("meta_batch = 16") && e.contains("15 train tasks"), "{e}");
     }
 
     #[test]
