@@ -39,6 +39,8 @@ fn ci_reproduction_fills_every_paper_table_and_resumes() {
     // The context-shift tables (every method × protocol + the offline baseline) and a t-SNE per
     // method of 10 tasks × 10 Np contexts (the ci profile's [figures]).
     assert!(md.contains("## Context shift") && md.contains("linear-probe task accuracy"), "{md}");
+    // The provenance sums what every run recorded of its own making.
+    assert!(md.contains(&format!("time the {runs} runs recorded making themselves")), "{md}");
     let shift: serde_json::Value =
         serde_json::from_slice(&std::fs::read(opts.out.join("point-robot/shift.json")).unwrap()).unwrap();
     assert_eq!(shift["cells"].as_array().unwrap().len(), studies[0].methods.len() * 5);

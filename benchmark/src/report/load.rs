@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail, ensure};
 use omrl_agents::protocol::{Protocol, ProtocolResult};
 
-use crate::train::{EVAL_DIR, IterationEval, IterationRecord, PROGRESS_JSONL, RunSpec};
+use crate::train::{EVAL_DIR, IterationEval, IterationRecord, PRETRAIN_FILE, PROGRESS_JSONL, RunSpec};
 
 /// The task sets `omrl eval` scores, as they appear in `eval/<protocol>-<tasks>.json`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -78,6 +78,24 @@ impl RunData {
     /// The `omrl eval` result for `protocol` on `tasks`, if the run has one.
     pub fn eval(&self, protocol: Protocol, tasks: TaskSet) -> Option<&EvalFile> {
         self.evals.iter().find(|e| e.protocol == protocol && e.tasks == tasks)
+    }
+
+    /// The seconds the run recorded making itself: every iteration's `Train Time (s)` and
+    /// `Eval Time (s)`, plus the pre-training's `wall_time_s` (`pretrain.json`) where the method
+    /// pre-trains. Machine-dependent; how long a from-scratch run took, however often resumed.
+    pub fn recorded_seconds(&self) -> anyhow::Result<f64> {
+        let iterations: f64 = self.records.iter().map(|r| r.train_time_s + r.eval_time_s).sum();
+        let path = self.dir.join(PRETRAIN_FILE);
+        if !path.exists() {
+            return Ok(iterations);
+        }
+        let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+        let report: serde_json::Value =
+            serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        let pretrain = report["wall_time_s"]
+            .as_f64()
+            .with_context(|| format!("{}: no number `wall_time_s`", path.display()))?;
+        Ok(iterations + pretrain)
     }
 }
 

@@ -280,3 +280,17 @@ fn machine_and_command_line() {
         r"omrl report runs/s0 'my runs/it'\''s' --out out"
     );
 }
+
+#[test]
+fn recorded_seconds_add_iterations_and_pretraining() {
+    let tmp = tempfile::tempdir().unwrap();
+    let runs = three_runs(tmp.path());
+    // Three iterations of 10 s training + 2.5 s evaluation each.
+    assert_eq!(load::load_run(&runs[2]).unwrap().recorded_seconds().unwrap(), 37.5);
+    let pretrain = runs[2].join(crate::train::PRETRAIN_FILE);
+    std::fs::write(&pretrain, r#"{"stages": [], "wall_time_s": 12.5}"#).unwrap();
+    assert_eq!(load::load_run(&runs[2]).unwrap().recorded_seconds().unwrap(), 50.0);
+    std::fs::write(&pretrain, r#"{"stages": []}"#).unwrap();
+    let e = format!("{:#}", load::load_run(&runs[2]).unwrap().recorded_seconds().unwrap_err());
+    assert!(e.contains("pretrain.json") && e.contains("wall_time_s"), "{e}");
+}
