@@ -178,7 +178,8 @@ pub fn load_run(run: &Path) -> anyhow::Result<RunData> {
 }
 
 /// Checks that `runs` are seeds of one experiment: the same family, method, profile and resolved
-/// configs, and no seed twice (a run is a pure function of its config and seed, so a repeated
+/// configs (up to the sections the method does not read, [`RunSpec::method_config`]), and no seed
+/// twice (a run is a pure function of its config and seed, so a repeated
 /// seed would count one result twice).
 pub fn check_same_experiment(runs: &[RunData]) -> anyhow::Result<()> {
     let Some(first) = runs.first() else { bail!("no run to report on") };
@@ -194,7 +195,7 @@ pub fn check_same_experiment(runs: &[RunData]) -> anyhow::Result<()> {
             ensure!(x == y, "cannot aggregate runs of different {what}: {da} has `{x}`, {db} has `{y}`");
         }
         ensure!(
-            a.config == b.config && a.protocol == b.protocol,
+            a.method_config() == b.method_config() && a.protocol == b.protocol,
             "cannot aggregate {da} and {db}: same profile `{}` but different resolved configs in run.json",
             a.profile
         );

@@ -294,3 +294,23 @@ fn recorded_seconds_add_iterations_and_pretraining() {
     let e = format!("{:#}", load::load_run(&runs[2]).unwrap().recorded_seconds().unwrap_err());
     assert!(e.contains("pretrain.json") && e.contains("wall_time_s"), "{e}");
 }
+
+#[test]
+fn seeds_aggregate_up_to_the_config_sections_their_method_does_not_read() {
+    let tmp = tempfile::tempdir().unwrap();
+    let runs = three_runs(tmp.path());
+    // A CSRO run whose BOReL section differs (CSRO does not read it) is another seed of the
+    // same experiment...
+    let mut later = spec("point-robot", 7);
+    later.config.borel.tasks_per_batch += 1;
+    let dir = tmp.path().join("later");
+    write_run(&dir, &later, &[record(0, Some([-6.0, -9.0, -4.0]))]);
+    write_report(&[runs[0].clone(), dir], Some(&tmp.path().join("ok"))).unwrap();
+    // ...but one that trained longer is not.
+    let mut longer = spec("point-robot", 8);
+    longer.config.num_iterations += 1;
+    let dir = tmp.path().join("longer");
+    write_run(&dir, &longer, &[record(0, Some([-6.0, -9.0, -4.0]))]);
+    let e = format!("{:#}", write_report(&[runs[0].clone(), dir], Some(tmp.path())).unwrap_err());
+    assert!(e.contains("different resolved configs"), "{e}");
+}

@@ -58,13 +58,21 @@ impl RunSpec {
             omrl_version: String::new(),
             git_revision: String::new(),
             data_dir: String::new(),
-            config: match method_by_name(&s.method) {
-                Ok(m) => s.config.without_unread(m.reads),
-                Err(_) => s.config.clone(),
-            },
+            config: s.method_config(),
             ..s.clone()
         };
         strip(self) == strip(other)
+    }
+
+    /// The resolved config up to what the run's method reads: other methods' sections are reset
+    /// to their defaults ([`MetaConfig::without_unread`] with the method's `reads`), so a section
+    /// added or changed for another method does not make two runs of this one differ. An unknown
+    /// method keeps the whole config.
+    pub fn method_config(&self) -> MetaConfig {
+        match method_by_name(&self.method) {
+            Ok(m) => self.config.without_unread(m.reads),
+            Err(_) => self.config.clone(),
+        }
     }
 
     /// Reads `RUN/run.json`.
