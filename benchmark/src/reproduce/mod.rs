@@ -28,7 +28,7 @@ use crate::atomic::write_atomic;
 use crate::collect::{CollectOptions, collect};
 use crate::profile::Profile;
 use crate::progress::milestone;
-use crate::report::load::load_run;
+use crate::report::load::{RunData, load_run};
 use crate::report::paper::paper_value;
 use crate::report::plot::{Labels, learning_series, render_svg};
 use crate::report::stats::MeanStd;
@@ -227,13 +227,21 @@ pub fn reproduce(opts: &ReproduceOptions) -> anyhow::Result<Vec<Cell>> {
         })
         .collect();
     let scores = run_all(opts, &jobs)?;
+    // Every run's records, read once: the learning curves and the time the runs recorded.
+    let mut runs: BTreeMap<(&str, &str), Vec<RunData>> = BTreeMap::new();
+    for (family, method, seed) in scores.keys() {
+        let run = load_run(&opts.run_dir(family, method, *seed))?;
+        runs.entry((family.as_str(), method.as_str())).or_default().push(run);
+    }
+    let recorded_s = runs.values().flatten().map(RunData::recorded_seconds).sum::<anyhow::Result<f64>>()?;
     // Per study and method: the learning curves over the seeds, and Figure 8's t-SNE of seed 0.
     if opts.seeds > 0 {
         for study in &studies {
             let dir = opts.out.join(&study.family);
             std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
             for m in &study.methods {
-                write_learning_curves(opts, &study.family, m, &dir.join(format!("curves-{m}.svg")))?;
+                let seeds = runs.get(&(study.family.as_str(), *m)).map_or(&[][..], Vec::as_slice);
+                write_learning_curves(opts, &study.family, m, seeds, &dir.join(format!("curves-{m}.svg")))?;
                 let mut run = LoadedRun::open(&opts.run_dir(&study.family, m, 0))?;
                 write_tsne(&mut run, &profile.figures, &dir.join(format!("tsne-{m}.svg")))?;
             }
@@ -247,24 +255,22 @@ pub fn reproduce(opts: &ReproduceOptions) -> anyhow::Result<Vec<Cell>> {
                 .flat_map(|m| PROTOCOLS.iter().map(|&(p, _)| cell(&scores, opts.seeds, &s.family, m, p)))
         })
         .collect();
-    write_outputs(opts, &suite, &studies, &scores, &cells, start.elapsed().as_secs_f64())?;
+    write_outputs(opts, &suite, &studies, &scores, &cells, start.elapsed().as_secs_f64(), recorded_s)?;
     Ok(cells)
 }
 
-/// `method`'s learning curves on `family` (test-task return of every evaluated iteration per
-/// protocol, mean ± std over the seeds) as an SVG at `svg`.
+/// `method`'s learning curves on `family` from its seeds' `runs` (test-task return of every
+/// evaluated iteration per protocol, mean ± std over the seeds) as an SVG at `svg`.
 fn write_learning_curves(
     opts: &ReproduceOptions,
     family: &str,
     method: &str,
+    runs: &[RunData],
     svg: &Path,
 ) -> anyhow::Result<()> {
-    let runs = (0..opts.seeds)
-        .map(|k| load_run(&opts.run_dir(family, method, k)))
-        .collect::<anyhow::Result<Vec<_>>>()?;
     let title = format!("{family}: {method}, profile {}, {} seeds", opts.profile, opts.seeds);
     let labels = Labels { title: &title, x: "iteration", y: "average return on the test tasks" };
-    let text = render_svg(labels, &learning_series(&runs))?;
+    let text = render_svg(labels, &learning_series(runs))?;
     write_atomic(svg, text.as_bytes()).with_context(|| format!("writing {}", svg.display()))
 }
 

@@ -16,7 +16,6 @@ use crate::analysis::shift::{RunShift, ShiftSummary, ShiftTable};
 use crate::atomic::write_atomic;
 use crate::provenance::{GIT_REVISION, OMRL_VERSION};
 use crate::report::document::machine;
-use crate::report::load::load_run;
 use crate::report::stats::MeanStd;
 
 /// One row of a paper table with our numbers.
@@ -86,6 +85,7 @@ pub(super) fn write_outputs(
     scores: &Scores,
     cells: &[Cell],
     wall_s: f64,
+    recorded_s: f64,
 ) -> anyhow::Result<()> {
     let tables = table_results(suite, scores, opts.seeds);
     let mut md = String::new();
@@ -169,17 +169,13 @@ pub(super) fn write_outputs(
     let _ = writeln!(md, "- omrl {OMRL_VERSION}, git revision {GIT_REVISION}");
     let _ = writeln!(md, "- machine: {}", machine());
     let _ = writeln!(md, "- wall time of this invocation: {wall_s:.0} s (finished work is reused)");
-    let mut recorded = 0.0;
-    for (family, method, seed) in scores.keys() {
-        recorded += load_run(&opts.run_dir(family, method, *seed))?.recorded_seconds()?;
-    }
     let _ = writeln!(
         md,
         "- time the {} runs recorded making themselves (iterations' train and eval time, pre-training; \
-         whichever invocations did it, with the runs side by side as `--jobs` set): {recorded:.0} s ({:.1} h). \
+         whichever invocations did it, with the runs side by side as `--jobs` set): {recorded_s:.0} s ({:.1} h). \
          Not in it: collecting the datasets and scoring the protocols.",
         scores.len(),
-        recorded / 3600.0
+        recorded_s / 3600.0
     );
     std::fs::create_dir_all(&opts.out).with_context(|| format!("creating {}", opts.out.display()))?;
     write_atomic(&opts.out.join("tables.md"), md.as_bytes())?;
