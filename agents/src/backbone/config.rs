@@ -396,13 +396,6 @@ impl MetaConfig {
                 c.csro.club_loss_weight = 25.0;
                 c.num_iterations = 65;
                 c.borel.tasks_per_batch = 8;
-                if family == "sparse-point-robot-idaq-b" {
-                    // IDAQ setting B keeps 15 train goals (sim's `PointRobot::idaq_setting_b`), so
-                    // a meta-batch of 16 distinct tasks cannot be drawn. omrl's decision: every
-                    // train task once per step, keeping `mb_replace = False` (no DML positives, as
-                    // in CSRO and IDAQ's `CPEARL`) rather than drawing with replacement.
-                    c.meta_batch = 15;
-                }
             }
             "cheetah-vel" => {
                 c.embedding_batch_size = 100;
@@ -432,6 +425,13 @@ impl MetaConfig {
                 }
             }
             _ => return None,
+        }
+        // A family with fewer train tasks than the meta-batch (IDAQ setting B keeps 15 of the 16)
+        // trains on all of them every step. omrl's decision: still distinct tasks
+        // (`mb_replace = False`, no DML positives, as in CSRO and IDAQ's `CPEARL`), rather than
+        // a meta-batch drawn with replacement.
+        if let Ok(f) = omrl_sim::family_by_name(family) {
+            c.meta_batch = c.meta_batch.min(f.split().train.len());
         }
         Some(c)
     }
