@@ -197,13 +197,17 @@ impl Profile {
         };
         let cfg = resolve(&base, &self.train, "train", family)?;
         cfg.validate().map_err(|e| anyhow::anyhow!("train config of {family}: {e}"))?;
-        let train_tasks = omrl_sim::family_by_name(family)?.split().train.len();
-        if cfg.meta_batch > train_tasks {
-            bail!(
-                "train config of {family}: meta_batch = {} distinct tasks, but the family has only \
-                 {train_tasks} train tasks",
-                cfg.meta_batch
-            );
+        // As `MetaConfig::reference` caps it: only a family the sim registry has can be checked
+        // (ant-goal and humanoid-dir have a reference config but no env yet).
+        if let Ok(f) = omrl_sim::family_by_name(family) {
+            let train_tasks = f.split().train.len();
+            if cfg.meta_batch > train_tasks {
+                bail!(
+                    "train config of {family}: meta_batch = {} distinct tasks, but the family has only \
+                     {train_tasks} train tasks",
+                    cfg.meta_batch
+                );
+            }
         }
         Ok(cfg)
     }
@@ -266,6 +270,8 @@ mod tests {
         let text = format!("{}\n[train.sparse-point-robot-idaq-b]\nmeta_batch = 16\n", BUILTIN[0].1);
         let e = format!("{:#}", Profile::parse(&text, "m.toml").unwrap_err());
         assert!(e.contains("m.toml") && e.contains("meta_batch = 16") && e.contains("15 train tasks"), "{e}");
+        // A family with a reference config but no env yet still resolves.
+        assert_eq!(p.meta_config("ant-goal").unwrap(), MetaConfig::reference("ant-goal").unwrap());
     }
 
     #[test]
