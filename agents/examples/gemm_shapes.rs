@@ -1,7 +1,8 @@
-//! burn-flex matmul throughput on the shapes of a CSRO point-robot `paper` step
-//! (results/bench/csro-speed.md): what the gemm underneath reaches on each shape alone, to set
-//! against the whole step's achieved GFLOP/s. `tA`/`tB` mark a transposed (strided) operand, as
-//! the backward passes' `x^T·g` and `g·W^T` use them.
+//! Matrix-product throughput on the shapes of a CSRO point-robot `paper` step
+//! (results/bench/csro-speed.md): omrl's fixed-order kernel (`nn::ops::matmul`, on the path
+//! `OMRL_ISA` or the CPU selects) beside burn-flex's `gemm`, which it replaced, in one run.
+//! `tA`/`tB` mark a transposed (strided) operand, as the backward passes' `x^T·g` and `g·W^T` use
+//! them.
 //!
 //! glibc is told to keep freed memory, as `omrl` does, so fresh outputs do not page-fault.
 //!
@@ -9,33 +10,46 @@
 //! cargo run --release -p omrl-agents --example gemm_shapes [REPEATS]
 //! ```
 
-use burn::tensor::{Device, Tensor};
+use burn::tensor::{Device, Int, Tensor};
+use omrl_agents::nn::ops;
 use std::time::Instant;
 
-/// Times `[m, k] @ [k, n]` (each operand optionally a transposed view) `repeats` times and prints
-/// the mean and the best time with the best's GFLOP/s.
-fn time_matmul(m: usize, k: usize, n: usize, trans_a: bool, trans_b: bool, repeats: usize, dev: &Device) {
-    let a: Tensor<2> =
-        if trans_a { Tensor::ones([k, m], dev).transpose() } else { Tensor::ones([m, k], dev) };
-    let b: Tensor<2> =
-        if trans_b { Tensor::ones([n, k], dev).transpose() } else { Tensor::ones([k, n], dev) };
-    let _ = a.clone().matmul(b.clone()).into_data();
-    let times: Vec<f64> = (0..repeats)
+/// The best of `repeats` timings of `f` (after one warm-up call), seconds.
+fn best_time(repeats: usize, f: impl Fn()) -> f64 {
+    f();
+    (0..repeats)
         .map(|_| {
             let start = Instant::now();
-            let _ = a.clone().matmul(b.clone()).into_data();
+            f();
             start.elapsed().as_secs_f64()
         })
-        .collect();
-    let best = times.iter().copied().fold(f64::MAX, f64::min);
-    let mean = times.iter().sum::<f64>() / repeats as f64;
-    let gflops = 2.0 * (m * n * k) as f64 / best / 1e9;
+        .fold(f64::MAX, f64::min)
+}
+
+/// Times `[m, k] @ [k, n]` (each operand optionally a transposed view) with both kernels and
+/// prints their best GFLOP/s and the ratio.
+#[allow(clippy::disallowed_methods)] // burn-flex's matmul is the baseline measured here
+fn compare(m: usize, k: usize, n: usize, trans_a: bool, trans_b: bool, repeats: usize, dev: &Device) {
+    let ramp = |rows: usize, cols: usize| {
+        Tensor::<1, Int>::arange(0..(rows * cols) as i64, dev)
+            .float()
+            .reshape([rows, cols])
+            .div_scalar((rows * cols) as f64)
+    };
+    let a: Tensor<2> = if trans_a { ramp(k, m).transpose() } else { ramp(m, k) };
+    let b: Tensor<2> = if trans_b { ramp(n, k).transpose() } else { ramp(k, n) };
+    let flex = best_time(repeats, || drop(a.clone().matmul(b.clone()).into_data()));
+    let ours = best_time(repeats, || drop(ops::matmul(a.clone(), b.clone()).into_data()));
+    let gflops = |t: f64| 2.0 * (m * n * k) as f64 / t / 1e9;
     println!(
-        "| {m} × {k} @ {k} × {n} | {} | {} | {:.2} | {:.2} | {gflops:.0} |",
+        "| {m} × {k} @ {k} × {n} | {} | {} | {:.2} | {:.0} | {:.2} | {:.0} | {:.2} |",
         if trans_a { "tA" } else { "" },
         if trans_b { "tB" } else { "" },
-        mean * 1e3,
-        best * 1e3
+        flex * 1e3,
+        gflops(flex),
+        ours * 1e3,
+        gflops(ours),
+        flex / ours,
     );
 }
 
@@ -43,7 +57,9 @@ fn main() {
     let repeats = std::env::args().nth(1).map_or(15, |r| r.parse().expect("REPEATS is a number"));
     omrl_agents::alloc::retain_freed_memory();
     let dev = Device::flex();
-    println!("| shape | | | mean ms | best ms | best GFLOP/s |\n|---|---|---|---|---|---|");
+    println!("kernel path: {}\n", omrl_kernels::isa::active().name());
+    println!("| shape | | | burn-flex best ms | GFLOP/s | omrl best ms | GFLOP/s | speed-up |");
+    println!("|---|---|---|---|---|---|---|---|");
     for (m, k, n, ta, tb) in [
         // Encoder and q_ψ on T·N = 16,384 context rows, 200-wide hidden layers.
         (16384, 200, 200, false, false),
@@ -58,6 +74,6 @@ fn main() {
         // A large square product: near the machine's peak.
         (2048, 2048, 2048, false, false),
     ] {
-        time_matmul(m, k, n, ta, tb, repeats, &dev);
+        compare(m, k, n, ta, tb, repeats, &dev);
     }
 }

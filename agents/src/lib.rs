@@ -11,11 +11,14 @@
 //! - [`sac`]: the SAC behaviour learner and the schedule that turns one SAC run per task into
 //!   checkpoint trajectories (reference-csro.md §2.2, §2.3).
 //!
-//! Determinism: a run is a pure function of its config and seed. Weights are built from data
-//! drawn from explicit [`omrl_sim::seeding`] streams and every noise sample comes from a stream
-//! passed in by the caller; burn's own RNG is never used. Results do not depend on the number of
-//! threads (see `sac::tests` for the check): burn-flex parallelises gemm over output blocks and
-//! elementwise ops over fixed chunks, neither of which changes any sum's order.
+//! Determinism: a run is a pure function of its config and seed, and the same function on every
+//! machine (docs/determinism.md). Weights are built from data drawn from explicit
+//! [`omrl_sim::seeding`] streams and every noise sample comes from a stream passed in by the
+//! caller; burn's own RNG is never used, and parameter ids are drawn from the streams too
+//! ([`nn::init::param`]). Matrix products and transcendental functions go through [`nn::ops`],
+//! burn custom operations on `omrl_kernels` whose results do not depend on the CPU's vector width,
+//! its cache sizes, the thread count or the platform's libm; burn-flex's reductions are built
+//! without its `simd` feature, so they are sequential loops.
 //!
 //! One burn-flex op is *not* thread-count independent: a full reduction (`Tensor::sum`, and
 //! `mean` through it) of a contiguous `f32` tensor with ≥ 4 Mi elements adds 64 Ki-element chunk

@@ -103,6 +103,11 @@ fn main() -> ExitCode {
     // Large tensors otherwise cost a page-fault storm per allocation (results are unaffected).
     omrl_agents::alloc::retain_freed_memory();
     let args = Args::parse();
+    // A kernel path forced with OMRL_ISA must exist and run on this CPU (docs/determinism.md).
+    if let Err(e) = omrl_kernels::isa::check_env() {
+        eprintln!("error: {e}");
+        return ExitCode::FAILURE;
+    }
     let result = match args.command {
         Command::Collect(a) => cli::collect::run(a),
         Command::Dataset(c) => cli::dataset::run(c),

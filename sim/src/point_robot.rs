@@ -6,6 +6,7 @@
 
 use std::f64::consts::PI;
 
+use omrl_kernels::math;
 use rand::RngCore;
 
 use crate::{ActionBox, BehaviourMetric, Env, Step, TaskFamily, TaskParams, TaskSplit};
@@ -63,7 +64,7 @@ pub struct PointRobot {
 
 /// Goals on the unit circle at the given angles.
 fn goals_at(angles: impl IntoIterator<Item = f64>) -> Vec<[f64; 2]> {
-    angles.into_iter().map(|a| [a.cos(), a.sin()]).collect()
+    angles.into_iter().map(|a| [math::cos(a), math::sin(a)]).collect()
 }
 
 /// numpy's `linspace(start, stop, n)` (endpoint included), with its rounding: `start + k·step`.
@@ -261,7 +262,8 @@ impl Env for PointEnv {
         self.action_box.to_env_into(action, &mut a);
         self.pos = [self.pos[0] + a[0], self.pos[1] + a[1]];
         self.t += 1;
-        let d = ((self.pos[0] - self.goal[0]).powi(2) + (self.pos[1] - self.goal[1]).powi(2)).sqrt();
+        let (dx, dy) = (self.pos[0] - self.goal[0], self.pos[1] - self.goal[1]);
+        let d = (dx * dx + dy * dy).sqrt();
         let dense = -d;
         let (reward, dense_reward) = match self.sparse {
             None => (dense, None),
@@ -275,6 +277,7 @@ impl Env for PointEnv {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // hand-computed references, compared within a tolerance
 mod tests {
     use super::*;
     use crate::seeding::stream;

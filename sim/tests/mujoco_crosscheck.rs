@@ -6,6 +6,7 @@
 
 use std::f64::consts::PI;
 
+use omrl_kernels::math;
 use omrl_sim::Env;
 use omrl_sim::locomotion::rand_params::Robot;
 use omrl_sim::locomotion::{Backend, CheetahVel, LocoEnv, Profile, RandParams};
@@ -93,7 +94,7 @@ fn observations_and_rewards_from_identical_states_equal() {
             .enumerate()
             .map(|(i, q)| q + 0.02 * (i as f64 - 2.0))
             .collect();
-        let qvel: Vec<f64> = (0..nv).map(|i| 0.3 * (i as f64).sin()).collect();
+        let qvel: Vec<f64> = (0..nv).map(|i| 0.3 * math::sin(i as f64)).collect();
         let (or, om) = (r.set_state(&qpos, &qvel), m.set_state(&qpos, &qvel));
         // rapier keeps state in f32: 1e-5 covers its rounding of positions up to ~2 m.
         for (i, (a, b)) in or.iter().zip(&om).enumerate() {
@@ -203,7 +204,7 @@ fn open_loop_gait_return_over_one_second() {
         while steps < steps_per_second(env) {
             let t = steps as f64 * model.dt();
             let a: Vec<f64> =
-                (0..model.motors.len()).map(|j| (2.0 * PI * 1.5 * t + j as f64 * 1.3).sin()).collect();
+                (0..model.motors.len()).map(|j| math::sin(2.0 * PI * 1.5 * t + j as f64 * 1.3)).collect();
             let s = env.step(&a);
             ret += s.reward;
             steps += 1;

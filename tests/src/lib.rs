@@ -1,1 +1,101 @@
-//! Integration tests live in `tests/tests/`.
+//! Helpers shared by the integration tests in `tests/tests/`.
+//!
+//! [`timeless_tree`] reads every file a command wrote, with the wall-clock provenance fields that
+//! docs/determinism.md §Files names blanked: what is left must be a pure function of (config, seed),
+//! byte for byte, on every machine.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::Path;
+
+use sha2::{Digest, Sha256};
+
+/// JSON keys holding wall-clock seconds (iteration records, `pretrain.json`), and the build's
+/// identity (`run.json`, manifests), which changes with every commit but not between machines.
+pub const WALL_CLOCK_KEYS: &[&str] =
+    &["train_time_s", "eval_time_s", "wall_time_s", "git_revision", "omrl_version"];
+/// `progress.csv` columns holding wall-clock seconds.
+pub const WALL_CLOCK_COLUMNS: &[&str] = &["Train Time (s)", "Eval Time (s)"];
+
+fn strip_json(v: &mut serde_json::Value) {
+    match v {
+        serde_json::Value::Object(o) => {
+            for key in WALL_CLOCK_KEYS {
+                if let Some(x) = o.get_mut(*key) {
+                    *x = serde_json::Value::Null;
+                }
+            }
+            o.values_mut().for_each(strip_json);
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(strip_json),
+        _ => {}
+    }
+}
+
+fn strip_csv(text: &str) -> String {
+    let mut lines = text.lines();
+    let Some(header) = lines.next() else { return String::new() };
+    let blank: Vec<bool> = header.split(',').map(|c| WALL_CLOCK_COLUMNS.contains(&c)).collect();
+    let row = |line: &str| {
+        line.split(',').zip(&blank).map(|(c, &b)| if b { "" } else { c }).collect::<Vec<_>>().join(",")
+    };
+    std::iter::once(header.to_owned()).chain(lines.map(row)).collect::<Vec<_>>().join("\n")
+}
+
+/// The bytes of `bytes` with wall-clock fields blanked, by the file's kind.
+fn timeless(name: &str, bytes: Vec<u8>) -> Vec<u8> {
+    let text = || String::from_utf8(bytes.clone()).expect("a text file");
+    if name.ends_with(".jsonl") {
+        let text = text();
+        let lines = text.lines().map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).expect("a JSON line");
+            strip_json(&mut v);
+            v.to_string()
+        });
+        lines.collect::<Vec<_>>().join("\n").into_bytes()
+    } else if name.ends_with(".json") {
+        let mut v: serde_json::Value = serde_json::from_slice(&bytes).expect("a JSON file");
+        strip_json(&mut v);
+        v.to_string().into_bytes()
+    } else if name.ends_with(".csv") {
+        strip_csv(&text()).into_bytes()
+    } else {
+        bytes
+    }
+}
+
+/// Every file below `dir` (path relative to it → bytes), wall-clock fields blanked.
+pub fn timeless_tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
+        for entry in fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                walk(root, &path, out);
+            } else {
+                let name = path.strip_prefix(root).unwrap().to_string_lossy().into_owned();
+                out.insert(name.clone(), timeless(&name, fs::read(&path).unwrap()));
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+/// `timeless_tree(dir)` as sha256 digests, for snapshots, with every mention of `temp` (the
+/// test's temporary directory, which `run.json` names as the data's location) replaced by
+/// `[temp]` first.
+pub fn tree_digests(dir: &Path, temp: &Path) -> BTreeMap<String, String> {
+    let temp = temp.display().to_string();
+    let redact = |bytes: Vec<u8>| match String::from_utf8(bytes) {
+        Ok(text) => text.replace(&temp, "[temp]").into_bytes(),
+        Err(e) => e.into_bytes(),
+    };
+    timeless_tree(dir).into_iter().map(|(k, v)| (k, hex::encode(Sha256::digest(redact(v))))).collect()
+}
+
+/// The first file where two trees differ, if any (missing files count).
+pub fn first_difference(a: &BTreeMap<String, Vec<u8>>, b: &BTreeMap<String, Vec<u8>>) -> Option<String> {
+    let names: std::collections::BTreeSet<_> = a.keys().chain(b.keys()).collect();
+    names.into_iter().find(|n| a.get(*n) != b.get(*n)).cloned()
+}

@@ -1,17 +1,9 @@
 //! Snapshots of the first steps of a seeded random-action rollout of each locomotion family
-//! (issue 5). Values are rounded to 6 significant digits; rapier runs with
-//! `enhanced-determinism`, so they are the same on every machine of this kind.
+//! (issue 5), at full precision: rapier runs with `enhanced-determinism` and omrl's own code uses
+//! portable math, so the values are the same bits on every machine (docs/determinism.md).
 
 use omrl_sim::family_by_name;
 use omrl_sim::locomotion::speed::rollout;
-
-fn sig6(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return x;
-    }
-    let scale = 10f64.powi(5 - x.abs().log10().floor() as i32);
-    (x * scale).round() / scale
-}
 
 fn first_steps(name: &str) -> serde_json::Value {
     let family = family_by_name(name).expect("registered");
@@ -21,9 +13,9 @@ fn first_steps(name: &str) -> serde_json::Value {
             .map(|r| {
                 serde_json::json!({
                     "t": r.t,
-                    "obs": r.obs.iter().map(|&x| sig6(x)).collect::<Vec<_>>(),
-                    "action": r.action.iter().map(|&x| sig6(x)).collect::<Vec<_>>(),
-                    "reward": sig6(r.reward),
+                    "obs": r.obs,
+                    "action": r.action,
+                    "reward": r.reward,
                     "terminated": r.terminated,
                 })
             })

@@ -1,5 +1,5 @@
 //! End-to-end CSRO training with the `ci` profile on a `ci` Point-Robot store: the insta
-//! snapshot of a run (losses and returns, rounded), exact resume, and `omrl eval`'s protocols.
+//! snapshot of a run (losses and returns, full precision), exact resume, and `omrl eval`'s protocols.
 
 use std::path::{Path, PathBuf};
 
@@ -46,22 +46,6 @@ fn timeless(records: &[IterationRecord]) -> Vec<IterationRecord> {
     records.iter().map(|r| IterationRecord { train_time_s: 0.0, eval_time_s: 0.0, ..r.clone() }).collect()
 }
 
-/// Rounds every float in `v` to 5 significant digits, so snapshots hold across last-bit
-/// differences between CPUs and math libraries.
-fn rounded(v: serde_json::Value) -> serde_json::Value {
-    use serde_json::Value;
-    match v {
-        Value::Number(n) if n.is_f64() => {
-            let x = n.as_f64().unwrap();
-            let r = if x == 0.0 { 0.0 } else { format!("{x:.4e}").parse::<f64>().unwrap() };
-            serde_json::json!(r)
-        }
-        Value::Array(a) => Value::Array(a.into_iter().map(rounded).collect()),
-        Value::Object(o) => Value::Object(o.into_iter().map(|(k, v)| (k, rounded(v))).collect()),
-        other => other,
-    }
-}
-
 #[test]
 fn ci_point_robot_run_snapshot_and_exact_resume() {
     let dir = tempfile::tempdir().unwrap();
@@ -69,6 +53,11 @@ fn ci_point_robot_run_snapshot_and_exact_resume() {
     let straight = train(&options(&data, &dir.path().join("straight"), 0)).unwrap();
     assert_eq!(straight.iterations_done, 2);
     insta::assert_json_snapshot!("ci_point_robot_csro_run", snapshot_of(&straight.records));
+    // Every file the run wrote (checkpoint included), by sha256, wall-clock fields blanked.
+    insta::assert_json_snapshot!(
+        "ci_point_robot_csro_files",
+        omrl_tests::tree_digests(&dir.path().join("straight"), dir.path())
+    );
 
     // One iteration, stop, resume: the same records and the same final policy.
     let run = dir.path().join("interrupted");
@@ -102,7 +91,8 @@ fn ci_point_robot_run_snapshot_and_exact_resume() {
     }
 }
 
-/// The records of a run as snapshot JSON: wall times dropped, floats rounded.
+/// The records of a run as snapshot JSON at full precision (the same bits on every machine,
+/// docs/determinism.md), wall times dropped.
 fn snapshot_of(records: &[IterationRecord]) -> Vec<serde_json::Value> {
     records
         .iter()
@@ -111,7 +101,7 @@ fn snapshot_of(records: &[IterationRecord]) -> Vec<serde_json::Value> {
             let o = v.as_object_mut().unwrap();
             o.remove("train_time_s");
             o.remove("eval_time_s");
-            rounded(v)
+            v
         })
         .collect()
 }

@@ -3,22 +3,19 @@
 
 use burn::tensor::Tensor;
 
-/// `softplus(x) = log(1 + e^{−|x|}) + max(x, 0)`, the stable form of `brac/utils.py`.
-pub fn softplus<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    x.clone().abs().neg().exp().log1p().add(x.clamp_min(0.0))
-}
+use crate::nn::ops::{self, softplus};
 
 /// The per-sample KL dual estimate `D̂ = −softplus(c(s, a_b)) + log(softplus(c(s, a_p)) + 1e-8) + 1`
 /// from the dual critic's logits on behaviour actions `a_b` and policy actions `a_p`
 /// (§3.3 step 4, class `KL`).
 pub fn kl_dual_estimate(logit_behaviour: Tensor<2>, logit_policy: Tensor<2>) -> Tensor<2> {
-    softplus(logit_behaviour).neg().add(softplus(logit_policy).add_scalar(1e-8).log()).add_scalar(1.0)
+    softplus(logit_behaviour).neg().add(ops::log(softplus(logit_policy).add_scalar(1e-8))).add_scalar(1.0)
 }
 
 /// The reference's "gradient penalty", which penalises the dual critic's *value* at the
 /// interpolated actions: `weight · mean(max(sqrt(1e-8 + c²) − 1, 0)²)` (§3.3 step 4, §6 item 11).
 pub fn output_penalty(logit_interpolated: Tensor<2>, weight: f64) -> Tensor<1> {
-    let slope = logit_interpolated.square().add_scalar(1e-8).sqrt();
+    let slope = ops::sqrt(logit_interpolated.square().add_scalar(1e-8));
     slope.sub_scalar(1.0).clamp_min(0.0).square().mean().mul_scalar(weight)
 }
 
@@ -32,6 +29,7 @@ pub fn read_alpha(raw: f64, alpha_max: f64) -> f64 {
 mod tests {
     use super::*;
     use burn::tensor::{Device, TensorData};
+    use omrl_kernels::math;
 
     fn t(v: &[f32]) -> Tensor<2> {
         Tensor::from_data(TensorData::new(v.to_vec(), [v.len(), 1]), &Device::flex())
@@ -42,7 +40,7 @@ mod tests {
     }
 
     fn sp(x: f64) -> f64 {
-        (1.0 + x.exp()).ln()
+        math::ln(1.0 + math::exp(x))
     }
 
     #[test]
@@ -58,7 +56,7 @@ mod tests {
     fn dual_estimate_and_penalty_match_hand_values() {
         let d = vals(kl_dual_estimate(t(&[0.5, -2.0]), t(&[1.0, 3.0])));
         for (g, (b, p)) in d.iter().zip([(0.5, 1.0), (-2.0, 3.0)]) {
-            let expect = -sp(b) + (sp(p) + 1e-8).ln() + 1.0;
+            let expect = -sp(b) + math::ln(sp(p) + 1e-8) + 1.0;
             assert!((f64::from(*g) - expect).abs() < 1e-5, "{g} vs {expect}");
         }
         // |c| ≤ 1 costs nothing; 3 → (3 − 1)² = 4, −2 → 1; mean over 4 rows × 5.

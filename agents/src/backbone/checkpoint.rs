@@ -6,6 +6,7 @@
 use std::path::Path;
 
 use burn::module::Module;
+use burn::optim::{ModuleOptimizer, OptimizerRecord};
 use burn::store::{BurnpackStore, ModuleSnapshot};
 use serde::{Deserialize, Serialize};
 
@@ -68,14 +69,26 @@ pub fn load_module<M: Module>(module: &mut M, path: &Path) -> Result<(), Checkpo
     Ok(())
 }
 
+/// Writes an optimiser's state to `path` with its tensors in name order. burn writes them in the
+/// iteration order of a per-process hash map, so two identical runs would write different bytes;
+/// reading the record back yields the tensors sorted by name, and writing that is canonical.
+fn save_optimizer(optimizer: &ModuleOptimizer, path: &Path) -> Result<(), CheckpointError> {
+    let canonical = optimizer
+        .to_record()
+        .into_bytes()
+        .and_then(OptimizerRecord::from_bytes)
+        .and_then(OptimizerRecord::into_bytes)
+        .map_err(|e| CheckpointError::new(path, e))?;
+    std::fs::write(path, &*canonical).map_err(|e| CheckpointError::new(path, e))
+}
+
 /// Writes `learner` into the existing directory `dir` (the caller makes the directory appear
 /// atomically, e.g. by writing a temporary one and renaming it).
 pub fn save_learner(learner: &MetaLearner, dir: &Path) -> Result<(), CheckpointError> {
     save_module(learner.model(), &dir.join(BACKBONE))?;
     save_module(learner.v_target(), &dir.join(V_TARGET))?;
     learner.method().save(dir)?;
-    let path = dir.join(OPTIMIZER);
-    learner.optimizer().save(&path).map_err(|e| CheckpointError::new(&path, e))?;
+    save_optimizer(learner.optimizer(), &dir.join(OPTIMIZER))?;
     let path = dir.join(STATE);
     let state = LearnerState {
         method: learner.spec().name.to_owned(),

@@ -478,7 +478,12 @@ impl MetaLearner {
         let z_variance_train = (0..l)
             .map(|j| {
                 let m = f64::from(z_mean_train[j]);
-                let ss: f64 = (0..n).map(|i| (f64::from(first[i * l + j]) - m).powi(2)).sum();
+                let ss: f64 = (0..n)
+                    .map(|i| {
+                        let d = f64::from(first[i * l + j]) - m;
+                        d * d
+                    })
+                    .sum();
                 (ss / (n.max(2) - 1) as f64).sqrt()
             })
             .sum::<f64>()

@@ -19,7 +19,7 @@ impl Summary {
     pub fn of(values: &[f32]) -> Self {
         let n = values.len() as f64;
         let mean = values.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
-        let var = values.iter().map(|&v| (f64::from(v) - mean).powi(2)).sum::<f64>() / n;
+        let var = values.iter().map(|&v| (f64::from(v) - mean) * (f64::from(v) - mean)).sum::<f64>() / n;
         let (mut max, mut min) = (f64::NEG_INFINITY, f64::INFINITY);
         for &v in values {
             max = max.max(f64::from(v));

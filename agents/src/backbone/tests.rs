@@ -1,5 +1,6 @@
 //! Cross-module checks of the learner with CSRO plugged in: determinism, exact resume, thread
 //! independence and that each switch of §3.3 does what it says.
+#![allow(clippy::disallowed_methods)] // hand-computed references and inputs, compared within a tolerance
 
 use super::*;
 use crate::methods::csro;

@@ -19,8 +19,8 @@ use super::{
     encoder_switches,
 };
 use crate::backbone::Section;
-use crate::backbone::brac::softplus;
 use crate::backbone::{CheckpointError, ContextLayout, MetaConfig, PearlObjective, load_module, save_module};
+use crate::nn::ops::{self, softplus};
 use crate::nn::{Mlp, MlpConfig, MlpInit, f32_tensor, host, normal, normal_noise, scalar};
 use crate::protocol::Protocol;
 
@@ -95,7 +95,7 @@ pub fn product_of_gaussians(outputs: Tensor<2>, tasks: usize) -> (Tensor<2>, Ten
 pub fn kl_to_prior(mean: Tensor<2>, var: Tensor<2>, prior_std: f64) -> Tensor<1> {
     let s2 = prior_std * prior_std;
     let ratio = var.div_scalar(s2);
-    let terms = ratio.clone().add(mean.square().div_scalar(s2)).sub_scalar(1.0).sub(ratio.log());
+    let terms = ratio.clone().add(mean.square().div_scalar(s2)).sub_scalar(1.0).sub(ops::log(ratio));
     terms.sum().mul_scalar(0.5)
 }
 
@@ -104,7 +104,7 @@ impl TaskEncoder for Pearl {
         let embeddings = self.encoder.forward(context);
         let (mean, var) = product_of_gaussians(embeddings.clone(), tasks);
         let eps = normal_noise(tasks, self.latent, &mut &mut *rng, &mean.device());
-        let z = mean.clone().add(var.clone().sqrt().mul(eps));
+        let z = mean.clone().add(ops::sqrt(var.clone()).mul(eps));
         Encoded { embeddings, z, posterior: Some((mean, var)) }
     }
 
@@ -171,6 +171,7 @@ impl TaskInference for GaussianPosterior {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // hand-computed references, compared within a tolerance
 mod tests {
     use super::*;
     use burn::tensor::{DType, TensorData};

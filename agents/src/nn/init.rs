@@ -5,8 +5,28 @@
 //! row-major, so `y = x·W + b`. The reference (PyTorch) stores `[out, in]`; the fan conventions
 //! below are stated in PyTorch's terms because that is where they matter.
 
+use burn::module::{Param, ParamId};
+use burn::tensor::{Device, Tensor, TensorData};
+use omrl_kernels::normal::standard_normal;
 use rand::Rng;
-use rand_distr::{StandardNormal, Uniform};
+use rand_distr::Uniform;
+
+/// A trainable parameter holding `values` (row-major, shape `dims`) whose id is drawn from `rng`.
+///
+/// burn gives every new parameter a random id from a process-wide generator; the ids are written
+/// into checkpoints and key the optimiser's state, so they would make two identical runs write
+/// different files. Drawing them from the network's own stream makes every checkpoint byte a
+/// function of the seed (docs/determinism.md §Files).
+pub fn param<const D: usize>(
+    values: Vec<f32>,
+    dims: [usize; D],
+    rng: &mut impl Rng,
+    device: &Device,
+) -> Param<Tensor<D>> {
+    let mut param = Param::from_data(TensorData::new(values, dims), device);
+    param.id = ParamId::from(rng.random::<u64>());
+    param
+}
 
 /// `n` values drawn i.i.d. from `U(−bound, bound)`.
 pub fn uniform(n: usize, bound: f64, rng: &mut impl Rng) -> Vec<f32> {
@@ -34,7 +54,7 @@ pub fn fanin_weight(in_features: usize, out_features: usize, rng: &mut impl Rng)
 pub fn orthogonal_weight(in_features: usize, out_features: usize, rng: &mut impl Rng) -> Vec<f32> {
     let (rows, cols) = (in_features.max(out_features), in_features.min(out_features));
     // Column-major: column j is `a[j*rows..(j+1)*rows]`.
-    let mut a: Vec<f64> = (0..rows * cols).map(|_| rng.sample(StandardNormal)).collect();
+    let mut a: Vec<f64> = (0..rows * cols).map(|_| standard_normal(rng)).collect();
     for j in 0..cols {
         let (done, rest) = a.split_at_mut(j * rows);
         let v = &mut rest[..rows];

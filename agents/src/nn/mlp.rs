@@ -1,13 +1,13 @@
 //! A fully connected network with runtime sizes, the building block of every network in omrl
 //! (reference-csro.md §2.2 for the SAC behaviour learner, §3.2 for the CSRO backbone).
 
-use burn::module::{Module, Param};
+use burn::module::Module;
 use burn::nn::Linear;
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Tensor};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use super::init;
+use super::{init, ops};
 
 /// An elementwise nonlinearity applied after a layer of an [`Mlp`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -27,7 +27,7 @@ impl Activation {
         match self {
             Self::Identity => x,
             Self::Relu => burn::tensor::activation::relu(x),
-            Self::Tanh => x.tanh(),
+            Self::Tanh => ops::tanh(x),
         }
     }
 }
@@ -122,10 +122,8 @@ impl MlpConfig {
             .enumerate()
             .map(|(i, w)| {
                 let (weight, bias) = init.layer(w[0], w[1], i + 1 == count, rng);
-                Linear {
-                    weight: Param::from_data(TensorData::new(weight, [w[0], w[1]]), device),
-                    bias: Some(Param::from_data(TensorData::new(bias, [w[1]]), device)),
-                }
+                let weight = init::param(weight, [w[0], w[1]], rng, device);
+                Linear { weight, bias: Some(init::param(bias, [w[1]], rng, device)) }
             })
             .collect();
         Mlp { layers, hidden_activation: self.hidden_activation, output_activation: self.output_activation }
@@ -149,7 +147,7 @@ impl Mlp {
         let last = self.layers.len() - 1;
         self.layers.iter().enumerate().fold(x, |h, (i, layer)| {
             let act = if i == last { self.output_activation } else { self.hidden_activation };
-            act.apply(layer.forward(h))
+            act.apply(ops::linear(h, layer))
         })
     }
 
@@ -171,6 +169,8 @@ impl Mlp {
 
 #[cfg(test)]
 mod tests {
+    use burn::tensor::TensorData;
+
     use super::*;
     use omrl_sim::seeding::stream;
 
@@ -236,7 +236,7 @@ mod tests {
         // Same weights; a large input saturates tanh but not ReLU.
         let x = || Tensor::from_data(TensorData::new(vec![50.0f32, -50.0], [1, 2]), &dev);
         let w2 = values(b.layers()[1].weight.val());
-        let h = values(Activation::Tanh.apply(b.layers()[0].forward(x())));
+        let h = values(Activation::Tanh.apply(ops::linear(x(), &b.layers()[0])));
         let expect: f32 = h.iter().zip(&w2).map(|(h, w)| h * w).sum();
         assert!((values(b.forward(x()))[0] - expect).abs() < 1e-5);
         assert_ne!(values(a.forward(x())), values(b.forward(x())));

@@ -7,9 +7,12 @@
 //! - [`save_weights`] / [`load_weights`]: SafeTensors weight files.
 //! - [`f32_tensor`] / [`host`] / [`normal_noise`]: host ↔ tensor moves and seeded noise.
 //! - [`init`]: the weight initialisers, all from explicit RNG streams.
+//! - [`ops`]: matrix products and transcendental functions as portable custom operations (the
+//!   same bits on every CPU, docs/determinism.md).
 
 pub mod init;
 mod mlp;
+pub mod ops;
 mod store;
 mod tanh_gaussian;
 mod target;

@@ -4,10 +4,11 @@
 use std::f64::consts::{LN_2, PI};
 
 use burn::tensor::Tensor;
-use burn::tensor::activation::softplus;
+use omrl_kernels::math;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+use super::ops;
 use super::tensor::{host, normal};
 
 /// How the raw log-σ half of a policy network's output is mapped into its allowed range.
@@ -39,7 +40,7 @@ impl LogStdBound {
     fn apply(self, raw: Tensor<2>) -> Tensor<2> {
         match self {
             Self::TanhAffine { lo, hi } => {
-                raw.tanh().add_scalar(1.0).mul_scalar(0.5 * (hi - lo)).add_scalar(lo)
+                ops::tanh(raw).add_scalar(1.0).mul_scalar(0.5 * (hi - lo)).add_scalar(lo)
             }
             Self::Clamp { lo, hi } => raw.clamp(lo, hi),
         }
@@ -77,7 +78,7 @@ impl TanhGaussian {
 
     /// The deterministic action `tanh(μ)` (the evaluation action, §2.3 and §3.2).
     pub fn deterministic(&self) -> Tensor<2> {
-        self.mean.clone().tanh()
+        ops::tanh(self.mean.clone())
     }
 
     /// Reparameterised sample `u = μ + σ·ε` with caller-supplied standard-normal noise `eps`
@@ -95,24 +96,25 @@ impl TanhGaussian {
     /// `act`, rlkit's `get_action`).
     pub fn host_actions(&self, deterministic: bool, rng: &mut (impl Rng + ?Sized)) -> Vec<f64> {
         let mean = host(self.mean.clone());
-        let std = host(self.log_std.clone().exp());
+        let std = host(ops::exp(self.log_std.clone()));
         mean.iter()
             .zip(&std)
             .map(|(&m, &s)| {
                 let u = if deterministic { f64::from(m) } else { f64::from(m) + f64::from(s) * normal(rng) };
-                u.tanh().clamp(-1.0, 1.0)
+                math::tanh(u).clamp(-1.0, 1.0)
             })
             .collect()
     }
 
     /// [`TanhGaussian::rsample`] with the tanh correction term chosen by `correction`.
     pub fn rsample_with(&self, eps: Tensor<2>, correction: TanhCorrection) -> TanhSample {
-        let u = self.mean.clone().add(self.log_std.clone().exp().mul(eps.clone()));
-        let gauss = eps.square().mul_scalar(-0.5).sub(self.log_std.clone()).sub_scalar(0.5 * (2.0 * PI).ln());
-        let action = u.clone().tanh();
+        let u = self.mean.clone().add(ops::exp(self.log_std.clone()).mul(eps.clone()));
+        let gauss =
+            eps.square().mul_scalar(-0.5).sub(self.log_std.clone()).sub_scalar(0.5 * math::ln(2.0 * PI));
+        let action = ops::tanh(u.clone());
         let log_det = match correction {
             TanhCorrection::Exact => tanh_log_det_jacobian(u),
-            TanhCorrection::Epsilon(e) => action.clone().square().neg().add_scalar(1.0 + e).log(),
+            TanhCorrection::Epsilon(e) => ops::log(action.clone().square().neg().add_scalar(1.0 + e)),
         };
         TanhSample { action, log_prob: gauss.sub(log_det).sum_dim(1) }
     }
@@ -135,10 +137,11 @@ impl TanhCorrection {
 /// `log(1 − tanh²(u)) = 2·(log 2 − u − softplus(−2u))`, the tanh change-of-variables term as
 /// PyTorch's `TanhTransform.log_abs_det_jacobian` computes it (finite for any `u`).
 pub fn tanh_log_det_jacobian<const D: usize>(u: Tensor<D>) -> Tensor<D> {
-    softplus(u.clone().mul_scalar(-2.0), 1.0).add(u).neg().add_scalar(LN_2).mul_scalar(2.0)
+    ops::softplus(u.clone().mul_scalar(-2.0)).add(u).neg().add_scalar(LN_2).mul_scalar(2.0)
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // hand-computed references, compared within a tolerance
 mod tests {
     use super::*;
     use burn::tensor::{Device, TensorData};

@@ -1,8 +1,9 @@
 //! Moving data between host `f32` arrays and burn tensors, and noise from explicit streams.
 
 use burn::tensor::{Device, Tensor, TensorData};
+use omrl_kernels::normal::standard_normal;
 use rand::Rng;
-use rand_distr::{StandardNormal, Uniform};
+use rand_distr::Uniform;
 
 /// A 2-D `f32` tensor from row-major data.
 pub fn f32_tensor(data: Vec<f32>, shape: [usize; 2], device: &Device) -> Tensor<2> {
@@ -19,9 +20,9 @@ pub fn scalar(t: Tensor<1>) -> f64 {
     f64::from(host(t)[0])
 }
 
-/// One standard-normal draw.
+/// One standard-normal draw ([`omrl_kernels::normal`]: the same value on every machine).
 pub fn normal(rng: &mut (impl Rng + ?Sized)) -> f64 {
-    rng.sample(StandardNormal)
+    standard_normal(rng)
 }
 
 /// `[rows, cols]` standard-normal noise drawn row-major from `rng`.
@@ -39,7 +40,7 @@ pub fn uniform_noise(rows: usize, cols: usize, rng: &mut impl Rng, device: &Devi
 /// `x / max(‖x‖₂, 1e-12)` row-wise (PyTorch's `F.normalize`; CORRO's unit-norm embeddings,
 /// baselines.md §3.1).
 pub fn l2_normalise(x: Tensor<2>) -> Tensor<2> {
-    let norm = x.clone().square().sum_dim(1).sqrt().clamp_min(1e-12);
+    let norm = super::ops::sqrt(x.clone().square().sum_dim(1)).clamp_min(1e-12);
     x.div(norm)
 }
 

@@ -223,7 +223,8 @@ fn check_train_buffer(i: usize, buffer: &TaskBuffer, layout: &ContextLayout) -> 
 
 /// The mean over dimensions of the squared difference (§5.2 step 1).
 fn mean_squared_distance(a: &[f32], b: &[f32]) -> f64 {
-    let sum: f64 = a.iter().zip(b).map(|(&x, &y)| (f64::from(x) - f64::from(y)).powi(2)).sum();
+    let sum: f64 =
+        a.iter().zip(b).map(|(&x, &y)| (f64::from(x) - f64::from(y)) * (f64::from(x) - f64::from(y))).sum();
     sum / a.len().max(1) as f64
 }
 

@@ -260,7 +260,7 @@ impl LinearProbe {
         let mean = mean_z_f64(&all);
         let scale: Vec<f64> = (0..width)
             .map(|d| {
-                let var = all.iter().map(|z| (z[d] - mean[d]).powi(2)).sum::<f64>() / n;
+                let var = all.iter().map(|z| (z[d] - mean[d]) * (z[d] - mean[d])).sum::<f64>() / n;
                 if var > 0.0 { var.sqrt() } else { 1.0 }
             })
             .collect();
@@ -318,7 +318,7 @@ impl LinearProbe {
 fn solve_spd(mut a: Vec<f64>, m: usize, mut b: Vec<f64>, k: usize) -> Option<Vec<f64>> {
     // A = L Lᵀ, L stored in the lower triangle of `a`.
     for j in 0..m {
-        let d = a[j * m + j] - (0..j).map(|p| a[j * m + p].powi(2)).sum::<f64>();
+        let d = a[j * m + j] - (0..j).map(|p| a[j * m + p] * a[j * m + p]).sum::<f64>();
         if d <= 0.0 || !d.is_finite() {
             return None;
         }
@@ -376,7 +376,7 @@ fn mean_z_f64(zs: &[Vec<f64>]) -> Vec<f64> {
 }
 
 fn l2(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt()
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
 }
 
 /// The mean of non-empty `values`.

@@ -72,7 +72,7 @@ impl MetaPolicy for CountingPolicy {
         (0..self.layout.action_dim)
             .map(|i| {
                 let noise = if deterministic { 0.0 } else { rng.random_range(-0.1..0.1) };
-                ((obs[i % obs.len()] + f64::from(z[1])).tanh() + noise).clamp(-1.0, 1.0)
+                (omrl_kernels::math::tanh(obs[i % obs.len()] + f64::from(z[1])) + noise).clamp(-1.0, 1.0)
             })
             .collect()
     }

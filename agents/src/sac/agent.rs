@@ -4,6 +4,7 @@
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor};
+use omrl_kernels::math;
 use rand::Rng;
 
 use super::buffer::{Batch, ReplayBuffer};
@@ -60,8 +61,8 @@ impl ScalarAdam {
         self.t += 1;
         self.m = b1 * self.m + (1.0 - b1) * grad;
         self.v = b2 * self.v + (1.0 - b2) * grad * grad;
-        let m_hat = self.m / (1.0 - b1.powi(self.t));
-        let v_hat = self.v / (1.0 - b2.powi(self.t));
+        let m_hat = self.m / (1.0 - math::powi(b1, self.t));
+        let v_hat = self.v / (1.0 - math::powi(b2, self.t));
         x - self.lr * m_hat / (v_hat.sqrt() + ADAM_EPS)
     }
 }
@@ -132,7 +133,7 @@ impl SacAgent {
             device,
             actor,
             critic,
-            log_alpha: cfg.init_temperature.ln(),
+            log_alpha: math::ln(cfg.init_temperature),
             alpha_opt: ScalarAdam::new(cfg.alpha_lr, cfg.adam_betas),
             actor_opt: adam(cfg.adam_betas),
             critic_opt: adam(cfg.adam_betas),
@@ -142,7 +143,7 @@ impl SacAgent {
 
     /// The temperature α = exp(log α).
     pub fn alpha(&self) -> f64 {
-        self.log_alpha.exp()
+        math::exp(self.log_alpha)
     }
 
     /// Number of updates done.

@@ -84,7 +84,7 @@ mod tests {
     #[test]
     fn paper_update_is_sixteen_big_products() {
         // 16 products of [1024 × 1024] · [1024 × 1024] dominate; the thin layers add ~0.6%.
-        let big = 2.0 * 1024f64.powi(3);
+        let big = 2.0 * 1024.0 * 1024.0 * 1024.0;
         let f = update_flops(&SacConfig::paper(), 2, 2);
         assert!(f / big > 16.0 && f / big < 16.2, "{}", f / big);
     }

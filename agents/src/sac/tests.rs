@@ -75,9 +75,9 @@ fn runs_are_a_function_of_config_and_seed() {
     assert_ne!(a, run(8));
 }
 
-/// burn-flex parallelises gemm (rayon, above 192³ multiply-adds) and large elementwise ops; the
-/// result must not depend on the pool size. 256-wide layers at batch 256 take the parallel
-/// gemm path.
+/// `omrl_kernels::gemm` splits output rows over threads (above 2¹⁸ multiply-adds) and burn-flex
+/// splits large elementwise ops; the result must not depend on the pool size. 256-wide layers at
+/// batch 256 take the parallel gemm path.
 #[test]
 fn updates_are_bit_identical_on_one_and_two_threads() {
     let cfg = SacConfig { hidden_dim: 256, batch_size: 256, ..SacConfig::paper() };

@@ -10,8 +10,9 @@
 //! caller's RNG; every sum runs in a fixed order, so the result is a function of the points and
 //! the RNG alone, for any thread count.
 
+use omrl_kernels::math;
+use omrl_kernels::normal::standard_normal;
 use rand::Rng;
-use rand_distr::StandardNormal;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -48,7 +49,7 @@ const P_FLOOR: f64 = 1e-12;
 
 /// Embeds `points` (all equally wide) in 2-D. Errors: fewer than 2 points, points of different
 /// widths or with non-finite values, a perplexity below 1, or 0 iterations.
-pub fn tsne(points: &[Vec<f64>], cfg: &TsneConfig, rng: &mut impl Rng) -> anyhow::Result<Embedding> {
+pub fn tsne(points: &[Vec<f64>], cfg: &TsneConfig, mut rng: &mut impl Rng) -> anyhow::Result<Embedding> {
     let n = points.len();
     anyhow::ensure!(n >= 2, "t-SNE needs at least 2 points, got {n}");
     anyhow::ensure!(cfg.perplexity >= 1.0, "t-SNE perplexity must be at least 1, got {}", cfg.perplexity);
@@ -59,9 +60,8 @@ pub fn tsne(points: &[Vec<f64>], cfg: &TsneConfig, rng: &mut impl Rng) -> anyhow
         "t-SNE points must be equally wide ({width}) and finite"
     );
     let p = joint_affinities(points, cfg.perplexity.min((n - 1) as f64 / 3.0).max(1.0));
-    let mut y: Vec<[f64; 2]> = (0..n)
-        .map(|_| [rng.sample::<f64, _>(StandardNormal) * 1e-4, rng.sample::<f64, _>(StandardNormal) * 1e-4])
-        .collect();
+    let mut y: Vec<[f64; 2]> =
+        (0..n).map(|_| [standard_normal(&mut rng) * 1e-4, standard_normal(&mut rng) * 1e-4]).collect();
     let (mut update, mut gains) = (vec![[0.0f64; 2]; n], vec![[1.0f64; 2]; n]);
     let learning_rate = (n as f64 / EXAGGERATION / 4.0).max(50.0);
     let early = (cfg.iterations / 4).min(250);
@@ -89,21 +89,22 @@ pub fn tsne(points: &[Vec<f64>], cfg: &TsneConfig, rng: &mut impl Rng) -> anyhow
 /// bisected so that the conditional distribution's perplexity is `perplexity`.
 fn joint_affinities(points: &[Vec<f64>], perplexity: f64) -> Vec<f64> {
     let n = points.len();
-    let target = perplexity.ln();
+    let target = math::ln(perplexity);
     let rows: Vec<Vec<f64>> = (0..n)
         .into_par_iter()
         .map(|i| {
             let d: Vec<f64> = points
                 .iter()
-                .map(|q| points[i].iter().zip(q).map(|(a, b)| (a - b).powi(2)).sum::<f64>())
+                .map(|q| points[i].iter().zip(q).map(|(a, b)| (a - b) * (a - b)).sum::<f64>())
                 .collect();
             // Distances relative to the nearest other point: the same P, no underflow.
             let nearest = (0..n).filter(|&j| j != i).map(|j| d[j]).fold(f64::INFINITY, f64::min);
             let conditional = |beta: f64| {
                 let w: Vec<f64> =
-                    (0..n).map(|j| if j == i { 0.0 } else { (-(d[j] - nearest) * beta).exp() }).collect();
+                    (0..n).map(|j| if j == i { 0.0 } else { math::exp(-(d[j] - nearest) * beta) }).collect();
                 let sum: f64 = w.iter().sum();
-                let entropy = sum.ln() + beta * (0..n).map(|j| (d[j] - nearest) * w[j]).sum::<f64>() / sum;
+                let entropy =
+                    math::ln(sum) + beta * (0..n).map(|j| (d[j] - nearest) * w[j]).sum::<f64>() / sum;
                 (w.into_iter().map(|v| v / sum).collect::<Vec<_>>(), entropy)
             };
             let (mut beta, mut lo, mut hi) = (1.0, 0.0, f64::INFINITY);
@@ -166,20 +167,24 @@ fn gradient(p: &[f64], y: &[[f64; 2]], exaggeration: f64) -> Vec<[f64; 2]> {
 /// KL(P ‖ Q) of the embedding `y`.
 fn kl(p: &[f64], y: &[[f64; 2]]) -> f64 {
     let n = y.len();
-    let w = |i: usize, j: usize| 1.0 / (1.0 + (y[i][0] - y[j][0]).powi(2) + (y[i][1] - y[j][1]).powi(2));
+    let w = |i: usize, j: usize| {
+        let (dx, dy) = (y[i][0] - y[j][0], y[i][1] - y[j][1]);
+        1.0 / (1.0 + dx * dx + dy * dy)
+    };
     let z: f64 =
         (0..n).flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j))).map(|(i, j)| w(i, j)).sum();
     let mut kl = 0.0;
     for i in 0..n {
         for j in (0..n).filter(|&j| j != i) {
             let pij = p[i * n + j];
-            kl += pij * (pij / (w(i, j) / z)).ln();
+            kl += pij * math::ln(pij / (w(i, j) / z));
         }
     }
     kl
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // hand-computed references, compared within a tolerance
 mod tests {
     use omrl_sim::seeding::stream;
 
@@ -191,7 +196,7 @@ mod tests {
         (0..30)
             .map(|i| {
                 let centre = if i < 15 { 0.0 } else { 10.0 };
-                (0..5).map(|_| centre + rng.sample::<f64, _>(StandardNormal)).collect()
+                (0..5).map(|_| centre + standard_normal(&mut rng)).collect()
             })
             .collect()
     }

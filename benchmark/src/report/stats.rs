@@ -22,8 +22,8 @@ impl MeanStd {
             return None;
         }
         let mean = values.iter().sum::<f64>() / n as f64;
-        let std =
-            (n > 1).then(|| (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt());
+        let std = (n > 1)
+            .then(|| (values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1) as f64).sqrt());
         Some(Self { mean, std, n })
     }
 

@@ -7,8 +7,8 @@
 
 use std::sync::Arc;
 
+use omrl_kernels::normal::standard_normal;
 use rand::{Rng, RngCore};
-use rand_distr::StandardNormal;
 
 use super::env::{LocoEnv, TaskRules, sq_norm};
 use super::{Backend, Profile, make_physics};
@@ -77,7 +77,7 @@ impl TaskRules for CheetahRules {
     fn initial_state(&self, physics: &dyn Physics, rng: &mut dyn RngCore) -> (Vec<f64>, Vec<f64>) {
         let m = physics.model();
         let qpos = m.qpos0().iter().map(|q| q + rng.random_range(-0.1..0.1)).collect();
-        let qvel = (0..m.nv()).map(|_| 0.1 * rng.sample::<f64, _>(StandardNormal)).collect();
+        let qvel = (0..m.nv()).map(|_| 0.1 * standard_normal(rng)).collect();
         (qpos, qvel)
     }
 

@@ -37,6 +37,7 @@
 
 use std::sync::Arc;
 
+use omrl_kernels::math;
 use rand::{Rng, RngCore};
 
 use super::env::{LocoEnv, TaskRules, sq_norm};
@@ -102,7 +103,7 @@ impl Robot {
 /// [`PhysParams`] layout (entry = factor on the nominal value).
 pub fn sample_multipliers(model: &ModelDesc, n: usize, seed: u32) -> Vec<PhysParams> {
     let mut g = Mt19937::new(seed);
-    let mut draw = |base: f64| base.powf(g.uniform(-LOG_SCALE_LIMIT, LOG_SCALE_LIMIT));
+    let mut draw = |base: f64| math::powf(base, g.uniform(-LOG_SCALE_LIMIT, LOG_SCALE_LIMIT));
     (0..n)
         .map(|_| PhysParams {
             body_mass: (0..model.nbody()).map(|_| draw(1.5)).collect(),

@@ -7,6 +7,8 @@
 //! [`ModelDesc::bodies`] is MuJoCo body id `k + 1` (id 0 is the world), joints and DOFs number in
 //! body order, and geom id 0 is the floor.
 
+use omrl_kernels::math;
+
 /// A 3-vector in `f64`.
 pub type Vec3 = [f64; 3];
 /// A unit quaternion `(w, x, y, z)`.
@@ -256,7 +258,7 @@ pub struct MotorDesc {
 /// The quaternion of a rotation by `angle` about `axis` (normalised here).
 pub fn axis_angle(axis: Vec3, angle: f64) -> Quat {
     let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
-    let (s, c) = (angle / 2.0).sin_cos();
+    let (s, c) = (math::sin(angle / 2.0), math::cos(angle / 2.0));
     [c, s * axis[0] / n, s * axis[1] / n, s * axis[2] / n]
 }
 
@@ -271,8 +273,8 @@ pub fn z_to_vec(v: Vec3) -> Quat {
     } else {
         axis = [axis[0] / s, axis[1] / s, 0.0];
     }
-    let ang = s.atan2(v[2]);
-    let (sh, ch) = (ang / 2.0).sin_cos();
+    let ang = math::atan2(s, v[2]);
+    let (sh, ch) = (math::sin(ang / 2.0), math::cos(ang / 2.0));
     [ch, sh * axis[0], sh * axis[1], sh * axis[2]]
 }
 
@@ -369,6 +371,7 @@ impl ModelDesc {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // hand-computed references, compared within a tolerance
 mod tests {
     use super::*;
 

@@ -35,13 +35,13 @@ impl Inertial {
 pub fn geom_mass_inertia(g: &GeomDesc) -> (f64, Vec3) {
     match g.shape {
         Shape::Sphere { radius: r } => {
-            let m = g.density * 4.0 * PI * r.powi(3) / 3.0;
+            let m = g.density * 4.0 * PI * r * r * r / 3.0;
             let i = 2.0 * m * r * r / 5.0;
             (m, [i, i, i])
         }
         Shape::Capsule { radius: r, half_length } => {
             let h = 2.0 * half_length;
-            let ms = g.density * 4.0 * PI * r.powi(3) / 3.0;
+            let ms = g.density * 4.0 * PI * r * r * r / 3.0;
             let mc = g.density * PI * r * r * h;
             let axial = mc * r * r / 2.0 + 2.0 * ms * r * r / 5.0;
             let perp = mc * (3.0 * r * r + h * h) / 12.0

@@ -1,6 +1,7 @@
 //! BOReL on constructed problems: the sequences, the GRU and KL against hand formulas, the
 //! training beliefs against the test-time filter, pre-training that learns the task from one
 //! reward, determinism, and a frozen VAE during meta-training.
+#![allow(clippy::disallowed_methods)] // hand-computed references and inputs, compared within a tolerance
 
 use burn::tensor::{Tensor, TensorData};
 

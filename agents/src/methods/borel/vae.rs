@@ -3,14 +3,14 @@
 //! deterministic decoders that reconstruct every transition of a sequence from the belief at
 //! every time step, trained by the ELBO with a KL between consecutive beliefs.
 
-use burn::module::{Module, Param};
+use burn::module::Module;
 use burn::nn::Linear;
-use burn::tensor::activation::{relu, sigmoid};
+use burn::tensor::activation::relu;
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use rand::Rng;
 
 use crate::backbone::BorelObjective;
-use crate::nn::{Activation, Mlp, MlpConfig, MlpInit, f32_tensor, init, normal_noise};
+use crate::nn::{Activation, Mlp, MlpConfig, MlpInit, f32_tensor, init, normal_noise, ops};
 
 /// A linear layer `inp → out` with PyTorch's default init (`U(±1/√fan_in)`, where `fan_in` may
 /// be wider than `inp` for one block of a layer split over its input), or orthogonal weights and
@@ -30,11 +30,9 @@ fn linear(
     } else {
         init::uniform(inp * out, bound, rng)
     };
-    let bias = bias.then(|| {
-        let b = if orthogonal { vec![0.0; out] } else { init::uniform(out, bound, rng) };
-        Param::from_data(TensorData::new(b, [out]), device)
-    });
-    Linear { weight: Param::from_data(TensorData::new(weight, [inp, out]), device), bias }
+    let bias = bias.then(|| if orthogonal { vec![0.0; out] } else { init::uniform(out, bound, rng) });
+    let weight = init::param(weight, [inp, out], rng, device);
+    Linear { weight, bias: bias.map(|b| init::param(b, [out], rng, device)) }
 }
 
 /// A one-layer ReLU embedding (`utl.FeatureExtractor`).
@@ -69,10 +67,10 @@ impl GruCell {
     /// One step on rows `x` `[n, in]` from hidden `h` `[n, H]`.
     pub fn step(&self, x: Tensor<2>, h: Tensor<2>) -> Tensor<2> {
         let w = self.width();
-        let (gi, gh) = (self.input.forward(x), self.hidden.forward(h.clone()));
-        let r = sigmoid(gi.clone().narrow(1, 0, w).add(gh.clone().narrow(1, 0, w)));
-        let z = sigmoid(gi.clone().narrow(1, w, w).add(gh.clone().narrow(1, w, w)));
-        let n = gi.narrow(1, 2 * w, w).add(r.mul(gh.narrow(1, 2 * w, w))).tanh();
+        let (gi, gh) = (ops::linear(x, &self.input), ops::linear(h.clone(), &self.hidden));
+        let r = ops::sigmoid(gi.clone().narrow(1, 0, w).add(gh.clone().narrow(1, 0, w)));
+        let z = ops::sigmoid(gi.clone().narrow(1, w, w).add(gh.clone().narrow(1, w, w)));
+        let n = ops::tanh(gi.narrow(1, 2 * w, w).add(r.mul(gh.narrow(1, 2 * w, w))));
         n.clone().add(z.mul(h.sub(n)))
     }
 }
@@ -212,14 +210,14 @@ impl Decoder {
         }
         parts.push(self.action.forward(actions));
         parts.push(self.state.forward(obs));
-        self.first_features.forward(Tensor::cat(parts, 1))
+        ops::linear(Tensor::cat(parts, 1), &self.first_features)
     }
 
     /// Predictions for every (latent, transition) pair: latents `[e, k, L]`, feature blocks
     /// `[e, t, F]` → `[e, k, t, out]`.
     pub fn decode(&self, z: Tensor<3>, features: Tensor<3>) -> Tensor<4> {
         let ([e, k, l], [_, t, f]) = (z.dims(), features.dims());
-        let zb = self.first_z.forward(z.reshape([e * k, l])).reshape([e, k, 1, f]).expand([e, k, t, f]);
+        let zb = ops::linear(z.reshape([e * k, l]), &self.first_z).reshape([e, k, 1, f]).expand([e, k, t, f]);
         let fb = features.reshape([e, 1, t, f]).expand([e, k, t, f]);
         let h = relu(zb.add(fb)).reshape([e * k * t, f]);
         let out = self.head.forward(h);
@@ -296,7 +294,7 @@ pub fn gaussian_kl(
     prior_mu: Tensor<3>,
     prior_logvar: Tensor<3>,
 ) -> Tensor<2> {
-    let ratio = logvar.clone().exp().add(mu.sub(prior_mu).powi_scalar(2)).div(prior_logvar.clone().exp());
+    let ratio = ops::exp(logvar.clone()).add(mu.sub(prior_mu).square()).div(ops::exp(prior_logvar.clone()));
     let terms = prior_logvar.sub(logvar).add(ratio).sub_scalar(1.0).mul_scalar(0.5);
     let [e, t, _] = terms.dims();
     terms.sum_dim(2).reshape([e, t])
@@ -312,11 +310,8 @@ fn reconstruction(
     latent_mask: Tensor<2>,
 ) -> Tensor<1> {
     let [e, k, t, w] = pred.dims();
-    let err = pred
-        .sub(target.reshape([e, 1, t, w]).expand([e, k, t, w]))
-        .powi_scalar(2)
-        .mean_dim(3)
-        .reshape([e, k, t]);
+    let err =
+        pred.sub(target.reshape([e, 1, t, w]).expand([e, k, t, w])).square().mean_dim(3).reshape([e, k, t]);
     let lens = step_mask.clone().sum_dim(1);
     let per_latent = err
         .mul(step_mask.reshape([e, 1, t]).expand([e, k, t]))
@@ -373,7 +368,7 @@ impl BeliefVae {
         };
         let k = mu_d.dims()[1];
         let eps = normal_noise(e * k, l, rng, device).reshape([e, k, l]);
-        let z = mu_d.add(logvar_d.mul_scalar(0.5).exp().mul(eps));
+        let z = mu_d.add(ops::exp(logvar_d.mul_scalar(0.5)).mul(eps));
 
         let features = self.reward.features(obs.clone(), actions.clone(), next_obs.clone());
         let f = features.dims()[1];

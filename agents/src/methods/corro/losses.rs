@@ -3,6 +3,8 @@
 
 use burn::tensor::Tensor;
 
+use crate::nn::ops;
+
 /// InfoNCE with target index 0 (`contrastive_loss`, §3.2): for query `q_i`, key `k_i` and its
 /// negatives `n_i1 … n_iK`, the cross-entropy of `[q·k, q·n_1, …, q·n_K] / τ` at the key,
 /// averaged over queries. `queries` and `keys` are `[Q, L]`, `negatives` `[Q·K, L]` query-major.
@@ -18,7 +20,7 @@ pub fn info_nce(queries: Tensor<2>, keys: Tensor<2>, negatives: Tensor<2>, tempe
         .div_scalar(temperature);
     let logits = Tensor::cat(vec![positive.clone(), negative], 1);
     let max = logits.clone().max_dim(1).detach();
-    let log_sum_exp = logits.sub(max.clone()).exp().sum_dim(1).log().add(max);
+    let log_sum_exp = ops::log(ops::exp(logits.sub(max.clone())).sum_dim(1)).add(max);
     log_sum_exp.sub(positive).mean()
 }
 
@@ -33,13 +35,14 @@ pub fn cvae_loss(
 ) -> Tensor<1> {
     let rows = mean.dims()[0] as f64;
     let kl =
-        logvar.clone().add_scalar(1.0).sub(mean.square()).sub(logvar.exp()).sum().mul_scalar(-0.5 / rows);
+        logvar.clone().add_scalar(1.0).sub(mean.square()).sub(ops::exp(logvar)).sum().mul_scalar(-0.5 / rows);
     let state = predicted.0.sub(target.0).square().mean();
     let reward = predicted.1.sub(target.1).square().mean();
     kl.mul_scalar(beta).add(state).add(reward)
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // hand-computed references, compared within a tolerance
 mod tests {
     use super::*;
     use burn::tensor::{DType, Device, TensorData};

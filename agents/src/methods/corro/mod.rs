@@ -34,7 +34,7 @@ use crate::backbone::{
     CheckpointError, ContextLayout, CorroNegatives, CorroObjective, MetaConfig, TaskBuffer, adam,
     load_module, save_module,
 };
-use crate::nn::{Mlp, MlpConfig, MlpInit, f32_tensor, host, l2_normalise, normal, normal_noise, scalar};
+use crate::nn::{Mlp, MlpConfig, MlpInit, f32_tensor, host, l2_normalise, normal, normal_noise, ops, scalar};
 use crate::protocol::Protocol;
 
 /// CORRO with CVAE negatives (its default).
@@ -171,7 +171,7 @@ impl Corro {
             let stats = cvae.encoder.forward(f32_tensor(full, [rows, self.layout.width()], &device));
             let (mean, logvar) = (stats.clone().narrow(1, 0, u), stats.narrow(1, u, u));
             let eps = normal_noise(rows, u, &mut &mut *rng, &device);
-            let latent = mean.clone().add(logvar.clone().mul_scalar(0.5).exp().mul(eps));
+            let latent = mean.clone().add(ops::exp(logvar.clone().mul_scalar(0.5)).mul(eps));
             let out = cvae
                 .decoder
                 .forward(Tensor::cat(vec![f32_tensor(sa, [rows, obs + act], &device), latent], 1));

@@ -1,5 +1,6 @@
 //! CORRO's pre-training on a constructed two-task problem: the stages lower their losses, the
 //! encoder tells the tasks apart, the runs are deterministic, and meta-training leaves φ frozen.
+#![allow(clippy::disallowed_methods)] // hand-computed references and inputs, compared within a tolerance
 
 use super::*;
 use crate::backbone::MetaLearner;

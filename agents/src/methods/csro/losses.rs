@@ -3,7 +3,8 @@
 
 use burn::tensor::{Tensor, TensorData};
 
-use crate::backbone::{ClubVariance, DmlAveraging, brac::softplus};
+use crate::backbone::{ClubVariance, DmlAveraging};
+use crate::nn::ops::{self, softplus};
 
 /// q_ψ's Gaussian `(mean, variance)`, each `[T·N, L]`, from its raw `[T·N, 2L]` output
 /// (§3.3 step 7, §6 item 7).
@@ -12,10 +13,10 @@ pub fn club_moments(raw: Tensor<2>, variance: ClubVariance) -> (Tensor<2>, Tenso
     let l = width / 2;
     match variance {
         ClubVariance::Reference => {
-            let out = raw.tanh();
+            let out = ops::tanh(raw);
             (out.clone().narrow(1, 0, l), softplus(out.narrow(1, l, l)))
         }
-        ClubVariance::Standard => (raw.clone().narrow(1, 0, l), raw.narrow(1, l, l).tanh().exp()),
+        ClubVariance::Standard => (raw.clone().narrow(1, 0, l), ops::exp(ops::tanh(raw.narrow(1, l, l)))),
     }
 }
 
@@ -23,7 +24,7 @@ pub fn club_moments(raw: Tensor<2>, variance: ClubVariance) -> (Tensor<2>, Tenso
 /// embeddings without its constant (§3.3 step 7; the caller applies `club_model_loss_weight`).
 pub fn club_nll(embeddings: Tensor<2>, mean: Tensor<2>, var: Tensor<2>) -> Tensor<1> {
     let fit = embeddings.sub(mean).square().div(var.clone().mul_scalar(2.0));
-    fit.add(var.log().mul_scalar(0.5)).mean()
+    fit.add(ops::log(var).mul_scalar(0.5)).mean()
 }
 
 /// The minMI term `positive − negative` of §3.3 step 9 (the caller applies λ), for
@@ -84,7 +85,7 @@ pub fn dml(z: Tensor<2>, task_ids: &[usize], averaging: DmlAveraging) -> Tensor<
     let n_neg = diff.iter().sum::<f32>() as f64;
     let dtype = d.dtype();
     let mask = |m: Vec<f32>| Tensor::<2>::from_data(TensorData::new(m, [t, t]), (&device, dtype));
-    let pos = d.clone().add_scalar(1e-3).sqrt().mul(mask(same)).sum();
+    let pos = ops::sqrt(d.clone().add_scalar(1e-3)).mul(mask(same)).sum();
     let neg = d.add_scalar(0.1).recip().mul(mask(diff)).sum();
     match averaging {
         DmlAveraging::Separate => pos.div_scalar(n_pos + 1e-3).add(neg.div_scalar(n_neg + 1e-3)),
@@ -93,6 +94,7 @@ pub fn dml(z: Tensor<2>, task_ids: &[usize], averaging: DmlAveraging) -> Tensor<
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // hand-computed references, compared within a tolerance
 mod tests {
     use super::*;
     use burn::tensor::{DType, Device};

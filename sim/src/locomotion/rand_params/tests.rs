@@ -1,3 +1,4 @@
+#![allow(clippy::disallowed_methods)] // hand-computed references and inputs, compared within a tolerance
 use super::*;
 use crate::seeding::stream;
 
