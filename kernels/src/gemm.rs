@@ -21,6 +21,10 @@ use crate::isa::{self, Isa};
 /// The K block: the tile accumulates this many steps in registers before storing its outputs.
 pub const KC: usize = 256;
 
+/// The N block, in output columns: the packed `KC × NC` part of `b` (256 KiB) stays in L2 while
+/// every row tile of a chunk passes over it.
+pub const NC: usize = 256;
+
 /// Products with fewer multiply-adds than this run on the calling thread.
 const PARALLEL_WORK: usize = 1 << 18;
 
@@ -150,14 +154,17 @@ unsafe trait Kernel {
 fn pack(b: MatRef, cols: usize) -> Vec<f32> {
     let panels = b.cols.div_ceil(cols);
     let mut packed = vec![0.0f32; panels * b.rows * cols];
-    for (p, panel) in packed.chunks_exact_mut(b.rows * cols).enumerate() {
-        let width = cols.min(b.cols - p * cols);
+    packed.par_chunks_exact_mut(b.rows * cols).enumerate().for_each(|(p, panel)| {
+        let (j0, width) = (p * cols, cols.min(b.cols - p * cols));
         for (k, row) in panel.chunks_exact_mut(cols).enumerate() {
-            for (j, slot) in row[..width].iter_mut().enumerate() {
-                *slot = b.at(k, p * cols + j);
+            if b.col_stride == 1 {
+                let start = k * b.row_stride + j0;
+                row[..width].copy_from_slice(&b.data[start..start + width]);
+            } else {
+                row[..width].iter_mut().enumerate().for_each(|(j, slot)| *slot = b.at(k, j0 + j));
             }
         }
-    }
+    });
     packed
 }
 
@@ -170,7 +177,11 @@ fn drive<K: Kernel>(a: MatRef, b: MatRef, out: &mut [f32]) {
         return;
     }
     let packed = pack(b, K::COLS);
-    let block = K::ROWS * 8;
+    // About four row blocks per thread, of whole tiles, so both small and tall products keep every
+    // thread busy (the split cannot change a result: each output is computed by one thread).
+    let tiles = m.div_ceil(K::ROWS);
+    let blocks = (4 * rayon::current_num_threads()).clamp(1, tiles);
+    let block = tiles.div_ceil(blocks) * K::ROWS;
     let run = |(index, rows): (usize, &mut [f32])| {
         let start = index * block;
         // SAFETY: `gemm_on` checked that the CPU runs this path; `packed` was packed for it.
@@ -201,8 +212,9 @@ trait Lanes: Copy {
     unsafe fn fma(a: Self, b: Self, acc: Self) -> Self;
 }
 
-/// The body every path shares: for each K block, each `ROWS`-row tile and each column panel, load
-/// the tile's outputs (zero for the first block), run the FMA chain over the block, store them.
+/// The body every path shares: for each K block, each N block, each `ROWS`-row tile and each column
+/// panel of the N block, load the tile's outputs (zero for the first K block), run the FMA chain
+/// over the K block, store them.
 ///
 /// # Safety
 /// `V`'s CPU features are present (the caller is compiled with them so this inlines into SIMD).
@@ -217,52 +229,54 @@ unsafe fn tile_rows<V: Lanes, const ROWS: usize>(
 ) {
     let lanes = V::LANES;
     let cols = 2 * lanes;
-    let panels = n.div_ceil(cols);
+    let panel_count = n.div_ceil(cols);
     let mut tile = [[0.0f32; 32]; ROWS];
     debug_assert!(cols <= 32);
     for k0 in (0..k).step_by(KC) {
         let kc = KC.min(k - k0);
-        for r0 in (rows.start..rows.end).step_by(ROWS) {
-            let live = ROWS.min(rows.end - r0);
-            // Rows past the end repeat the last live row: computed, never stored.
-            let a_rows: [*const f32; ROWS] = std::array::from_fn(|r| {
-                let i = r0 + r.min(live - 1);
-                unsafe { a.data.as_ptr().add(i * a.row_stride + k0 * a.col_stride) }
-            });
-            for p in 0..panels {
-                let width = cols.min(n - p * cols);
-                for (r, t) in tile.iter_mut().enumerate().take(live) {
-                    let o = (r0 - rows.start + r) * n + p * cols;
-                    if k0 == 0 {
-                        t[..cols].fill(0.0);
-                    } else {
-                        t[..width].copy_from_slice(&out[o..o + width]);
-                    }
-                }
-                let panel = unsafe { packed.as_ptr().add((p * k + k0) * cols) };
-                unsafe {
-                    let mut acc: [[V; 2]; ROWS] = std::array::from_fn(|r| {
-                        let t = tile[r].as_ptr();
-                        [V::load(t), V::load(t.add(lanes))]
-                    });
-                    for step in 0..kc {
-                        let b0 = V::load(panel.add(step * cols));
-                        let b1 = V::load(panel.add(step * cols + lanes));
-                        for r in 0..ROWS {
-                            let x = V::splat(*a_rows[r].add(step * a.col_stride));
-                            acc[r][0] = V::fma(x, b0, acc[r][0]);
-                            acc[r][1] = V::fma(x, b1, acc[r][1]);
+        for p0 in (0..panel_count).step_by(NC / cols) {
+            for r0 in (rows.start..rows.end).step_by(ROWS) {
+                let live = ROWS.min(rows.end - r0);
+                // Rows past the end repeat the last live row: computed, never stored.
+                let a_rows: [*const f32; ROWS] = std::array::from_fn(|r| {
+                    let i = r0 + r.min(live - 1);
+                    unsafe { a.data.as_ptr().add(i * a.row_stride + k0 * a.col_stride) }
+                });
+                for p in p0..panel_count.min(p0 + NC / cols) {
+                    let width = cols.min(n - p * cols);
+                    for (r, t) in tile.iter_mut().enumerate().take(live) {
+                        let o = (r0 - rows.start + r) * n + p * cols;
+                        if k0 == 0 {
+                            t[..cols].fill(0.0);
+                        } else {
+                            t[..width].copy_from_slice(&out[o..o + width]);
                         }
                     }
-                    for (r, pair) in acc.iter().enumerate() {
-                        let t = tile[r].as_mut_ptr();
-                        pair[0].store(t);
-                        pair[1].store(t.add(lanes));
+                    let panel = unsafe { packed.as_ptr().add((p * k + k0) * cols) };
+                    unsafe {
+                        let mut acc: [[V; 2]; ROWS] = std::array::from_fn(|r| {
+                            let t = tile[r].as_ptr();
+                            [V::load(t), V::load(t.add(lanes))]
+                        });
+                        for step in 0..kc {
+                            let b0 = V::load(panel.add(step * cols));
+                            let b1 = V::load(panel.add(step * cols + lanes));
+                            for r in 0..ROWS {
+                                let x = V::splat(*a_rows[r].add(step * a.col_stride));
+                                acc[r][0] = V::fma(x, b0, acc[r][0]);
+                                acc[r][1] = V::fma(x, b1, acc[r][1]);
+                            }
+                        }
+                        for (r, pair) in acc.iter().enumerate() {
+                            let t = tile[r].as_mut_ptr();
+                            pair[0].store(t);
+                            pair[1].store(t.add(lanes));
+                        }
                     }
-                }
-                for (r, t) in tile.iter().enumerate().take(live) {
-                    let o = (r0 - rows.start + r) * n + p * cols;
-                    out[o..o + width].copy_from_slice(&t[..width]);
+                    for (r, t) in tile.iter().enumerate().take(live) {
+                        let o = (r0 - rows.start + r) * n + p * cols;
+                        out[o..o + width].copy_from_slice(&t[..width]);
+                    }
                 }
             }
         }
@@ -384,11 +398,20 @@ mod tests {
         (0..len).map(|_| rng.random_range(-1.0f32..1.0)).collect()
     }
 
-    /// Shapes around every tile edge, K across the block boundary, both operand layouts.
+    /// Shapes around every tile edge, K across the K block and N across the N block, both operand
+    /// layouts.
     #[test]
     fn every_path_equals_the_reference_bit_for_bit() {
-        let shapes =
-            [(1, 1, 1), (3, 5, 7), (6, 200, 16), (17, 300, 33), (13, 513, 70), (70, 27, 200), (9, 0, 4)];
+        let shapes = [
+            (1, 1, 1),
+            (3, 5, 7),
+            (6, 200, 16),
+            (17, 300, 33),
+            (13, 513, 70),
+            (70, 27, 200),
+            (5, 40, 600),
+            (9, 0, 4),
+        ];
         for (m, k, n) in shapes {
             let a = data(m * k, 1);
             let b = data(k * n, 2);
