@@ -10,10 +10,11 @@ use std::path::Path;
 
 use sha2::{Digest, Sha256};
 
-/// JSON keys holding wall-clock seconds (iteration records, `pretrain.json`), and the build's
-/// identity (`run.json`, manifests), which changes with every commit but not between machines.
+/// JSON keys holding wall-clock seconds (iteration records, `pretrain.json`); the build's identity
+/// (`run.json`, manifests), which changes with every commit but not between machines; and
+/// `run.json`'s `data_checksum`, the checksum of a manifest that records that identity.
 pub const WALL_CLOCK_KEYS: &[&str] =
-    &["train_time_s", "eval_time_s", "wall_time_s", "git_revision", "omrl_version"];
+    &["train_time_s", "eval_time_s", "wall_time_s", "git_revision", "omrl_version", "data_checksum"];
 /// `progress.csv` columns holding wall-clock seconds.
 pub const WALL_CLOCK_COLUMNS: &[&str] = &["Train Time (s)", "Eval Time (s)"];
 
