@@ -299,3 +299,19 @@ fn a_closed_stdout_pipe_is_not_a_panic() {
     child.wait().unwrap();
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// `OMRL_ISA` forces a kernel path (docs/determinism.md): an unknown name is refused with the
+/// variable, the value and the choices; a path this CPU has is accepted.
+#[test]
+fn a_forced_kernel_path_is_checked_at_start_up() {
+    let run = |value: &str| {
+        Command::new(env!("CARGO_BIN_EXE_omrl")).arg("envs").env("OMRL_ISA", value).output().unwrap()
+    };
+    let bad = run("sse9");
+    assert!(!bad.status.success());
+    let e = stderr(&bad);
+    assert!(e.contains("OMRL_ISA=sse9") && e.contains("portable") && e.contains("avx2"), "{e}");
+    let good = run("portable");
+    assert!(good.status.success(), "{}", stderr(&good));
+    assert!(stdout(&good).contains("point-robot"));
+}
