@@ -13,7 +13,7 @@ use sha2::{Digest, Sha256};
 /// JSON keys holding wall-clock seconds (iteration records, `pretrain.json`); the build's identity
 /// (`run.json`, manifests), which changes with every commit but not between machines; and
 /// `run.json`'s `data_checksum`, the checksum of a manifest that records that identity.
-pub const WALL_CLOCK_KEYS: &[&str] =
+pub const PROVENANCE_KEYS: &[&str] =
     &["train_time_s", "eval_time_s", "wall_time_s", "git_revision", "omrl_version", "data_checksum"];
 /// `progress.csv` columns holding wall-clock seconds.
 pub const WALL_CLOCK_COLUMNS: &[&str] = &["Train Time (s)", "Eval Time (s)"];
@@ -21,7 +21,7 @@ pub const WALL_CLOCK_COLUMNS: &[&str] = &["Train Time (s)", "Eval Time (s)"];
 fn strip_json(v: &mut serde_json::Value) {
     match v {
         serde_json::Value::Object(o) => {
-            for key in WALL_CLOCK_KEYS {
+            for key in PROVENANCE_KEYS {
                 if let Some(x) = o.get_mut(*key) {
                     *x = serde_json::Value::Null;
                 }

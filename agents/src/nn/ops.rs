@@ -160,12 +160,15 @@ where
 
 impl PortableOps for Flex {
     fn portable_matmul(lhs: FlexTensor, rhs: FlexTensor) -> FlexTensor {
-        let (m, n) = (lhs.layout().shape()[0], rhs.layout().shape()[1]);
-        let mut out = vec![0.0f32; m * n];
-        with_matrix(&lhs, "the left operand", |a| {
-            with_matrix(&rhs, "the right operand", |b| gemm(a, b, &mut out))
-        });
-        FlexTensor::from_data(TensorData::new(out, [m, n]))
+        // Shapes come from the views, so a non-2-D operand is refused by `with_matrix`'s message.
+        let product = |a: MatRef, b: MatRef| {
+            let mut out = vec![0.0f32; a.rows() * b.cols()];
+            gemm(a, b, &mut out);
+            TensorData::new(out, [a.rows(), b.cols()])
+        };
+        FlexTensor::from_data(with_matrix(&lhs, "the left operand", |a| {
+            with_matrix(&rhs, "the right operand", |b| product(a, b))
+        }))
     }
 
     fn portable_unary(x: FlexTensor, op: Unary) -> FlexTensor {
