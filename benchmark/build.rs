@@ -17,6 +17,11 @@ fn main() {
         None => "unknown".to_owned(),
     };
     println!("cargo:rustc-env=OMRL_GIT_REVISION={revision}");
+    // The `-dirty` mark must follow edits to tracked sources too, not only commits: rerun when
+    // any crate's sources or the lock file change (cargo scans the directories recursively).
+    for path in ["src", "profiles", "../agents/src", "../sim/src", "../kernels/src", "../Cargo.lock"] {
+        println!("cargo:rerun-if-changed={path}");
+    }
     if let Some(git_dir) = git(&["rev-parse", "--absolute-git-dir"]) {
         println!("cargo:rerun-if-changed={git_dir}/HEAD");
         println!("cargo:rerun-if-changed={git_dir}/index");

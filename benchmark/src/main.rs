@@ -9,6 +9,8 @@ use omrl_bench::cli;
 /// (CSRO, NeurIPS 2023, and its baselines).
 ///
 /// Typical first run (the paper's Point-Robot tables, resumable):
+///   omrl reproduce point-robot --profile faithful
+/// a quick look at a shortened budget (does not reproduce every row):
 ///   omrl reproduce point-robot --profile fast
 /// or step by step:
 ///   omrl collect point-robot --profile fast --out data/point-robot
@@ -33,7 +35,7 @@ enum Command {
     /// Inspect, verify or export a dataset store.
     #[command(subcommand)]
     Dataset(cli::dataset::DatasetCommand),
-    /// Show a profile's resolved settings (built in: paper, fast, ci).
+    /// Show a profile's resolved settings (built in: paper, faithful, fast, ci).
     Profile {
         /// Profile name or path to a TOML file.
         name: String,
@@ -66,7 +68,7 @@ enum Command {
     /// writes OUT/tables.md (+ .json, .csv, per-dataset shift tables and t-SNE figures) with the
     /// paper's numbers beside ours. Interrupted, the same command continues where it stopped.
     ///
-    /// Example: omrl reproduce point-robot --profile fast --seeds 3 --tables table1,table2
+    /// Example: omrl reproduce point-robot --profile faithful --seeds 3 --tables table1,table2
     #[command(verbatim_doc_comment)]
     Reproduce(cli::train::ReproduceArgs),
     /// Evaluate a trained run under one test protocol; writes `RUN/eval/<protocol>-<tasks>.json`.

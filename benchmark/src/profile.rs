@@ -23,6 +23,7 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("paper", include_str!("../profiles/paper.toml")),
     ("fast", include_str!("../profiles/fast.toml")),
     ("ci", include_str!("../profiles/ci.toml")),
+    ("faithful", include_str!("../profiles/faithful.toml")),
 ];
 
 /// Behaviour-data generation settings, per schedule group (reference-csro.md §2.3: the reference
@@ -42,6 +43,10 @@ pub struct CollectProfile {
 pub struct Profile {
     /// One line saying what the profile is for.
     pub description: String,
+    /// For a profile whose budget is known not to reproduce the paper: what it misses, printed
+    /// at the head of `omrl reproduce`'s tables (docs/reproducing.md).
+    #[serde(default)]
+    pub caveat: Option<String>,
     /// `omrl collect` settings.
     pub collect: CollectProfile,
     /// Overrides of the reference meta-training config, by group or family name.
@@ -272,6 +277,22 @@ mod tests {
         assert!(e.contains("m.toml") && e.contains("meta_batch = 16") && e.contains("15 train tasks"), "{e}");
         // A family with a reference config but no env yet still resolves.
         assert_eq!(p.meta_config("ant-goal").unwrap(), MetaConfig::reference("ant-goal").unwrap());
+    }
+
+    #[test]
+    fn faithful_is_fast_with_a_longer_dense_point_robot_run() {
+        let (fast, faithful) = (Profile::load("fast").unwrap(), Profile::load("faithful").unwrap());
+        assert_eq!(faithful.collect, fast.collect, "the same datasets");
+        let dense = faithful.meta_config("point-robot").unwrap();
+        assert_eq!((dense.num_iterations, dense.num_train_steps_per_itr), (53, 500));
+        assert_eq!(dense.corro.encoder_steps, 100_000);
+        let mut shortened = MetaConfig { num_iterations: 16, ..dense };
+        shortened.corro.encoder_steps = 20_000;
+        assert_eq!(shortened, fast.meta_config("point-robot").unwrap(), "only the run lengths differ");
+        for family in ["sparse-point-robot", "sparse-point-robot-idaq-a", "cheetah-vel"] {
+            assert_eq!(faithful.meta_config(family).unwrap(), fast.meta_config(family).unwrap(), "{family}");
+        }
+        assert!(faithful.caveat.is_none() && fast.caveat.is_some());
     }
 
     #[test]

@@ -148,6 +148,10 @@ pub struct CorroObjective {
     pub cvae_latent: usize,
     /// β, weight of the CVAE's KL term (0.2).
     pub cvae_beta: f64,
+    /// Pool the embeddings by CORRO's softmax attention, trained by the critic loss, instead of
+    /// CSRO's mean (baselines.md §3.5 option `corro_attention`; docs/corro.md). Off by default.
+    #[serde(default)]
+    pub attention: bool,
 }
 
 impl Default for CorroObjective {
@@ -166,6 +170,7 @@ impl Default for CorroObjective {
             cvae_hidden: 64,
             cvae_latent: 5,
             cvae_beta: 0.2,
+            attention: false,
         }
     }
 }

@@ -537,6 +537,10 @@ impl MetaPolicy for EvalPolicy {
         self.inference.infer(context, rng)
     }
 
+    fn samples_z(&self) -> bool {
+        self.inference.samples_z()
+    }
+
     fn belief_filter(&self) -> Option<&dyn BeliefFilter> {
         self.inference.belief_filter()
     }

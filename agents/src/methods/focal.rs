@@ -10,6 +10,7 @@ use crate::protocol::Protocol;
 /// FOCAL: distance metric learning only.
 pub const SPEC: MethodSpec = MethodSpec {
     name: "focal",
+    paper_name: "focal",
     description: "FOCAL: mean tanh encoder trained by the distance-metric loss only; online prior protocol",
     section: "baselines.md §2",
     default_protocol: Protocol::Online,

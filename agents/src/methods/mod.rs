@@ -12,6 +12,7 @@
 //! // agents/src/methods/bellman_only.rs
 //! pub const SPEC: MethodSpec = MethodSpec {
 //!     name: "bellman-only",
+//!     paper_name: "bellman-only",
 //!     description: "CSRO's encoder trained by the TD error only",
 //!     section: "baselines.md §0 item 3",
 //!     default_protocol: Protocol::Online,
@@ -81,6 +82,12 @@ pub trait TaskInference: Send + Sync {
     /// it with `rng`.
     fn infer(&self, context: &[f32], rng: &mut dyn RngCore) -> Vec<f32>;
 
+    /// Whether [`Self::prior`] and [`Self::infer`] draw z at random, so that the protocols redraw
+    /// it after every trajectory ([`crate::protocol::MetaPolicy::samples_z`]); `false` by default.
+    fn samples_z(&self) -> bool {
+        false
+    }
+
     /// The step-by-step belief, for methods whose z follows every transition (BOReL); `None` by
     /// default.
     fn belief_filter(&self) -> Option<&dyn BeliefFilter> {
@@ -88,9 +95,20 @@ pub trait TaskInference: Send + Sync {
     }
 }
 
+/// A test-time context `[n, D]` (row-major, `n ≥ 1`) as a tensor on the plain device, for
+/// `encoder`'s input width D; the shared first step of every [`TaskInference::infer`].
+///
+/// # Panics
+/// On an empty context or one whose length is not a multiple of D: the protocols never pass one.
+pub fn context_rows(encoder: &crate::nn::Mlp, context: &[f32]) -> Tensor<2> {
+    let width = encoder.input_dim();
+    assert!(!context.is_empty() && context.len().is_multiple_of(width), "context must be [n ≥ 1, {width}]");
+    crate::nn::f32_tensor(context.to_vec(), [context.len() / width, width], &Device::flex())
+}
+
 /// One stage of a method's pre-training (baselines.md §8 item 5: reported apart from the
-/// meta-training steps): its name, Adam steps, and its loss averaged over the first and the last
-/// tenth of the steps.
+/// meta-training steps): its name, Adam steps, its loss averaged over the first and the last
+/// tenth of the steps, and the diagnostics the method logs for the stage.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PretrainStage {
     /// Stage name (`cvae`, `infonce`, …).
@@ -101,6 +119,10 @@ pub struct PretrainStage {
     pub first_loss: f64,
     /// Mean loss over the last tenth of the steps.
     pub last_loss: f64,
+    /// Named diagnostics of the stage, as the method defines them (CORRO's negative gaps and
+    /// representation scale, docs/corro.md); empty for most stages.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub measures: std::collections::BTreeMap<String, f64>,
 }
 
 impl PretrainStage {
@@ -112,8 +134,16 @@ impl PretrainStage {
             name: name.to_owned(),
             steps: losses.len(),
             first_loss: mean(&losses[..tenth]),
-            last_loss: mean(&losses[losses.len() - tenth..]),
+            last_loss: Self::last_tenth_mean(losses),
+            measures: std::collections::BTreeMap::new(),
         }
+    }
+
+    /// The mean over the last tenth of `values` (one per step, non-empty): how a per-step
+    /// diagnostic stands at the end of the stage.
+    pub fn last_tenth_mean(values: &[f64]) -> f64 {
+        let tenth = values.len().div_ceil(10).max(1);
+        values[values.len() - tenth..].iter().sum::<f64>() / tenth as f64
     }
 }
 
@@ -201,6 +231,10 @@ pub trait TransitionBeliefs: Send {
 pub struct MethodSpec {
     /// Registry name (`omrl train --method NAME`).
     pub name: &'static str,
+    /// The method whose numbers in the CSRO paper this one is compared with: its own name, or,
+    /// for a variant when the paper does not say which variant it ran, the method's (`corro-rr`
+    /// is held to CORRO's, docs/corro.md).
+    pub paper_name: &'static str,
     /// One line for `omrl methods`.
     pub description: &'static str,
     /// Where it is specified.

@@ -15,18 +15,19 @@ use burn::tensor::{Device, Tensor};
 use rand::RngCore;
 
 use super::{
-    Encoded, EncoderLoss, Gradients, Method, MethodSpec, Representation, TaskEncoder, TaskInference, csro,
-    encoder_switches,
+    Encoded, EncoderLoss, Gradients, Method, MethodSpec, Representation, TaskEncoder, TaskInference,
+    context_rows, csro, encoder_switches,
 };
 use crate::backbone::Section;
 use crate::backbone::{CheckpointError, ContextLayout, MetaConfig, PearlObjective, load_module, save_module};
 use crate::nn::ops::{self, softplus};
-use crate::nn::{Mlp, MlpConfig, MlpInit, f32_tensor, host, normal, normal_noise, scalar};
+use crate::nn::{Mlp, MlpConfig, MlpInit, host, normal, normal_noise, scalar};
 use crate::protocol::Protocol;
 
 /// Offline PEARL, probabilistic encoder (the paper's OffPearl).
 pub const SPEC: MethodSpec = MethodSpec {
     name: "offpearl",
+    paper_name: "offpearl",
     description: "Offline PEARL: product-of-Gaussians encoder, KL to the prior + Bellman gradient; online prior protocol",
     section: "baselines.md §1.2",
     default_protocol: Protocol::Online,
@@ -38,6 +39,7 @@ pub const SPEC: MethodSpec = MethodSpec {
 /// OffPearl, deterministic encoder (`pearl_deterministic`).
 pub const DETERMINISTIC: MethodSpec = MethodSpec {
     name: "offpearl-det",
+    paper_name: "offpearl-det",
     description: "Offline PEARL, deterministic form (ERTRL): mean tanh encoder trained by the Bellman error; online prior protocol",
     section: "baselines.md §0, §1.2 (pearl_deterministic)",
     default_protocol: Protocol::Online,
@@ -146,7 +148,8 @@ impl Method for Pearl {
     }
 }
 
-/// Test-time PEARL: z₀ ~ N(0, I), then samples of the product-of-Gaussians posterior.
+/// Test-time PEARL: z₀ ~ N(0, I), then samples of the product-of-Gaussians posterior, each
+/// redrawn after every trajectory (baselines.md §1.2 "Test").
 #[derive(Debug, Clone)]
 pub struct GaussianPosterior {
     encoder: Mlp,
@@ -154,17 +157,16 @@ pub struct GaussianPosterior {
 }
 
 impl TaskInference for GaussianPosterior {
+    fn samples_z(&self) -> bool {
+        true
+    }
+
     fn prior(&self, rng: &mut dyn RngCore) -> Vec<f32> {
         (0..self.latent).map(|_| normal(rng) as f32).collect()
     }
 
     fn infer(&self, context: &[f32], rng: &mut dyn RngCore) -> Vec<f32> {
-        let width = self.encoder.input_dim();
-        assert!(
-            !context.is_empty() && context.len().is_multiple_of(width),
-            "context must be [n ≥ 1, {width}]"
-        );
-        let x = f32_tensor(context.to_vec(), [context.len() / width, width], &Device::flex());
+        let x = context_rows(&self.encoder, context);
         let (mean, var) = product_of_gaussians(self.encoder.forward(x), 1);
         host(mean).iter().zip(host(var)).map(|(&m, v)| m + v.sqrt() * normal(rng) as f32).collect()
     }

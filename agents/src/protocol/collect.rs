@@ -139,12 +139,28 @@ impl<'p> RunState<'p> {
     }
 
     /// The §4.1 posterior update after a reported trajectory: z is re-inferred once the
-    /// `reported` transitions so far reach `num_exp_traj_eval · max_path_length`; a belief is
-    /// always current.
+    /// `reported` transitions so far reach `num_exp_traj_eval · max_path_length`, and otherwise
+    /// redrawn ([`Self::redraw`]); a belief is always current.
     fn update_after(&mut self, cfg: &ProtocolConfig, reported: usize, rng: &mut dyn RngCore) {
         if reported >= cfg.posterior_threshold() || (self.belief.is_some() && self.rows() > 0) {
             self.reinfer(rng);
+        } else {
+            self.redraw(rng);
         }
+    }
+
+    /// The sampler's `sample_z` after a trajectory (baselines.md §1.2 "Test", `resample = 1`):
+    /// for a policy whose z is a random draw ([`MetaPolicy::samples_z`]), a fresh one from the
+    /// prior while z is still the prior, else from the posterior of the rows z was inferred
+    /// from. Any other policy keeps z and draws nothing.
+    fn redraw(&mut self, rng: &mut dyn RngCore) {
+        if !self.policy.samples_z() || self.belief.is_some() {
+            return;
+        }
+        self.z = match self.z_context {
+            None => self.policy.prior(rng),
+            Some(rows) => self.policy.infer(&self.context[..rows * self.layout.width()], rng),
+        };
     }
 
     /// The z of a trajectory that starts now: the current z, filtered step by step from the
@@ -310,7 +326,8 @@ pub(super) fn rollout(
 /// The baselines' online protocol (reference-csro.md §4.2, `collect_online_paths`): every
 /// reported trajectory runs the deterministic policy under the current z and all its transitions
 /// join the context; after a trajectory, once the cumulative count reaches
-/// `num_exp_traj_eval · max_path_length`, z is re-inferred from the whole context.
+/// `num_exp_traj_eval · max_path_length`, z is re-inferred from the whole context (before that,
+/// a sampled z is redrawn from the prior).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct OnlineCollector;
 
@@ -342,7 +359,8 @@ impl ContextCollector for OnlineCollector {
 /// uniform `[−1, 1]^A` action while `(evaluation transitions so far) + t < t_r` and the
 /// stochastic policy under the current z otherwise; then one deterministic evaluation
 /// trajectory, reported and *not* added to the context; then z is re-inferred from the context
-/// once the cumulative evaluation transitions reach `num_exp_traj_eval · max_path_length`.
+/// once the cumulative evaluation transitions reach `num_exp_traj_eval · max_path_length`. A
+/// sampled z is redrawn after every trajectory, exploration ones included.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct NpCollector;
 
@@ -386,6 +404,7 @@ impl ContextCollector for NpCollector {
                     },
                 );
                 st.adopt(step_z);
+                st.redraw(rng);
                 explored += traj.len;
                 exploration.push(ExplorationRecord { ret: traj.ret, len: traj.len, random_steps, z_context });
             }

@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::backbone::MetaConfig;
+
 /// Budget, posterior-update threshold, horizon, repeats and random-exploration steps of one
 /// meta-test protocol run (reference-csro.md §4.1–§4.4, values per family in §5.2).
 ///
@@ -26,6 +28,12 @@ pub struct ProtocolConfig {
     /// `0.5 · num_steps_per_eval`.
     #[serde(default)]
     pub random_steps: Option<usize>,
+    /// Offline transitions per train task behind each z of IDAQ's candidate pool (baselines.md
+    /// §5.3: CSRO's reference `embedding_batch_size`, point 1024, cheetah 100, ant 512), kept at
+    /// the reference's value when a profile shrinks the training context. `None` means the run's
+    /// own `embedding_batch_size`.
+    #[serde(default)]
+    pub idaq_pool_context: Option<usize>,
 }
 
 fn default_num_evals() -> usize {
@@ -50,7 +58,8 @@ impl ProtocolConfig {
     /// The reference values for the family registered as `family` (§5.2): Point-Robot variants
     /// 400 / 1 / 20, cheetah-vel, humanoid-dir, hopper and walker 600 / 2 / 200, ant-goal
     /// 800 / 2 / 200 (`num_steps_per_eval` / `num_exp_traj_eval` / `max_path_length`), two
-    /// repeats and the reference's random-step threshold.
+    /// repeats, the reference's random-step threshold and IDAQ's pool context of the family's
+    /// reference `embedding_batch_size`.
     pub fn reference(family: &str) -> Result<Self, ProtocolError> {
         let (num_steps_per_eval, num_exp_traj_eval, max_path_length) = if POINT_FAMILIES.contains(&family) {
             (400, 1, 20)
@@ -68,6 +77,7 @@ impl ProtocolConfig {
             max_path_length,
             num_evals: default_num_evals(),
             random_steps: None,
+            idaq_pool_context: MetaConfig::reference(family).map(|c| c.embedding_batch_size),
         })
     }
 
@@ -91,7 +101,8 @@ impl ProtocolConfig {
             ("max_path_length", self.max_path_length),
             ("num_evals", self.num_evals),
         ];
-        if let Some((name, _)) = positive.iter().find(|(_, v)| *v == 0) {
+        let pool = ("idaq_pool_context", self.idaq_pool_context.unwrap_or(1));
+        if let Some((name, _)) = positive.iter().chain([&pool]).find(|(_, v)| *v == 0) {
             return Err(ProtocolError::Config(format!("protocol.{name} must be at least 1")));
         }
         if self.posterior_threshold() > self.num_steps_per_eval {
@@ -173,13 +184,20 @@ mod tests {
             (2, 200, 20)
         );
         assert_eq!(ProtocolConfig::reference("sparse-point-robot-idaq-b").unwrap(), point);
+        assert_eq!(point.idaq_pool_context, Some(1024));
         let cheetah = ProtocolConfig::reference("cheetah-vel").unwrap();
         assert_eq!(
             (cheetah.num_steps_per_eval, cheetah.num_exp_traj_eval, cheetah.max_path_length),
             (600, 2, 200)
         );
         assert_eq!((cheetah.random_step_threshold(), cheetah.posterior_threshold()), (300, 400));
-        assert_eq!(ProtocolConfig::reference("walker-rand-params").unwrap(), cheetah);
+        assert_eq!(cheetah.idaq_pool_context, Some(100));
+        let walker = ProtocolConfig::reference("walker-rand-params").unwrap();
+        assert_eq!(
+            ProtocolConfig { idaq_pool_context: cheetah.idaq_pool_context, ..walker.clone() },
+            cheetah
+        );
+        assert_eq!(walker.idaq_pool_context, Some(256));
         let ant = ProtocolConfig::reference("ant-goal").unwrap();
         assert_eq!((ant.num_steps_per_eval, ant.random_step_threshold()), (800, 400));
         for name in POINT_FAMILIES.iter().chain(&BUDGET_600_FAMILIES).chain(&["ant-goal"]) {
@@ -202,7 +220,9 @@ mod tests {
     fn reads_toml_with_defaults_and_rejects_unknown_keys() {
         let text = "num_steps_per_eval = 400\nnum_exp_traj_eval = 1\nmax_path_length = 20";
         let cfg: ProtocolConfig = toml::from_str(text).unwrap();
-        assert_eq!(cfg, ProtocolConfig::reference("point-robot").unwrap());
+        let pool_from_the_run =
+            ProtocolConfig { idaq_pool_context: None, ..ProtocolConfig::reference("point-robot").unwrap() };
+        assert_eq!(cfg, pool_from_the_run);
         let with_tr: ProtocolConfig = toml::from_str(&format!("{text}\nrandom_steps = 100")).unwrap();
         assert_eq!(with_tr.random_step_threshold(), 100);
         assert!(toml::from_str::<ProtocolConfig>(&format!("{text}\nnum_eval = 3")).is_err());
@@ -216,6 +236,7 @@ mod tests {
             (ProtocolConfig { num_steps_per_eval: 0, ..ok.clone() }, "num_steps_per_eval"),
             (ProtocolConfig { max_path_length: 0, ..ok.clone() }, "max_path_length"),
             (ProtocolConfig { num_evals: 0, ..ok.clone() }, "num_evals"),
+            (ProtocolConfig { idaq_pool_context: Some(0), ..ok.clone() }, "idaq_pool_context"),
             (ProtocolConfig { num_exp_traj_eval: 21, ..ok.clone() }, "num_exp_traj_eval"),
         ] {
             let e = bad.validate().unwrap_err().to_string();

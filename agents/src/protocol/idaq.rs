@@ -71,10 +71,11 @@ const OTHER_EXPLORATION: usize = 2;
 ///    while U is empty (`adapt_draw_one_task_from_prior`). The context is cleared, belief and z
 ///    become z_i, and z_i joins U.
 /// 2. k ≥ n (posterior): at k = n the context becomes the best trajectory's updated context and
-///    the belief is inferred from it (`set_onlineadapt_update_context`). The K belief samples of
-///    `adapt_draw_z_from_updated_belief` all equal the mean for the deterministic encoder, so z =
-///    the belief and no random number is drawn; U is not read after the exploration phase, so
-///    the reference's posterior-phase appends to it are left out.
+///    the belief is inferred from it (`set_onlineadapt_update_context`). Each posterior pass
+///    draws K samples of the belief and runs the one farthest from U, as in step 1
+///    (`adapt_draw_z_from_updated_belief`), and appends it to U. For a policy whose z is a
+///    function of the context ([`MetaPolicy::samples_z`] false) the K samples all equal the
+///    belief, so z = the belief and no random number is drawn.
 /// 3. If reported transitions + `max_path_length` ≥ `num_steps_per_eval`, z is replaced by z\*,
 ///    the z of the best trajectory so far (`set_onlineadapt_z_sample`). With early termination
 ///    several trajectories can qualify, and each runs z\*.
@@ -228,17 +229,16 @@ fn mean_squared_distance(a: &[f32], b: &[f32]) -> f64 {
     sum / a.len().max(1) as f64
 }
 
-/// §5.2 step 1 (`adapt_draw_one_task_from_prior`): the candidate whose pool z maximises the
-/// smallest [`mean_squared_distance`] to the z's in `used`; the first wins ties, so the first
-/// candidate wins while `used` is empty. `candidates` is not empty (K ≥ 1 is checked at
-/// construction) and indexes `pool`.
-fn farthest(candidates: &[usize], pool: &[Vec<f32>], used: &[Vec<f32>]) -> usize {
-    let spread =
-        |i: usize| used.iter().map(|u| mean_squared_distance(&pool[i], u)).fold(f64::INFINITY, f64::min);
-    let mut best = (candidates[0], spread(candidates[0]));
-    for &i in &candidates[1..] {
-        let d = spread(i);
-        if d > best.1 {
+/// §5.2 steps 1 and 2 (`adapt_draw_one_task_from_prior`, `adapt_draw_z_from_updated_belief`):
+/// the position of the candidate z that maximises the smallest [`mean_squared_distance`] to the
+/// z's in `used`; the first wins ties, so the first candidate wins while `used` is empty.
+/// `candidates` is not empty (K ≥ 1 is checked at construction).
+fn farthest<'a>(candidates: impl Iterator<Item = &'a [f32]>, used: &[Vec<f32>]) -> usize {
+    let spread = |z: &[f32]| used.iter().map(|u| mean_squared_distance(z, u)).fold(f64::INFINITY, f64::min);
+    let mut best = (0, f64::NEG_INFINITY);
+    for (i, z) in candidates.enumerate() {
+        let d = spread(z);
+        if i == 0 || d > best.1 {
             best = (i, d);
         }
     }
@@ -251,6 +251,8 @@ struct Latent {
     z: Vec<f32>,
     rows: Option<usize>,
     source: ZSource,
+    /// The context it was inferred from (empty for a pool z), for redrawing a sampled z.
+    context: Vec<f32>,
 }
 
 /// The best trajectory so far (§5.2 step 5, the agent's `is_onlineadapt_max_*`).
@@ -277,7 +279,7 @@ struct IdaqRun<'a> {
     context: Vec<f32>,
     /// The belief's mean (`z_means`); its source is never [`ZSource::Best`].
     belief: Latent,
-    /// U, the z's used by the exploration trajectories.
+    /// U, the z's used so far (§5.2 steps 1 and 2).
     used: Vec<Vec<f32>>,
     best: Option<Best>,
 }
@@ -292,7 +294,20 @@ impl IdaqRun<'_> {
             z: self.policy.infer(&self.context, rng),
             rows: Some(self.rows()),
             source: ZSource::Posterior,
+            context: self.context.clone(),
         }
+    }
+
+    /// §5.2 step 2's draw: of K samples of the belief, the one farthest from U. The belief
+    /// itself when the policy does not sample z or the belief is a pool z.
+    fn posterior_draw(&self, rng: &mut dyn RngCore) -> Latent {
+        if !self.policy.samples_z() || self.belief.context.is_empty() {
+            return self.belief.clone();
+        }
+        let samples: Vec<Vec<f32>> =
+            (0..self.collector.candidates_k).map(|_| self.policy.infer(&self.belief.context, rng)).collect();
+        let pick = farthest(samples.iter().map(Vec::as_slice), &self.used);
+        Latent { z: samples[pick].clone(), ..self.belief.clone() }
     }
 
     /// One pass k (§5.2 steps 1–5) after `reported` transitions.
@@ -308,10 +323,14 @@ impl IdaqRun<'_> {
         if k < c.exploration_trajectories {
             let n = c.pool.len();
             let candidates: Vec<usize> = (0..c.candidates_k).map(|_| rng.random_range(0..n)).collect();
-            let index = farthest(&candidates, &c.pool, &self.used);
+            let index = candidates[farthest(candidates.iter().map(|&i| c.pool[i].as_slice()), &self.used)];
             self.context.clear();
-            self.belief =
-                Latent { z: c.pool[index].clone(), rows: None, source: ZSource::TrainTask { index } };
+            self.belief = Latent {
+                z: c.pool[index].clone(),
+                rows: None,
+                source: ZSource::TrainTask { index },
+                context: Vec::new(),
+            };
             self.used.push(c.pool[index].clone());
         } else if k == c.exploration_trajectories
             && let Some(best) = &self.best
@@ -320,12 +339,17 @@ impl IdaqRun<'_> {
             self.context.clone_from(&best.updated_context);
             self.belief = self.infer(rng);
         }
-        let mut z = self.belief.clone();
-        if reported + cfg.max_path_length >= cfg.num_steps_per_eval
-            && let Some(best) = &self.best
-        {
-            z = Latent { source: ZSource::Best { trajectory: best.trajectory }, ..best.z_star.clone() };
-        }
+        let z = match &self.best {
+            Some(best) if reported + cfg.max_path_length >= cfg.num_steps_per_eval => {
+                Latent { source: ZSource::Best { trajectory: best.trajectory }, ..best.z_star.clone() }
+            }
+            _ if k >= c.exploration_trajectories => {
+                let z = self.posterior_draw(rng);
+                self.used.push(z.z.clone());
+                z
+            }
+            _ => self.belief.clone(),
+        };
 
         let (policy, pre_len) = (self.policy, self.context.len());
         let mut step_z = StepZ::fixed(z.z.clone());
@@ -390,7 +414,8 @@ impl ContextCollector for IdaqCollector {
             ));
         }
         // The prior, replaced by pass 0, which explores (n ≥ 1).
-        let belief = Latent { z: policy.prior(rng), rows: None, source: ZSource::Posterior };
+        let belief =
+            Latent { z: policy.prior(rng), rows: None, source: ZSource::Posterior, context: Vec::new() };
         let mut st = IdaqRun {
             collector: self,
             policy,

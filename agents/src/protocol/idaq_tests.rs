@@ -13,9 +13,24 @@ use crate::backbone::{ContextLayout, TaskBuffer};
 
 /// z = `[rows, mean reward + bonus]`; action = `z[1]` clamped to `[−1, 1]`, so with
 /// [`ActionEnv`] a trajectory's return is `H · z[1]` and a posterior beats the z it came from
-/// exactly when `bonus > 0`. Draws nothing from the RNG.
+/// exactly when `bonus > 0`. Draws nothing from the RNG, unless `sampling`: then a posterior
+/// z's `z[1]` gets a uniform `[0, 0.001)` draw added ([`MetaPolicy::samples_z`]). Counts its
+/// `infer` calls.
+#[derive(Default)]
 struct ScorePolicy {
     bonus: f32,
+    sampling: bool,
+    infers: std::sync::atomic::AtomicUsize,
+}
+
+impl ScorePolicy {
+    fn new(bonus: f32) -> Self {
+        Self { bonus, ..Self::default() }
+    }
+
+    fn infers(&self) -> usize {
+        self.infers.load(std::sync::atomic::Ordering::Relaxed)
+    }
 }
 
 impl MetaPolicy for ScorePolicy {
@@ -27,10 +42,16 @@ impl MetaPolicy for ScorePolicy {
         2
     }
 
-    fn infer(&self, context: &[f32], _rng: &mut dyn RngCore) -> Vec<f32> {
+    fn infer(&self, context: &[f32], rng: &mut dyn RngCore) -> Vec<f32> {
+        self.infers.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let rows = context.chunks_exact(3).count();
         let mean = context.chunks_exact(3).map(|r| r[2]).sum::<f32>() / rows as f32;
-        vec![rows as f32, mean + self.bonus]
+        let draw = if self.sampling { rng.random_range(0.0..0.001) } else { 0.0 };
+        vec![rows as f32, mean + self.bonus + draw]
+    }
+
+    fn samples_z(&self) -> bool {
+        self.sampling
     }
 
     fn act(&self, _obs: &[f64], z: &[f32], _deterministic: bool, _rng: &mut dyn RngCore) -> Vec<f64> {
@@ -99,7 +120,7 @@ fn run_idaq(c: &IdaqCollector, bonus: f32, horizon: usize, family: &str) -> Epis
 
 fn run_with(c: &IdaqCollector, bonus: f32, env: &mut ActionEnv, family: &str) -> EpisodeLog {
     let cfg = ProtocolConfig::reference(family).unwrap();
-    c.run(&ScorePolicy { bonus }, env, None, &cfg, &mut stream(0, &["idaq-test"])).unwrap()
+    c.run(&ScorePolicy::new(bonus), env, None, &cfg, &mut stream(0, &["idaq-test"])).unwrap()
 }
 
 fn sources(log: &EpisodeLog) -> Vec<ZSource> {
@@ -114,7 +135,7 @@ fn expected_exploration(pool: &[Vec<f32>], k: usize, n: usize) -> Vec<usize> {
     (0..n)
         .map(|j| {
             let candidates: Vec<usize> = (0..k).map(|_| rng.random_range(0..pool.len())).collect();
-            let i = farthest(&candidates, pool, &used);
+            let i = pick(&candidates, pool, &used);
             assert!(candidates.contains(&i));
             if j == 0 {
                 assert_eq!(i, candidates[0], "with U empty the first candidate wins");
@@ -125,6 +146,11 @@ fn expected_exploration(pool: &[Vec<f32>], k: usize, n: usize) -> Vec<usize> {
         .collect()
 }
 
+/// The pool index [`farthest`] picks among the pool's `candidates`.
+fn pick(candidates: &[usize], pool: &[Vec<f32>], used: &[Vec<f32>]) -> usize {
+    candidates[farthest(candidates.iter().map(|&i| pool[i].as_slice()), used)]
+}
+
 /// The first index of the highest of `returns`.
 fn argmax(returns: &[f64]) -> usize {
     (1..returns.len()).fold(0, |b, i| if returns[i] > returns[b] { i } else { b })
@@ -133,14 +159,14 @@ fn argmax(returns: &[f64]) -> usize {
 #[test]
 fn farthest_point_selection_on_a_hand_made_pool() {
     let pool = vec![vec![0.0, 0.0], vec![1.0, 0.0], vec![0.0, 3.0], vec![0.1, 0.0], vec![-1.0, 0.0]];
-    assert_eq!(farthest(&[3, 1, 2], &pool, &[]), 3, "U empty: the first candidate");
+    assert_eq!(pick(&[3, 1, 2], &pool, &[]), 3, "U empty: the first candidate");
     // Distances to [0, 0]: task 3 0.005, task 1 0.5, task 2 4.5.
-    assert_eq!(farthest(&[3, 1, 2, 1], &pool, &[vec![0.0, 0.0]]), 2);
+    assert_eq!(pick(&[3, 1, 2, 1], &pool, &[vec![0.0, 0.0]]), 2);
     // To U = {[0, 0], [0, 3]}: task 1 min(0.5, 5) = 0.5, task 2 0, task 3 min(0.005, 4.505).
-    assert_eq!(farthest(&[2, 3, 1], &pool, &[vec![0.0, 0.0], vec![0.0, 3.0]]), 1);
-    assert_eq!(farthest(&[3, 4, 1], &pool, &[vec![0.0, 0.0]]), 4, "ties (0.5): the first");
-    assert_eq!(farthest(&[3, 1, 4], &pool, &[vec![0.0, 0.0]]), 1, "ties (0.5): the first");
-    assert_eq!(farthest(&[0, 0], &pool, &[vec![0.0, 0.0]]), 0, "all at distance 0");
+    assert_eq!(pick(&[2, 3, 1], &pool, &[vec![0.0, 0.0], vec![0.0, 3.0]]), 1);
+    assert_eq!(pick(&[3, 4, 1], &pool, &[vec![0.0, 0.0]]), 4, "ties (0.5): the first");
+    assert_eq!(pick(&[3, 1, 4], &pool, &[vec![0.0, 0.0]]), 1, "ties (0.5): the first");
+    assert_eq!(pick(&[0, 0], &pool, &[vec![0.0, 0.0]]), 0, "all at distance 0");
 }
 
 #[test]
@@ -260,12 +286,39 @@ fn early_termination_runs_z_star_on_every_trajectory_that_reaches_the_budget() {
 }
 
 #[test]
+fn posterior_passes_of_a_sampling_policy_run_the_farthest_of_k_draws() {
+    // Improving posteriors (bonus 0.01 ≫ the 0.001 draws): passes 11–19 are posterior passes on
+    // a belief inferred from a context, so each draws K = 20 samples of it; pass 20 runs z*.
+    let c = reference_collector("point-robot");
+    let cfg = ProtocolConfig::reference("point-robot").unwrap();
+    let (plain, sampled) = (ScorePolicy::new(0.01), ScorePolicy { sampling: true, ..ScorePolicy::new(0.01) });
+    let run = |p: &ScorePolicy| c.run(p, &mut ActionEnv::new(20), None, &cfg, &mut stream(0, &["idaq-test"]));
+    // Inferences: one per new best trajectory (the belief after it), one at pass 11 (from the
+    // best's updated context), and for the sampling policy K per posterior pass.
+    let expected = |log: &EpisodeLog, per_pass: usize| {
+        let returns: Vec<f64> = log.trajectories.iter().map(|t| t.ret).collect();
+        let bests = (0..returns.len()).filter(|&k| returns[..k].iter().all(|&r| returns[k] > r)).count();
+        bests + 1 + 9 * per_pass
+    };
+    let (a, b) = (run(&plain).unwrap(), run(&sampled).unwrap());
+    assert_eq!(plain.infers(), expected(&a, 0));
+    assert_eq!(sampled.infers(), expected(&b, 20));
+    for log in [&a, &b] {
+        let phases: Vec<ZSource> = sources(log)[10..].to_vec();
+        assert_eq!(phases[..9], [ZSource::Posterior; 9]);
+        assert_eq!(phases[9], ZSource::Best { trajectory: 18 });
+        assert_eq!(log.trajectories[19].z, log.trajectories[18].z, "the reported trajectory runs z*");
+    }
+    let again = run(&ScorePolicy { sampling: true, ..ScorePolicy::new(0.01) }).unwrap();
+    assert_eq!(again, b, "the draws come from the run's stream");
+}
+
+#[test]
 fn a_budget_of_one_trajectory_keeps_the_exploration_z() {
     let c = IdaqCollector::from_pool(pool(), 5).unwrap();
     let cfg = ProtocolConfig { num_steps_per_eval: 20, ..ProtocolConfig::reference("point-robot").unwrap() };
     let mut env = ActionEnv::new(20);
-    let log =
-        c.run(&ScorePolicy { bonus: 0.0 }, &mut env, None, &cfg, &mut stream(0, &["idaq-test"])).unwrap();
+    let log = c.run(&ScorePolicy::new(0.0), &mut env, None, &cfg, &mut stream(0, &["idaq-test"])).unwrap();
     let index = expected_exploration(&pool(), 5, 1)[0];
     assert_eq!(sources(&log), vec![ZSource::TrainTask { index }]);
 }

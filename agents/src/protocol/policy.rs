@@ -30,6 +30,14 @@ pub trait MetaPolicy: Sync {
     /// `deterministic`, else a sample of the tanh-Gaussian with noise from `rng` (§3.2).
     fn act(&self, obs: &[f64], z: &[f32], deterministic: bool, rng: &mut dyn RngCore) -> Vec<f64>;
 
+    /// Whether z is a random draw that the reference's sampler redraws after every trajectory
+    /// (PEARL's `sample_z` with `resample = 1`, baselines.md §1.2 "Test"): from the prior until
+    /// the first posterior update, from the posterior of the same context after it. `false` (the
+    /// default) for encoders whose z is a function of the context.
+    fn samples_z(&self) -> bool {
+        false
+    }
+
     /// The recurrent belief whose z follows every transition, for agents that have one (BOReL,
     /// baselines.md §4.4); `None` (the default) for agents whose z changes only when a collector
     /// re-infers it.

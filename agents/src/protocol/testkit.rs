@@ -18,10 +18,13 @@ pub(super) struct ActCall {
 
 /// z = `[rows, mean reward of the rows]`; action = `tanh(obs + z[1])` per component, plus
 /// uniform noise when stochastic. Records every call. The filtering variant computes the same z
-/// step by step through a [`BeliefFilter`] (state `[rows, reward sum]`).
+/// step by step through a [`BeliefFilter`] (state `[rows, reward sum]`). The sampling variant
+/// draws its z (PEARL-like, [`MetaPolicy::samples_z`]): `z[1]` gets a uniform `[0, 0.001)` draw
+/// added, prior included.
 pub(super) struct CountingPolicy {
     layout: ContextLayout,
     filtering: bool,
+    sampling: bool,
     pub acts: Mutex<Vec<ActCall>>,
     pub infers: Mutex<Vec<usize>>,
 }
@@ -29,7 +32,16 @@ pub(super) struct CountingPolicy {
 impl CountingPolicy {
     pub fn new(obs_dim: usize, action_dim: usize) -> Self {
         let layout = ContextLayout { obs_dim, action_dim, with_next_obs: false };
-        Self { layout, filtering: false, acts: Mutex::default(), infers: Mutex::default() }
+        Self { layout, filtering: false, sampling: false, acts: Mutex::default(), infers: Mutex::default() }
+    }
+
+    pub fn sampling(obs_dim: usize, action_dim: usize) -> Self {
+        Self { sampling: true, ..Self::new(obs_dim, action_dim) }
+    }
+
+    /// The sampling variant's draw (0 for the others).
+    fn draw(&self, rng: &mut dyn RngCore) -> f32 {
+        if self.sampling { rng.random_range(0.0..0.001) } else { 0.0 }
     }
 
     pub fn filtering(obs_dim: usize, action_dim: usize) -> Self {
@@ -54,13 +66,21 @@ impl MetaPolicy for CountingPolicy {
         2
     }
 
-    fn infer(&self, context: &[f32], _rng: &mut dyn RngCore) -> Vec<f32> {
+    fn prior(&self, rng: &mut dyn RngCore) -> Vec<f32> {
+        vec![0.0, self.draw(rng)]
+    }
+
+    fn infer(&self, context: &[f32], rng: &mut dyn RngCore) -> Vec<f32> {
         let width = self.layout.width();
         let rows = context.len() / width;
         let reward_col = self.layout.obs_dim + self.layout.action_dim;
         let mean = context.chunks_exact(width).map(|r| r[reward_col]).sum::<f32>() / rows as f32;
         self.infers.lock().unwrap().push(rows);
-        vec![rows as f32, mean]
+        vec![rows as f32, mean + self.draw(rng)]
+    }
+
+    fn samples_z(&self) -> bool {
+        self.sampling
     }
 
     fn belief_filter(&self) -> Option<&dyn BeliefFilter> {

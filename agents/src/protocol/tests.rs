@@ -134,6 +134,32 @@ fn online_schedules() {
 }
 
 #[test]
+fn a_sampled_z_is_redrawn_after_every_trajectory() {
+    // Online, 600-step budget: two prior trajectories, then posteriors. A sampling policy's two
+    // prior z's are separate draws; the deterministic policy's are the same zeros.
+    let sampled = CountingPolicy::sampling(1, 1);
+    let log = run(&OnlineCollector, &sampled, &mut LineEnv::new(None), None, "cheetah-vel");
+    let (z0, z1) = (&log.trajectories[0].z, &log.trajectories[1].z);
+    assert!(z0[0] == 0.0 && z1[0] == 0.0 && z0[1] != z1[1], "{z0:?} {z1:?}");
+    assert_eq!(z_contexts(&log), vec![None, None, Some(400)]);
+    assert_eq!(sampled.infers(), vec![400, 600], "a prior redraw infers nothing");
+    let log = run(&OnlineCollector, &CountingPolicy::new(1, 1), &mut LineEnv::new(None), None, "cheetah-vel");
+    assert_eq!(log.trajectories[0].z, log.trajectories[1].z);
+
+    // Np on Point-Robot: one 20-step exploration trajectory per iteration. After it, a sampled z
+    // is redrawn from the posterior of the rows it was inferred from, so every iteration after
+    // the first infers twice: the redraw (previous rows) and the update (the new rows).
+    let sampled = CountingPolicy::sampling(2, 2);
+    run(&NpCollector, &sampled, point_env().as_mut(), None, "point-robot");
+    let deterministic = CountingPolicy::new(2, 2);
+    run(&NpCollector, &deterministic, point_env().as_mut(), None, "point-robot");
+    let updates: Vec<usize> = (1..=20).map(|k| 20 * k).collect();
+    assert_eq!(deterministic.infers(), updates);
+    let with_redraws: Vec<usize> = (1..=20).flat_map(|k| [20 * (k - 1), 20 * k]).skip(1).collect();
+    assert_eq!(sampled.infers(), with_redraws);
+}
+
+#[test]
 fn offline_schedules() {
     let p = CountingPolicy::new(2, 2);
     let buffer = offline_buffer(2, 2, 50, 0.0);

@@ -15,8 +15,8 @@ pub struct CollectArgs {
     /// Store directory (created if missing; resumed if it holds this run's store).
     #[arg(long)]
     pub out: PathBuf,
-    /// Profile: paper (the reference's values), fast (a laptop-sized reduction), ci (seconds),
-    /// or a path to a TOML file.
+    /// Profile: paper (the reference's values), fast and faithful (laptop-sized; the same
+    /// datasets), ci (seconds), or a path to a TOML file.
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// Tasks to collect: all, train, test, or indices/ranges like 0-3,7.

@@ -28,8 +28,9 @@ pub struct TrainArgs {
     /// Run seed: weights, every training step's sampling and every evaluation derive from it.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Profile: paper (the reference's config), fast (≤ 10 min on Point-Robot), ci (seconds), or a
-    /// path to a TOML file.
+    /// Profile: paper (the reference's config), faithful (the budget that reproduces the paper's
+    /// Point-Robot tables, ≈ 30 min per Point-Robot run), fast (a quick look, ≈ 10 min), ci
+    /// (seconds), or a path to a TOML file.
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// Continue the run in --out from its last checkpoint (same bits as an uninterrupted run).
@@ -155,8 +156,10 @@ pub struct ReproduceArgs {
     /// `point-robot`: the paper's Point-Robot material (Tables 1, 2, 7, the Figure 6 ablations,
     /// the IDAQ settings table; five datasets). Any other family name: its Tables 1 and 2.
     pub suite: String,
-    /// Profile for the datasets and the training runs.
-    #[arg(long, default_value = "fast")]
+    /// Profile for the datasets and the training runs: faithful (the budget that reproduces the
+    /// paper's Point-Robot tables, docs/reproducing.md), fast (a quick look that does not), paper,
+    /// ci, or a TOML file.
+    #[arg(long, default_value = "faithful")]
     pub profile: String,
     /// Only these tables (comma-separated ids: table1, table2, ablation, table7, idaq-settings);
     /// only the datasets and runs they need are made.

@@ -4,12 +4,13 @@
 
 use serde::Serialize;
 
+use super::budget::BandEntry;
 use super::load::RunData;
 use super::plot::Series;
 use super::table::{Row, markdown};
 
 /// Version of the `report.json` layout.
-pub const REPORT_SCHEMA_VERSION: u32 = 1;
+pub const REPORT_SCHEMA_VERSION: u32 = 2;
 
 /// Where one run came from and how far it got.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -95,6 +96,8 @@ pub struct Report {
     pub rows: Vec<Row>,
     /// Test-task average return per evaluated iteration, per protocol.
     pub learning_curves: Vec<Series>,
+    /// When each learning curve with a paper number enters the paper's band for good.
+    pub budget: Vec<BandEntry>,
     /// Return of the k-th reported trajectory (from `omrl eval` results), per protocol.
     pub adaptation_curves: Vec<Series>,
     /// One entry per run, in command-line order.
@@ -142,6 +145,7 @@ pub fn render_markdown(r: &Report) -> String {
         seeds.join(", "),
         markdown(&r.rows, &r.method)
     );
+    md.push_str(&super::budget::markdown(&r.budget));
     md.push_str("\n## Curves\n\n![learning curves: test-task average return per iteration](curves.svg)\n");
     if !r.adaptation_curves.is_empty() {
         md.push_str("\n![adaptation curves: return of the k-th reported trajectory](adaptation.svg)\n");

@@ -7,8 +7,10 @@
 //! - [`paper`]: the paper's published numbers (reference data, never outputs).
 //! - [`table`]: the final table (Markdown, CSV).
 //! - [`plot`]: curve data and SVG rendering.
+//! - [`budget`]: when the learning curves enter the paper's bands.
 //! - [`document`]: `report.md`, `report.json` and the per-run provenance.
 
+pub mod budget;
 pub mod document;
 pub mod load;
 pub mod paper;
@@ -73,14 +75,16 @@ pub fn build_report(runs: &[PathBuf], command: String) -> anyhow::Result<Report>
     let data = runs.iter().map(|r| load::load_run(r)).collect::<anyhow::Result<Vec<_>>>()?;
     load::check_same_experiment(&data)?;
     let spec = &data[0].spec;
+    let (rows, learning) = (table::final_rows(&data), learning_series(&data));
     Ok(Report {
         schema_version: REPORT_SCHEMA_VERSION,
         family: spec.family.clone(),
         method: spec.method.clone(),
         profile: spec.profile.clone(),
         std: STD_NOTE,
-        rows: table::final_rows(&data),
-        learning_curves: learning_series(&data),
+        budget: budget::band_entries(&learning, &rows, spec.config.num_train_steps_per_itr),
+        rows,
+        learning_curves: learning,
         adaptation_curves: adaptation_series(&data),
         runs: data.iter().map(RunProvenance::of).collect(),
         machine: machine(),

@@ -82,8 +82,10 @@ const PUBLISHED: &[(&str, &str, TestProtocol, f64, f64, &str)] = &[
     ("focal", "sparse-point-robot-idaq-c", IDAQ, 1.3, 0.2, SETTINGS),
 ];
 
-/// The paper's number for `method` on `family` under `protocol`, if it published one.
+/// The paper's number for `method` on `family` under `protocol`, if it published one: the
+/// number of the method's `paper_name` (a variant is held to the method the paper ran).
 pub fn paper_value(method: &str, family: &str, protocol: TestProtocol) -> Option<PaperValue> {
+    let method = omrl_agents::methods::method_by_name(method).map_or(method, |spec| spec.paper_name);
     PUBLISHED
         .iter()
         .find(|&&(m, f, p, ..)| (m, f, p) == (method, family, protocol))
@@ -102,6 +104,9 @@ mod tests {
         assert_eq!((online.mean, online.std), (-9.2, 0.6));
         assert!(paper_value("csro", "point-robot", OFFLINE).is_none());
         assert!(paper_value("csro", "hopper-rand-params", NP).is_none());
+        // A variant is held to the paper's method: CORRO with reward-noise negatives to CORRO.
+        assert_eq!(paper_value("corro-rr", "point-robot", NP), paper_value("corro", "point-robot", NP));
+        assert!(paper_value("corro-rr", "point-robot", NP).is_some());
     }
 
     #[test]

@@ -92,6 +92,16 @@ pub struct Cell {
     pub ours: Option<MeanStd>,
     /// The paper's number, where it published one.
     pub paper: Option<(f64, f64, &'static str)>,
+    /// Whether our mean lies inside the paper's mean ± 2 std ([`within_two_std`]); `None` without
+    /// our number or the paper's.
+    pub within_two_std: Option<bool>,
+}
+
+/// Whether `ours`' mean lies inside `paper`'s `mean ± 2·std`, the band a reproduction is held to
+/// (docs/reproducing.md): `None` when either is missing.
+pub fn within_two_std(ours: Option<MeanStd>, paper: Option<(f64, f64, &'static str)>) -> Option<bool> {
+    let (ours, (mean, std, _)) = (ours?, paper?);
+    Some((ours.mean - mean).abs() <= 2.0 * std)
 }
 
 /// One run's final return per protocol name, and its context shift.
@@ -190,13 +200,16 @@ pub fn cell(scores: &Scores, seeds: u64, family: &str, method: &str, protocol: T
     let per_seed: Vec<f64> = (0..seeds)
         .filter_map(|s| scores.get(&(family.to_owned(), method.to_owned(), s))?.0.get(&name).copied())
         .collect();
+    let ours = MeanStd::of(&per_seed);
+    let paper = paper_value(method, family, protocol).map(|v| (v.mean, v.std, v.source));
     Cell {
         family: family.to_owned(),
         method: method.to_owned(),
         protocol: name,
-        ours: MeanStd::of(&per_seed),
+        ours,
         per_seed,
-        paper: paper_value(method, family, protocol).map(|v| (v.mean, v.std, v.source)),
+        paper,
+        within_two_std: within_two_std(ours, paper),
     }
 }
 
@@ -255,7 +268,8 @@ pub fn reproduce(opts: &ReproduceOptions) -> anyhow::Result<Vec<Cell>> {
                 .flat_map(|m| PROTOCOLS.iter().map(|&(p, _)| cell(&scores, opts.seeds, &s.family, m, p)))
         })
         .collect();
-    write_outputs(opts, &suite, &studies, &scores, &cells, start.elapsed().as_secs_f64(), recorded_s)?;
+    let timing = (start.elapsed().as_secs_f64(), recorded_s);
+    write_outputs(opts, &profile, &suite, &studies, &scores, &cells, timing)?;
     Ok(cells)
 }
 
@@ -282,4 +296,21 @@ pub fn default_out(suite: &str, profile: &str) -> PathBuf {
 /// A profile's short name: the built-in name, or a file's stem.
 fn profile_stem(profile: &str) -> String {
     Path::new(profile).file_stem().map_or(profile.to_owned(), |s| s.to_string_lossy().into_owned())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_band_is_the_papers_mean_plus_minus_two_std() {
+        let ours = |mean| MeanStd::of(&[mean - 0.1, mean + 0.1]);
+        let paper = Some((-6.4, 0.8, "CSRO paper Table 2"));
+        assert_eq!(within_two_std(ours(-7.99), paper), Some(true), "just inside the edge");
+        assert_eq!(within_two_std(ours(-4.81), paper), Some(true));
+        assert_eq!(within_two_std(ours(-8.01), paper), Some(false));
+        assert_eq!(within_two_std(ours(-3.0), paper), Some(false), "better than the band is outside too");
+        assert_eq!(within_two_std(None, paper), None);
+        assert_eq!(within_two_std(ours(-6.4), None), None);
+    }
 }

@@ -14,8 +14,10 @@ use omrl_agents::protocol::Protocol;
 
 use crate::train::TestProtocol;
 
-/// The methods of the paper's main comparison (Table 2).
-pub const TABLE_2_METHODS: [&str; 5] = ["csro", "focal", "offpearl", "corro", "borel"];
+/// The methods of the paper's main comparison (Table 2). CORRO runs with both of its negative
+/// sources, since the paper does not say which it used and they differ sharply on this data
+/// (docs/corro.md).
+pub const TABLE_2_METHODS: [&str; 6] = ["csro", "focal", "offpearl", "corro", "corro-rr", "borel"];
 
 const NP: TestProtocol = TestProtocol::Reference(Protocol::Np);
 const ONLINE: TestProtocol = TestProtocol::Reference(Protocol::Online);
@@ -191,7 +193,7 @@ mod tests {
                 "sparse-point-robot-idaq-c"
             ]
         );
-        assert_eq!(studies[0].methods, ["focal", "offpearl", "csro", "corro", "borel"]);
+        assert_eq!(studies[0].methods, ["focal", "offpearl", "csro", "corro", "corro-rr", "borel"]);
         assert_eq!(studies[1].methods, ["csro", "focal", "offpearl"]);
         assert_eq!(studies[4].methods, ["focal"]);
         for r in suite.tables.iter().flat_map(|t| &t.rows) {
@@ -214,7 +216,7 @@ mod tests {
         assert_eq!(suite.studies()[0].family, "sparse-point-robot");
         let cheetah = Suite::named("cheetah-vel", None).unwrap();
         assert_eq!(cheetah.studies().len(), 1);
-        assert_eq!(cheetah.studies()[0].methods.len(), 5);
+        assert_eq!(cheetah.studies()[0].methods.len(), 6);
         let e = Suite::named("point-robot", Some(&["table9".to_owned()])).unwrap_err().to_string();
         assert!(e.contains("table9") && e.contains("table7"), "{e}");
         assert!(Suite::named("cartpole", None).is_err());

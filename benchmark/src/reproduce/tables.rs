@@ -14,6 +14,7 @@ use serde::Serialize;
 use super::{Cell, PROTOCOLS, ReproduceOptions, Scores, Study, Suite, cell};
 use crate::analysis::shift::{RunShift, ShiftSummary, ShiftTable};
 use crate::atomic::write_atomic;
+use crate::profile::Profile;
 use crate::provenance::{GIT_REVISION, OMRL_VERSION};
 use crate::report::document::machine;
 use crate::report::stats::MeanStd;
@@ -42,6 +43,15 @@ fn show(v: Option<MeanStd>) -> String {
 
 fn paper_cell(c: &Cell) -> String {
     c.paper.map_or("—".to_owned(), |(m, s, _)| format!("{m} ± {s}"))
+}
+
+/// `yes`, `**no**` or `—` for [`Cell::within_two_std`].
+fn band_cell(c: &Cell) -> &'static str {
+    match c.within_two_std {
+        Some(true) => "yes",
+        Some(false) => "**no**",
+        None => "—",
+    }
 }
 
 fn opt(v: Option<MeanStd>) -> String {
@@ -78,43 +88,59 @@ fn table_results(suite: &Suite, scores: &Scores, seeds: u64) -> Vec<TableResult>
 }
 
 /// Writes every output (module docs).
+/// `timing` is (this invocation's wall time, the time the runs recorded), in seconds.
 pub(super) fn write_outputs(
     opts: &ReproduceOptions,
+    profile: &Profile,
     suite: &Suite,
     studies: &[Study],
     scores: &Scores,
     cells: &[Cell],
-    wall_s: f64,
-    recorded_s: f64,
+    timing: (f64, f64),
 ) -> anyhow::Result<()> {
+    let (wall_s, recorded_s) = timing;
     let tables = table_results(suite, scores, opts.seeds);
     let mut md = String::new();
     let _ = writeln!(md, "# `omrl reproduce {}` — profile `{}`\n", opts.suite, opts.profile);
+    let _ = writeln!(md, "Profile: {}\n", profile.description);
+    if let Some(caveat) = &profile.caveat {
+        let _ = writeln!(md, "> **Not a reproduction.** {caveat}\n");
+    }
     let _ = writeln!(
         md,
         "Final return on the test tasks (last reported trajectory, mean over repeats and tasks, \
          reference-csro.md §4.5). Ours: mean ± sample std over the finished seeds of 0..{} (n = how \
          many); paper: the CSRO paper's number. Context shift of each row (measured, see below): \
          normalised distance of the protocol's z's from the offline z's (0 none, 1 = another task's) \
-         and linear-probe task accuracy.\n",
+         and linear-probe task accuracy. \"in ± 2σ\": whether our mean lies inside the paper's mean ± 2 \
+         std.\n",
         opts.seeds
+    );
+    let marked: Vec<&Cell> =
+        tables.iter().flat_map(|t| &t.rows).filter_map(|r| r.cell.within_two_std.map(|_| &r.cell)).collect();
+    let inside = marked.iter().filter(|c| c.within_two_std == Some(true)).count();
+    let _ = writeln!(
+        md,
+        "**{inside} of the {} rows with a published number lie inside the paper's mean ± 2σ.**\n",
+        marked.len()
     );
     for t in &tables {
         let _ = writeln!(md, "## {}\n", t.title);
         let _ = writeln!(
             md,
-            "| row | runs | ours | paper | shift: normalised distance | shift: probe accuracy |"
+            "| row | runs | ours | paper | in ± 2σ | shift: normalised distance | shift: probe accuracy |"
         );
-        let _ = writeln!(md, "|---|---|---|---|---|---|");
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|");
         for r in &t.rows {
             let _ = writeln!(
                 md,
-                "| {} | `{}` @ {} | {} | {} | {} | {} |",
+                "| {} | `{}` @ {} | {} | {} | {} | {} | {} |",
                 r.label,
                 r.cell.method,
                 r.cell.protocol,
                 show(r.cell.ours),
                 paper_cell(&r.cell),
+                band_cell(&r.cell),
                 opt(r.shift.normalised_distance),
                 opt(r.shift.probe_accuracy)
             );
@@ -179,7 +205,14 @@ pub(super) fn write_outputs(
     );
     std::fs::create_dir_all(&opts.out).with_context(|| format!("creating {}", opts.out.display()))?;
     write_atomic(&opts.out.join("tables.md"), md.as_bytes())?;
-    let json = serde_json::json!({ "suite": opts.suite, "profile": opts.profile, "seeds": opts.seeds, "tables": tables, "cells": cells });
+    let json = serde_json::json!({
+        "suite": opts.suite,
+        "profile": opts.profile,
+        "profile_caveat": profile.caveat,
+        "seeds": opts.seeds,
+        "tables": tables,
+        "cells": cells,
+    });
     write_atomic(&opts.out.join("tables.json"), serde_json::to_string_pretty(&json)?.as_bytes())?;
     write_atomic(&opts.out.join("tables.csv"), cells_csv(cells).as_bytes())?;
     write_atomic(&opts.out.join("paper-tables.csv"), rows_csv(&tables).as_bytes())?;
@@ -192,11 +225,13 @@ fn stats_fields(c: &Cell) -> String {
         (m.n, m.mean.to_string(), m.std.map_or(String::new(), |s| s.to_string()))
     });
     let (pm, ps) = c.paper.map_or((String::new(), String::new()), |(m, s, _)| (m.to_string(), s.to_string()));
-    format!("{n},{mean},{std},{pm},{ps}")
+    let band = c.within_two_std.map_or(String::new(), |b| b.to_string());
+    format!("{n},{mean},{std},{pm},{ps},{band}")
 }
 
 fn cells_csv(cells: &[Cell]) -> String {
-    let mut csv = "family,method,protocol,n,mean,sample_std,paper_mean,paper_std,per_seed\n".to_owned();
+    let mut csv =
+        "family,method,protocol,n,mean,sample_std,paper_mean,paper_std,within_two_std,per_seed\n".to_owned();
     for c in cells {
         let seeds: Vec<String> = c.per_seed.iter().map(f64::to_string).collect();
         let _ =
@@ -206,7 +241,7 @@ fn cells_csv(cells: &[Cell]) -> String {
 }
 
 fn rows_csv(tables: &[TableResult]) -> String {
-    let mut csv = "table,row,family,method,protocol,n,mean,sample_std,paper_mean,paper_std,\
+    let mut csv = "table,row,family,method,protocol,n,mean,sample_std,paper_mean,paper_std,within_two_std,\
                    normalised_distance,probe_accuracy\n"
         .to_owned();
     let mean = |m: Option<MeanStd>| m.map_or(String::new(), |m| m.mean.to_string());

@@ -229,7 +229,7 @@ pub fn evaluate_protocol(
         }
         TestProtocol::Idaq => {
             let train: Vec<&TaskBuffer> = inputs.data.train.iter().collect();
-            let n = spec.config.embedding_batch_size;
+            let n = spec.protocol.idaq_pool_context.unwrap_or(spec.config.embedding_batch_size);
             let idaq = IdaqCollector::reference(policy, &train, family.name(), n, seed)?;
             evaluate(policy, family, tasks, &idaq, &lookup, &spec.protocol, seed)?
         }
@@ -414,8 +414,9 @@ fn fresh_learner(
     );
     bar.finish_and_clear();
     for s in &stages {
+        let measures: String = s.measures.iter().map(|(k, v)| format!(", {k} {v:.4}")).collect();
         let line = format!(
-            "{} pre-training {}: {} steps, loss {:.4} → {:.4}",
+            "{} pre-training {}: {} steps, loss {:.4} → {:.4}{measures}",
             run.display(),
             s.name,
             s.steps,

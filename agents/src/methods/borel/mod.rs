@@ -43,6 +43,7 @@ use crate::protocol::{BeliefFilter, Protocol};
 /// BOReL without reward relabelling.
 pub const SPEC: MethodSpec = MethodSpec {
     name: "borel",
+    paper_name: "borel",
     description: "BOReL (no reward relabelling): GRU belief VAE pre-trained on contiguous sequences, frozen; per-step belief; online protocol",
     section: "baselines.md §4.4",
     default_protocol: Protocol::Online,

@@ -11,9 +11,11 @@
 //! 1. `cvae` (generative negatives only): the CVAE of §3.3 on batches of train-task transitions.
 //! 2. `infonce`: `encoder_steps` Adam steps of §3.2's InfoNCE, `queries` positives per step.
 //!
-//! Not built: CORRO's softmax-attention pooling (`corro_attention`) and the joint
-//! one-InfoNCE-step-per-BRAC-step variant, both flagged options in baselines.md §3.5.
+//! With `corro.attention` z is instead CORRO's own softmax-attention pooling of the embeddings
+//! ([`attention`]), whose score layer the critic loss trains. Not built: the joint
+//! one-InfoNCE-step-per-BRAC-step variant, a flagged option in baselines.md §3.5.
 
+pub mod attention;
 pub mod losses;
 
 use std::path::Path;
@@ -23,6 +25,7 @@ use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor};
 use rand::{Rng, RngCore};
 
+use self::attention::{AttentionEncoder, attend};
 use self::losses::{cvae_loss, info_nce};
 use super::csro::{MeanEncoder, task_means};
 use super::{
@@ -40,6 +43,7 @@ use crate::protocol::Protocol;
 /// CORRO with CVAE negatives (its default).
 pub const SPEC: MethodSpec = MethodSpec {
     name: "corro",
+    paper_name: "corro",
     description: "CORRO: (s,a,r,s') encoder pre-trained by InfoNCE against CVAE negatives, then frozen; online prior protocol",
     section: "baselines.md §3.5",
     default_protocol: Protocol::Online,
@@ -51,6 +55,7 @@ pub const SPEC: MethodSpec = MethodSpec {
 /// CORRO with reward-randomisation negatives (`reward_randomize`).
 pub const REWARD_RANDOMIZE: MethodSpec = MethodSpec {
     name: "corro-rr",
+    paper_name: "corro",
     description: "CORRO with reward-randomisation negatives r + N(0, 0.5²) instead of the CVAE; online prior protocol",
     section: "baselines.md §3.2, §3.5",
     default_protocol: Protocol::Online,
@@ -62,13 +67,14 @@ pub const REWARD_RANDOMIZE: MethodSpec = MethodSpec {
 /// CORRO's switches: no CSRO encoder terms, no Bellman gradient, `(s, a, r, s')` contexts for
 /// every family (its negatives differ in s', baselines.md §8 item 2).
 fn configure(cfg: &mut MetaConfig, negatives: CorroNegatives) {
-    encoder_switches(cfg, false, false, false);
+    // With attention pooling the Bellman gradient reaches z, hence the score layer only.
+    encoder_switches(cfg, false, false, cfg.corro.attention);
     cfg.use_next_obs_in_context = true;
     cfg.corro.negatives = negatives;
 }
 
 /// Builds CORRO's networks, weights from `rng` in order: the encoder, then (generative negatives
-/// only) the CVAE's encoder and decoder.
+/// only) the CVAE's encoder and decoder, then (attention pooling only) the score layer.
 pub fn build(
     cfg: &MetaConfig,
     layout: &ContextLayout,
@@ -93,9 +99,12 @@ pub fn build(
             device,
         ),
     });
+    let attention =
+        o.attention.then(|| MlpConfig::new(cfg.latent_size, &[], 1).init(MlpInit::RLKIT, &mut rng, device));
     Box::new(Corro {
         encoder,
         cvae,
+        attention,
         objective: o.clone(),
         layout: *layout,
         latent: cfg.latent_size,
@@ -118,6 +127,8 @@ pub struct Cvae {
 pub struct Corro {
     encoder: Mlp,
     cvae: Option<Cvae>,
+    /// The attention pooling's score layer `L → 1`, when `corro.attention` is on.
+    attention: Option<Mlp>,
     objective: CorroObjective,
     layout: ContextLayout,
     latent: usize,
@@ -126,6 +137,7 @@ pub struct Corro {
 
 const ENCODER_FILE: &str = "corro.bpk";
 const CVAE_FILE: &str = "corro-cvae.bpk";
+const ATTENTION_FILE: &str = "corro-attention.bpk";
 
 /// `count` transitions of uniformly drawn train tasks: `(task, row)` pairs.
 fn draw(train: &[TaskBuffer], count: usize, rng: &mut dyn RngCore) -> Vec<(usize, usize)> {
@@ -212,13 +224,13 @@ impl Corro {
         }
     }
 
-    /// Stage B: InfoNCE Adam steps on the encoder; per-step losses.
+    /// Stage B: InfoNCE Adam steps on the encoder; per-step losses and [`NegativeGaps`].
     fn train_encoder(
         &mut self,
         train: &[TaskBuffer],
         rng: &mut dyn RngCore,
         progress: &mut PretrainProgress<'_>,
-    ) -> Vec<f64> {
+    ) -> (Vec<f64>, Vec<NegativeGaps>) {
         let o = self.objective.clone();
         let (obs, act, width) = (self.layout.obs_dim, self.layout.action_dim, self.layout.width());
         let device = self.device.clone();
@@ -226,6 +238,7 @@ impl Corro {
         let decoder = self.cvae.as_ref().map(|c| c.decoder.valid());
         let mut optim = adam();
         let mut losses = Vec::with_capacity(o.encoder_steps);
+        let mut gaps = Vec::with_capacity(o.encoder_steps);
         let (q, k) = (o.queries, o.negatives_per_query);
         for step in 0..o.encoder_steps {
             // Positives: a task, then two independent transitions of it (query and key).
@@ -255,6 +268,7 @@ impl Corro {
                 let rows = decoded.as_ref().map(|d| &d[n * k * (obs + 1)..(n + 1) * k * (obs + 1)]);
                 self.push_negatives((&train[t], i), rows, rng, &mut negatives);
             }
+            gaps.push(NegativeGaps::of(&queries, &negatives, &self.layout, k));
             queries.extend(keys);
             queries.extend(negatives);
             let e = self.embed(f32_tensor(queries, [2 * q + q * k, width], &device));
@@ -269,7 +283,81 @@ impl Corro {
             self.encoder = optim.step(o.lr, self.encoder.clone(), grads);
             progress("infonce", step + 1, o.encoder_steps);
         }
-        losses
+        (losses, gaps)
+    }
+
+    /// The scale of the frozen representation as meta-training sees it: per train task the z
+    /// of [`SCALE_CONTEXT`] random transitions (the mean of their unit embeddings), twice;
+    /// returns the mean distance between different tasks' first z's and the mean distance
+    /// between each task's two z's (docs/corro.md).
+    fn representation_scale(&self, train: &[TaskBuffer], mut rng: &mut dyn RngCore) -> (f64, f64) {
+        let encoder = self.encoder.valid();
+        let plain = self.device.clone().inner();
+        let mut z_of = |b: &TaskBuffer| -> Vec<f64> {
+            let mut rows = Vec::with_capacity(SCALE_CONTEXT * self.layout.width());
+            b.context_rows(&b.sample_indices(SCALE_CONTEXT, &mut rng), &self.layout, &mut rows);
+            let e =
+                l2_normalise(encoder.forward(f32_tensor(rows, [SCALE_CONTEXT, self.layout.width()], &plain)));
+            host(e.mean_dim(0)).iter().map(|&v| f64::from(v)).collect()
+        };
+        let pairs: Vec<(Vec<f64>, Vec<f64>)> = train.iter().map(|b| (z_of(b), z_of(b))).collect();
+        let dist = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt();
+        let mut between = (0.0, 0usize);
+        for (i, a) in pairs.iter().enumerate() {
+            for b in &pairs[i + 1..] {
+                between = (between.0 + dist(&a.0, &b.0), between.1 + 1);
+            }
+        }
+        let within = pairs.iter().map(|(a, b)| dist(a, b)).sum::<f64>() / pairs.len() as f64;
+        (between.0 / between.1.max(1) as f64, within)
+    }
+}
+
+/// Context transitions per task behind each z of [`Corro::representation_scale`]: the 400
+/// rows of Point-Robot's offline protocol at its last trajectory.
+const SCALE_CONTEXT: usize = 400;
+
+/// How close one InfoNCE step's negatives are to their queries (docs/corro.md): a negative
+/// that repeats its query's `(r, s')` gives the loss nothing to learn from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct NegativeGaps {
+    /// Mean `|r_neg − r_query|`.
+    reward: f64,
+    /// Mean `‖s'_neg − s'_query‖₂`.
+    next_obs: f64,
+    /// Mean over queries of the standard deviation of their negatives' rewards: 0 when the
+    /// negative generator ignores its noise.
+    reward_spread: f64,
+}
+
+impl NegativeGaps {
+    /// The gaps of `negatives` (`k` rows per query, in query order) from `queries`, rows in
+    /// `layout` with `s'`.
+    fn of(queries: &[f32], negatives: &[f32], layout: &ContextLayout, k: usize) -> Self {
+        let (w, r) = (layout.width(), layout.obs_dim + layout.action_dim);
+        let (mut reward, mut next_obs, mut spread) = (0.0, 0.0, 0.0);
+        let q_rows = queries.chunks_exact(w);
+        let n = q_rows.len();
+        for (q, negs) in q_rows.zip(negatives.chunks_exact(k * w)) {
+            let rewards: Vec<f64> = negs.chunks_exact(w).map(|row| f64::from(row[r])).collect();
+            let mean = rewards.iter().sum::<f64>() / k as f64;
+            spread += (rewards.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / k as f64).sqrt();
+            for row in negs.chunks_exact(w) {
+                reward += (f64::from(row[r]) - f64::from(q[r])).abs();
+                let d: f64 = row[r + 1..]
+                    .iter()
+                    .zip(&q[r + 1..])
+                    .map(|(a, b)| f64::from(a - b) * f64::from(a - b))
+                    .sum();
+                next_obs += d.sqrt();
+            }
+        }
+        let (per_query, per_negative) = (n.max(1) as f64, (n * k).max(1) as f64);
+        Self {
+            reward: reward / per_negative,
+            next_obs: next_obs / per_negative,
+            reward_spread: spread / per_query,
+        }
     }
 }
 
@@ -277,7 +365,11 @@ impl TaskEncoder for Corro {
     fn encode(&self, context: Tensor<2>, tasks: usize, _rng: &mut dyn RngCore) -> Encoded {
         // Stage C: the frozen encoder, outside the autodiff graph.
         let embeddings = Tensor::from_inner(l2_normalise(self.encoder.valid().forward(context.inner())));
-        Encoded { z: task_means(embeddings.clone(), tasks), embeddings, posterior: None }
+        let z = match &self.attention {
+            Some(score) => attend(score, embeddings.clone(), tasks),
+            None => task_means(embeddings.clone(), tasks),
+        };
+        Encoded { z, embeddings, posterior: None }
     }
 
     fn encoder_loss(
@@ -291,7 +383,13 @@ impl TaskEncoder for Corro {
         EncoderLoss::default()
     }
 
-    fn step_encoder(&mut self, _grads: &mut Gradients, _optim: &mut ModuleOptimizer) {}
+    /// The attention's score layer steps on the critic loss's gradient; the encoder is frozen.
+    fn step_encoder(&mut self, grads: &mut Gradients, optim: &mut ModuleOptimizer) {
+        if let Some(score) = self.attention.take() {
+            let g = GradientsParams::from_module(grads, &score);
+            self.attention = Some(optim.step(self.objective.lr, score, g));
+        }
+    }
 }
 
 impl Method for Corro {
@@ -306,9 +404,23 @@ impl Method for Corro {
         if !cvae.is_empty() {
             stages.push(PretrainStage::of("cvae", &cvae));
         }
-        let infonce = self.train_encoder(train, rng, progress);
+        let (infonce, gaps) = self.train_encoder(train, rng, progress);
         if !infonce.is_empty() {
-            stages.push(PretrainStage::of("infonce", &infonce));
+            let mut stage = PretrainStage::of("infonce", &infonce);
+            let end = |f: fn(&NegativeGaps) -> f64| {
+                PretrainStage::last_tenth_mean(&gaps.iter().map(f).collect::<Vec<_>>())
+            };
+            let (scale, within) = self.representation_scale(train, rng);
+            for (name, value) in [
+                ("negative_reward_gap", end(|g| g.reward)),
+                ("negative_next_obs_gap", end(|g| g.next_obs)),
+                ("negative_reward_spread", end(|g| g.reward_spread)),
+                ("z_task_distance", scale),
+                ("z_within_task_distance", within),
+            ] {
+                stage.measures.insert(name.to_owned(), value);
+            }
+            stages.push(stage);
         }
         stages
     }
@@ -318,11 +430,17 @@ impl Method for Corro {
     }
 
     fn inference(&self) -> Box<dyn TaskInference> {
-        Box::new(MeanEncoder::new(self.encoder.valid(), self.latent, true))
+        match &self.attention {
+            Some(score) => Box::new(AttentionEncoder::new(self.encoder.valid(), score.valid())),
+            None => Box::new(MeanEncoder::new(self.encoder.valid(), self.latent, true)),
+        }
     }
 
     fn save(&self, dir: &Path) -> Result<(), CheckpointError> {
         save_module(&self.encoder, &dir.join(ENCODER_FILE))?;
+        if let Some(score) = &self.attention {
+            save_module(score, &dir.join(ATTENTION_FILE))?;
+        }
         match &self.cvae {
             Some(cvae) => save_module(cvae, &dir.join(CVAE_FILE)),
             None => Ok(()),
@@ -331,6 +449,9 @@ impl Method for Corro {
 
     fn load(&mut self, dir: &Path) -> Result<(), CheckpointError> {
         load_module(&mut self.encoder, &dir.join(ENCODER_FILE))?;
+        if let Some(score) = &mut self.attention {
+            load_module(score, &dir.join(ATTENTION_FILE))?;
+        }
         match &mut self.cvae {
             Some(cvae) => load_module(cvae, &dir.join(CVAE_FILE)),
             None => Ok(()),

@@ -57,8 +57,14 @@ fn context(b: &TaskBuffer, n: usize) -> Vec<f32> {
 }
 
 fn pretrained(negatives: CorroNegatives, seed: u64) -> (MetaLearner, Vec<PretrainStage>) {
-    let spec = if negatives == CorroNegatives::Generative { &SPEC } else { &REWARD_RANDOMIZE };
-    let mut learner = MetaLearner::new(spec, &config(negatives), layout(), &mut stream(seed, &["init"]));
+    pretrained_with(config(negatives), seed)
+}
+
+fn pretrained_with(cfg: MetaConfig, seed: u64) -> (MetaLearner, Vec<PretrainStage>) {
+    let spec = if cfg.corro.negatives == CorroNegatives::Generative { &SPEC } else { &REWARD_RANDOMIZE };
+    let mut cfg = cfg;
+    (spec.configure)(&mut cfg);
+    let mut learner = MetaLearner::new(spec, &cfg, layout(), &mut stream(seed, &["init"]));
     let mut calls = 0;
     let stages =
         learner.pretrain(&two_tasks(&layout()), &mut stream(seed, &["pretrain"]), &mut |_, done, total| {
@@ -95,7 +101,30 @@ fn pretraining_lowers_both_losses_and_separates_the_tasks() {
         assert!(gap > 0.5, "{negatives:?}: task means only {gap} apart ({za:?} vs {zb:?})");
         // A mean of unit vectors lies in the unit ball.
         assert!(za.iter().map(|v| v * v).sum::<f32>() <= 1.0 + 1e-5);
+        // The logged scale agrees: tasks far apart, a task's two z's close.
+        let m = &stages.last().unwrap().measures;
+        assert!(
+            m["z_task_distance"] > 0.5 && m["z_within_task_distance"] < 0.2 * m["z_task_distance"],
+            "{m:?}"
+        );
+        if negatives == CorroNegatives::RewardRandomize {
+            // r + N(0, 0.5²) with s' kept: E|r_neg − r_q| = 0.5·√(2/π) ≈ 0.40.
+            assert!((m["negative_reward_gap"] - 0.399).abs() < 0.05, "{m:?}");
+            assert_eq!(m["negative_next_obs_gap"], 0.0);
+            assert!(m["negative_reward_spread"] > 0.2, "{m:?}");
+        }
     }
+}
+
+#[test]
+fn negative_gaps_of_hand_made_rows() {
+    // Rows [s, a, r, s'] with one obs and one action dim; two queries, two negatives each.
+    let layout = ContextLayout { obs_dim: 1, action_dim: 1, with_next_obs: true };
+    let queries = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0, 2.0];
+    let negatives = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 3.0, 4.0, 0.0, 0.0, -1.0, 2.0, 0.0, 0.0, -1.0, 2.0];
+    let g = NegativeGaps::of(&queries, &negatives, &layout, 2);
+    // Gaps: (0, 0), (2, 4), (0, 0), (0, 0); reward spreads: 1 and 0.
+    assert_eq!(g, NegativeGaps { reward: 0.5, next_obs: 1.0, reward_spread: 0.5 });
 }
 
 #[test]
@@ -120,4 +149,23 @@ fn meta_training_keeps_the_encoder_frozen() {
         assert!(stats.qf_loss.is_finite() && stats.z_loss.is_none() && stats.club_loss.is_none());
     }
     assert_eq!(learner.eval_policy().infer(&ctx, &mut stream(0, &["z"])), before);
+}
+
+#[test]
+fn attention_pooling_trains_its_score_layer_by_the_critic_loss_only() {
+    let mut cfg = config(CorroNegatives::RewardRandomize);
+    cfg.corro.attention = true;
+    let (mut learner, _) = pretrained_with(cfg, 1);
+    let (plain, _) = pretrained(CorroNegatives::RewardRandomize, 1);
+    let data = two_tasks(&layout());
+    let ctx = context(&data[1], 10);
+    let z = |l: &MetaLearner| l.eval_policy().infer(&ctx, &mut stream(0, &["z"]));
+    let (before, mean) = (z(&learner), z(&plain));
+    // The same frozen encoder (the score layer is drawn after it); the pooling differs.
+    assert!(before.iter().zip(&mean).all(|(a, b)| (a - b).abs() < 0.05), "{before:?} vs {mean:?}");
+    assert_ne!(before, mean);
+    for s in 0..3u64 {
+        learner.train_step(&data, &mut stream(1, &["step", &s.to_string()]), true).unwrap();
+    }
+    assert_ne!(z(&learner), before, "the Bellman gradient moved the score layer");
 }

@@ -19,15 +19,16 @@ use rand::RngCore;
 use self::losses::{club_moments, club_nll, dml, min_mi};
 use super::{
     Encoded, EncoderLoss, Gradients, Method, MethodSpec, Representation, TaskEncoder, TaskInference,
-    encoder_switches,
+    context_rows, encoder_switches,
 };
 use crate::backbone::{CheckpointError, ContextLayout, CsroObjective, MetaConfig, load_module, save_module};
-use crate::nn::{Activation, Mlp, MlpConfig, MlpInit, f32_tensor, host, l2_normalise, scalar};
+use crate::nn::{Activation, Mlp, MlpConfig, MlpInit, host, l2_normalise, scalar};
 use crate::protocol::Protocol;
 
 /// CSRO as the paper runs it: minMI + DML, Np at test time.
 pub const SPEC: MethodSpec = MethodSpec {
     name: "csro",
+    paper_name: "csro",
     description: "CSRO: mean tanh encoder trained by λ·minMI (CLUB) + 10·DML; Np context collection",
     section: "reference-csro.md §3.3, §4.3",
     default_protocol: Protocol::Np,
@@ -41,6 +42,7 @@ pub const SPEC: MethodSpec = MethodSpec {
 /// their papers score them with, and every protocol runs on every method.
 pub const NO_MINMI: MethodSpec = MethodSpec {
     name: "csro-no-minmi",
+    paper_name: "csro-no-minmi",
     description: "CSRO without the minMI term (ablation, paper Figure 6): DML only; Np context collection",
     section: "csro-neurips2023.tex §5.4; reference-csro.md §3.6",
     default_protocol: Protocol::Np,
@@ -203,12 +205,7 @@ impl TaskInference for MeanEncoder {
     }
 
     fn infer(&self, context: &[f32], _rng: &mut dyn RngCore) -> Vec<f32> {
-        let width = self.encoder.input_dim();
-        assert!(
-            !context.is_empty() && context.len().is_multiple_of(width),
-            "context must be [n ≥ 1, {width}]"
-        );
-        let x = f32_tensor(context.to_vec(), [context.len() / width, width], &Device::flex());
+        let x = context_rows(&self.encoder, context);
         let e = self.encoder.forward(x);
         let e = if self.unit_rows { l2_normalise(e) } else { e };
         let z = host(e.mean_dim(0));
