@@ -146,6 +146,9 @@ pub(super) fn write_outputs(
             );
         }
         md.push('\n');
+        if t.id == "table2" {
+            md.push_str(&np_claims(&t.rows));
+        }
     }
     let columns: Vec<(String, String)> =
         PROTOCOLS.iter().map(|(p, l)| (p.to_string(), (*l).to_owned())).collect();
@@ -219,6 +222,50 @@ pub(super) fn write_outputs(
     Ok(())
 }
 
+/// The paper's two claims about Table 2 checked on our numbers (docs/reproducing.md): the
+/// methods' order with Np (as the pairs the paper orders strictly that we order the same way)
+/// and, per method, whether Np is at least as good as the online prior protocol.
+fn np_claims(rows: &[RowResult]) -> String {
+    let of = |protocol: &str| -> Vec<(&str, f64, f64)> {
+        rows.iter()
+            .filter(|r| r.cell.protocol == protocol)
+            .filter_map(|r| Some((r.cell.method.as_str(), r.cell.ours?.mean, r.cell.paper?.0)))
+            .collect()
+    };
+    let (np, online) = (of("np"), of("online"));
+    if np.len() < 2 {
+        return String::new();
+    }
+    let mut ours = np.clone();
+    ours.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let order: Vec<String> = ours.iter().map(|(m, v, _)| format!("{m} ({v:.2})")).collect();
+    let (mut same, mut pairs) = (0, 0);
+    for (i, a) in np.iter().enumerate() {
+        for b in &np[i + 1..] {
+            if a.2 != b.2 {
+                pairs += 1;
+                same += usize::from((a.1 > b.1) == (a.2 > b.2));
+            }
+        }
+    }
+    let mut md = format!(
+        "**Order with Np.** Ours: {}. Of the {pairs} pairs of methods the paper orders, we order {same} \
+         the same way.\n\n",
+        order.join(" > ")
+    );
+    let verdicts: Vec<String> = np
+        .iter()
+        .filter_map(|(m, with, _)| {
+            let (_, without, _) = online.iter().find(|(o, ..)| o == m)?;
+            Some(format!("{m} {}", if with >= without { "yes" } else { "**no**" }))
+        })
+        .collect();
+    if !verdicts.is_empty() {
+        md.push_str(&format!("**w/ Np at least as good as w/o Np:** {}.\n\n", verdicts.join(", ")));
+    }
+    md
+}
+
 /// `n,mean,sample_std` of a cell (empty fields when it has no seed).
 fn stats_fields(c: &Cell) -> String {
     let (n, mean, std) = c.ours.map_or((0, String::new(), String::new()), |m| {
@@ -263,4 +310,46 @@ fn rows_csv(tables: &[TableResult]) -> String {
         }
     }
     csv
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(method: &str, protocol: &str, ours: f64, paper: f64) -> RowResult {
+        let ours = MeanStd::of(&[ours]);
+        let paper = Some((paper, 1.0, "test"));
+        RowResult {
+            label: format!("{method} {protocol}"),
+            cell: Cell {
+                family: "point-robot".into(),
+                method: method.into(),
+                protocol: protocol.into(),
+                per_seed: Vec::new(),
+                ours,
+                paper,
+                within_two_std: super::super::within_two_std(ours, paper),
+            },
+            shift: ShiftSummary { distance: None, normalised_distance: None, probe_accuracy: None },
+        }
+    }
+
+    #[test]
+    fn np_claims_count_the_pairs_in_the_papers_order_and_check_np_per_method() {
+        // The paper: a (−6) > b (−8) = c (−8) > d (−12); ours swaps b and d.
+        let rows = [
+            row("a", "np", -5.0, -6.0),
+            row("b", "np", -13.0, -8.0),
+            row("c", "np", -9.0, -8.0),
+            row("d", "np", -10.0, -12.0),
+            row("a", "online", -7.0, -9.0),
+            row("b", "online", -11.0, -10.0),
+        ];
+        let md = np_claims(&rows);
+        assert!(md.contains("Ours: a (-5.00) > c (-9.00) > d (-10.00) > b (-13.00)"), "{md}");
+        // Five strictly ordered pairs (b–c is a tie); b < d is the one we get wrong.
+        assert!(md.contains("Of the 5 pairs of methods the paper orders, we order 4 the same way"), "{md}");
+        assert!(md.contains("a yes, b **no**"), "{md}");
+        assert_eq!(np_claims(&rows[..1]), "", "one method has no order");
+    }
 }
