@@ -2,7 +2,7 @@
 //!
 //! - [`store`]: the offline dataset store (manifest + per-task safetensors, checksums, atomic
 //!   writes, verification, NumPy export).
-//! - [`profile`]: experiment profiles (`paper`, `fast`, `ci`) as TOML.
+//! - [`profile`]: experiment profiles (`paper`, `faithful`, `fast`, `ci`) as TOML.
 //! - [`collect`]: `omrl collect` — behaviour-policy training and data dumping for every task.
 //! - [`train`]: `omrl train` / `omrl eval` — offline meta-training runs, checkpoints, evaluation.
 //! - [`report`]: `omrl report` — results beside the paper's, curves and provenance of runs.

@@ -1,6 +1,7 @@
 //! Experiment profiles: named TOML files in `benchmark/profiles/` (embedded in the binary) or any
-//! TOML file given by path. `paper` holds the reference values, `fast` a documented reduction for
-//! a laptop, `ci` a seconds-long smoke configuration. Unknown keys are rejected with their name.
+//! TOML file given by path. `paper` holds the reference values, `faithful` the laptop budget that
+//! reproduces the paper's Point-Robot tables (docs/reproducing.md), `fast` a shorter quick look,
+//! `ci` a seconds-long smoke configuration. Unknown keys are rejected with their name.
 //!
 //! Meta-training and evaluation settings are written as *overrides* of the reference values
 //! ([`MetaConfig::reference`], [`ProtocolConfig::reference`]): a table `[train.GROUP]` applies

@@ -158,14 +158,6 @@ impl PointRobot {
         }
     }
 
-    /// The same family with another payout shape (keeps the radius; dense families unchanged).
-    pub fn with_sparse_mode(mut self, mode: SparseMode) -> Self {
-        if let Some(s) = &mut self.sparse {
-            s.mode = mode;
-        }
-        self
-    }
-
     /// The goal of task `task`.
     pub fn goal(&self, task: usize) -> [f64; 2] {
         self.goals[task]
