@@ -149,7 +149,7 @@ pub struct CorroObjective {
     /// β, weight of the CVAE's KL term (0.2).
     pub cvae_beta: f64,
     /// Pool the embeddings by CORRO's softmax attention, trained by the critic loss, instead of
-    /// CSRO's mean (baselines.md §3.5 option `corro_attention`; docs/corro.md). Off by default.
+    /// CSRO's mean (docs/corro.md). Off by default.
     #[serde(default)]
     pub attention: bool,
 }

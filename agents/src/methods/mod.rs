@@ -134,16 +134,9 @@ impl PretrainStage {
             name: name.to_owned(),
             steps: losses.len(),
             first_loss: mean(&losses[..tenth]),
-            last_loss: Self::last_tenth_mean(losses),
+            last_loss: mean(&losses[losses.len() - tenth..]),
             measures: std::collections::BTreeMap::new(),
         }
-    }
-
-    /// The mean over the last tenth of `values` (one per step, non-empty): how a per-step
-    /// diagnostic stands at the end of the stage.
-    pub fn last_tenth_mean(values: &[f64]) -> f64 {
-        let tenth = values.len().div_ceil(10).max(1);
-        values[values.len() - tenth..].iter().sum::<f64>() / tenth as f64
     }
 }
 

@@ -149,7 +149,7 @@ impl Method for Pearl {
 }
 
 /// Test-time PEARL: z₀ ~ N(0, I), then samples of the product-of-Gaussians posterior, each
-/// redrawn after every trajectory (baselines.md §1.2 "Test").
+/// redrawn after every trajectory (docs/reproducing.md, "Test-time details").
 #[derive(Debug, Clone)]
 pub struct GaussianPosterior {
     encoder: Mlp,

@@ -149,7 +149,7 @@ impl<'p> RunState<'p> {
         }
     }
 
-    /// The sampler's `sample_z` after a trajectory (baselines.md §1.2 "Test", `resample = 1`):
+    /// The sampler's `sample_z` after a trajectory (`resample = 1`, docs/reproducing.md):
     /// for a policy whose z is a random draw ([`MetaPolicy::samples_z`]), a fresh one from the
     /// prior while z is still the prior, else from the posterior of the rows z was inferred
     /// from. Any other policy keeps z and draws nothing.

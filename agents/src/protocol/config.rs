@@ -28,10 +28,10 @@ pub struct ProtocolConfig {
     /// `0.5 · num_steps_per_eval`.
     #[serde(default)]
     pub random_steps: Option<usize>,
-    /// Offline transitions per train task behind each z of IDAQ's candidate pool (baselines.md
-    /// §5.3: CSRO's reference `embedding_batch_size`, point 1024, cheetah 100, ant 512), kept at
-    /// the reference's value when a profile shrinks the training context. `None` means the run's
-    /// own `embedding_batch_size`.
+    /// Offline transitions per train task behind each z of IDAQ's candidate pool
+    /// (docs/reproducing.md): CSRO's reference `embedding_batch_size` (point 1024, cheetah 100,
+    /// ant 512), kept when a profile shrinks the training context. `None` means the run's own
+    /// `embedding_batch_size`.
     #[serde(default)]
     pub idaq_pool_context: Option<usize>,
 }

@@ -245,14 +245,19 @@ fn farthest<'a>(candidates: impl Iterator<Item = &'a [f32]>, used: &[Vec<f32>]) 
     best.0
 }
 
-/// A z with the context rows it was inferred from (`None` for a pool z) and its origin.
+/// A z, its origin, and the context it was inferred from (empty for a pool z or the prior).
 #[derive(Debug, Clone)]
 struct Latent {
     z: Vec<f32>,
-    rows: Option<usize>,
     source: ZSource,
-    /// The context it was inferred from (empty for a pool z), for redrawing a sampled z.
     context: Vec<f32>,
+}
+
+impl Latent {
+    /// The context rows z was inferred from (`None` for a pool z or the prior).
+    fn rows(&self, layout: &ContextLayout) -> Option<usize> {
+        (!self.context.is_empty()).then(|| self.context.len() / layout.width())
+    }
 }
 
 /// The best trajectory so far (§5.2 step 5, the agent's `is_onlineadapt_max_*`).
@@ -285,14 +290,9 @@ struct IdaqRun<'a> {
 }
 
 impl IdaqRun<'_> {
-    fn rows(&self) -> usize {
-        self.context.len() / self.layout.width()
-    }
-
     fn infer(&self, rng: &mut dyn RngCore) -> Latent {
         Latent {
             z: self.policy.infer(&self.context, rng),
-            rows: Some(self.rows()),
             source: ZSource::Posterior,
             context: self.context.clone(),
         }
@@ -327,7 +327,6 @@ impl IdaqRun<'_> {
             self.context.clear();
             self.belief = Latent {
                 z: c.pool[index].clone(),
-                rows: None,
                 source: ZSource::TrainTask { index },
                 context: Vec::new(),
             };
@@ -362,7 +361,7 @@ impl IdaqRun<'_> {
             ret: traj.ret,
             len: traj.len,
             context_len: pre_len / self.layout.width(),
-            z_context: z.rows,
+            z_context: z.rows(&self.layout),
             z: z.z.clone(),
             exploration: Vec::new(),
             z_source: Some(z.source),
@@ -414,8 +413,7 @@ impl ContextCollector for IdaqCollector {
             ));
         }
         // The prior, replaced by pass 0, which explores (n ≥ 1).
-        let belief =
-            Latent { z: policy.prior(rng), rows: None, source: ZSource::Posterior, context: Vec::new() };
+        let belief = Latent { z: policy.prior(rng), source: ZSource::Posterior, context: Vec::new() };
         let mut st = IdaqRun {
             collector: self,
             policy,

@@ -31,7 +31,7 @@ pub trait MetaPolicy: Sync {
     fn act(&self, obs: &[f64], z: &[f32], deterministic: bool, rng: &mut dyn RngCore) -> Vec<f64>;
 
     /// Whether z is a random draw that the reference's sampler redraws after every trajectory
-    /// (PEARL's `sample_z` with `resample = 1`, baselines.md §1.2 "Test"): from the prior until
+    /// (PEARL's `sample_z` with `resample = 1`, docs/reproducing.md): from the prior until
     /// the first posterior update, from the posterior of the same context after it. `false` (the
     /// default) for encoders whose z is a function of the context.
     fn samples_z(&self) -> bool {

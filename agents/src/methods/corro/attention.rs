@@ -1,5 +1,4 @@
-//! CORRO's softmax-attention pooling (baselines.md §3.4 `SelfAttnEncoder`, §3.5 option
-//! `corro_attention`; docs/corro.md): a task's z is `Σ_n softmax_n(w·e_n + b) e_n` over the unit
+//! CORRO's softmax-attention pooling (its `SelfAttnEncoder`; docs/corro.md): a task's z is `Σ_n softmax_n(w·e_n + b) e_n` over the unit
 //! embeddings e_n of its context, instead of their mean. The score layer is trained by the
 //! critic loss (Q1/Q2 see the un-detached z), while the encoder stays frozen.
 

@@ -13,7 +13,7 @@
 //!
 //! With `corro.attention` z is instead CORRO's own softmax-attention pooling of the embeddings
 //! ([`attention`]), whose score layer the critic loss trains. Not built: the joint
-//! one-InfoNCE-step-per-BRAC-step variant, a flagged option in baselines.md §3.5.
+//! one-InfoNCE-step-per-BRAC-step variant (docs/corro.md).
 
 pub mod attention;
 pub mod losses;
@@ -224,7 +224,8 @@ impl Corro {
         }
     }
 
-    /// Stage B: InfoNCE Adam steps on the encoder; per-step losses and [`NegativeGaps`].
+    /// Stage B: InfoNCE Adam steps on the encoder; per-step losses and the [`NegativeGaps`] of
+    /// the last tenth of the steps.
     fn train_encoder(
         &mut self,
         train: &[TaskBuffer],
@@ -238,7 +239,9 @@ impl Corro {
         let decoder = self.cvae.as_ref().map(|c| c.decoder.valid());
         let mut optim = adam();
         let mut losses = Vec::with_capacity(o.encoder_steps);
-        let mut gaps = Vec::with_capacity(o.encoder_steps);
+        // The gaps are reported over the last tenth of the steps, so only those steps measure them.
+        let measured_from = o.encoder_steps - o.encoder_steps.div_ceil(10);
+        let mut gaps = Vec::with_capacity(o.encoder_steps - measured_from);
         let (q, k) = (o.queries, o.negatives_per_query);
         for step in 0..o.encoder_steps {
             // Positives: a task, then two independent transitions of it (query and key).
@@ -268,7 +271,9 @@ impl Corro {
                 let rows = decoded.as_ref().map(|d| &d[n * k * (obs + 1)..(n + 1) * k * (obs + 1)]);
                 self.push_negatives((&train[t], i), rows, rng, &mut negatives);
             }
-            gaps.push(NegativeGaps::of(&queries, &negatives, &self.layout, k));
+            if step >= measured_from {
+                gaps.push(NegativeGaps::of(&queries, &negatives, &self.layout, k));
+            }
             queries.extend(keys);
             queries.extend(negatives);
             let e = self.embed(f32_tensor(queries, [2 * q + q * k, width], &device));
@@ -407,9 +412,7 @@ impl Method for Corro {
         let (infonce, gaps) = self.train_encoder(train, rng, progress);
         if !infonce.is_empty() {
             let mut stage = PretrainStage::of("infonce", &infonce);
-            let end = |f: fn(&NegativeGaps) -> f64| {
-                PretrainStage::last_tenth_mean(&gaps.iter().map(f).collect::<Vec<_>>())
-            };
+            let end = |f: fn(&NegativeGaps) -> f64| gaps.iter().map(f).sum::<f64>() / gaps.len() as f64;
             let (scale, within) = self.representation_scale(train, rng);
             for (name, value) in [
                 ("negative_reward_gap", end(|g| g.reward)),
