@@ -10,6 +10,8 @@
 //! - [`protocol`]: the meta-test protocols and their context collectors (§4).
 //! - [`sac`]: the SAC behaviour learner and the schedule that turns one SAC run per task into
 //!   checkpoint trajectories (reference-csro.md §2.2, §2.3).
+//! - [`validate`]: the rules every config value is checked against, and the memory estimate
+//!   that refuses a config too large for the machine (docs/robustness.md).
 //!
 //! Determinism: a run is a pure function of its config and seed, and the same function on every
 //! machine (docs/determinism.md). Weights are built from data drawn from explicit
@@ -32,3 +34,4 @@ pub mod methods;
 pub mod nn;
 pub mod protocol;
 pub mod sac;
+pub mod validate;

@@ -134,7 +134,7 @@ pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
     let errors: Mutex<Vec<anyhow::Error>> = Mutex::new(Vec::new());
     let total = queue.lock().expect("unpoisoned").len();
     std::thread::scope(|scope| {
-        for _ in 0..opts.jobs.max(1) {
+        for _ in 0..opts.jobs.clamp(1, total.max(1)) {
             scope.spawn(|| {
                 while !failed.load(Ordering::Relaxed) {
                     let Some(task) = queue.lock().expect("unpoisoned").pop_front() else { break };

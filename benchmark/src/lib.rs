@@ -10,11 +10,15 @@
 //!   representations.
 //! - [`atomic`], [`provenance`], [`progress`]: atomic file writes; version and git revision of
 //!   results; progress lines where the bars cannot show.
+//! - [`bounded`], [`lock`]: reads that check a file's type and size first, and the one-writer
+//!   lock of a store or run directory (docs/robustness.md).
 
 pub mod analysis;
 pub mod atomic;
+pub mod bounded;
 pub mod cli;
 pub mod collect;
+pub mod lock;
 pub mod profile;
 pub mod progress;
 pub mod provenance;

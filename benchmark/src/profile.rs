@@ -16,6 +16,7 @@ use anyhow::{Context, bail};
 use omrl_agents::backbone::MetaConfig;
 use omrl_agents::protocol::ProtocolConfig;
 use omrl_agents::sac::BehaviourConfig;
+use omrl_agents::validate::{InvalidValue, MAX_BATCH, MAX_STEPS, Rules, machine_memory};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
@@ -138,16 +139,12 @@ impl Profile {
     /// Parses profile TOML; `origin` names the file in errors.
     pub fn parse(text: &str, origin: &str) -> anyhow::Result<Self> {
         let p: Profile = toml::from_str(text).map_err(|e| anyhow::anyhow!("profile {origin}: {e}"))?;
-        if p.trainer.eval_every == 0 {
-            bail!("profile {origin}: trainer.eval_every must be positive");
-        }
-        let f = &p.figures;
-        if f.tsne_contexts_per_task == 0 || f.tsne_iterations == 0 || f.tsne_perplexity < 1.0 {
-            bail!(
-                "profile {origin}: figures.tsne_contexts_per_task and tsne_iterations must be positive and \
-                 tsne_perplexity at least 1"
-            );
-        }
+        let at = |e: InvalidValue| anyhow::anyhow!("profile {origin}: {e}");
+        Rules::new("trainer").count("eval_every", p.trainer.eval_every, MAX_STEPS).map_err(at)?;
+        let (f, r) = (&p.figures, Rules::new("figures"));
+        r.count("tsne_contexts_per_task", f.tsne_contexts_per_task, MAX_BATCH).map_err(at)?;
+        r.at_least("tsne_perplexity", f.tsne_perplexity, 1.0).map_err(at)?;
+        r.count("tsne_iterations", f.tsne_iterations, MAX_STEPS).map_err(at)?;
         for (section, tables) in [("train", &p.train), ("eval", &p.eval)] {
             for key in tables.keys() {
                 if key != "point" && key != "locomotion" && omrl_sim::family_by_name(key).is_err() {
@@ -155,18 +152,16 @@ impl Profile {
                 }
             }
         }
+        let memory = machine_memory();
         for family in omrl_sim::families() {
             let name = family.name();
             if MetaConfig::reference(name).is_some() {
                 p.meta_config(name).map_err(|e| anyhow::anyhow!("profile {origin}: {e:#}"))?;
                 p.protocol_config(name).map_err(|e| anyhow::anyhow!("profile {origin}: {e:#}"))?;
             }
-        }
-        for (group, cfg) in [("point", &p.collect.point), ("locomotion", &p.collect.locomotion)] {
-            cfg.sac.validate().map_err(|e| anyhow::anyhow!("profile {origin}: collect.{group}.sac: {e}"))?;
-            cfg.schedule
-                .validate()
-                .map_err(|e| anyhow::anyhow!("profile {origin}: collect.{group}.schedule: {e}"))?;
+            p.collect_for(name)
+                .validate_for(family.obs_dim(), family.action_dim(), memory)
+                .map_err(|e| anyhow::anyhow!("profile {origin}: collect.{}: {e}", group_of(name)))?;
         }
         Ok(p)
     }
@@ -179,7 +174,7 @@ impl Profile {
         }
         let path = Path::new(name_or_path);
         if name_or_path.ends_with(".toml") || path.is_file() {
-            let text = std::fs::read_to_string(path)
+            let text = crate::bounded::read_text(path)
                 .with_context(|| format!("reading profile {}", path.display()))?;
             return Self::parse(&text, &path.display().to_string());
         }
@@ -202,10 +197,12 @@ impl Profile {
             bail!("family `{family}` has no reference meta-training config");
         };
         let cfg = resolve(&base, &self.train, "train", family)?;
-        cfg.validate().map_err(|e| anyhow::anyhow!("train config of {family}: {e}"))?;
+        let invalid = |e: InvalidValue| anyhow::anyhow!("train config of {family}: {e}");
+        cfg.validate().map_err(invalid)?;
         // As `MetaConfig::reference` caps it: only a family the sim registry has can be checked
         // (ant-goal and humanoid-dir have a reference config but no env yet).
         if let Ok(f) = omrl_sim::family_by_name(family) {
+            cfg.validate_for(f.obs_dim(), f.action_dim(), machine_memory()).map_err(invalid)?;
             let train_tasks = f.split().train.len();
             if cfg.meta_batch > train_tasks {
                 bail!(
@@ -304,7 +301,7 @@ mod tests {
         assert!(e.contains("x.toml") && e.contains("batchsize"), "{e}");
         let bad = BUILTIN[2].1.replacen("eval_frequency = 40", "eval_frequency = 0", 1);
         let e = format!("{:#}", Profile::parse(&bad, "y.toml").unwrap_err());
-        assert!(e.contains("y.toml") && e.contains("collect.point.schedule"), "{e}");
+        assert!(e.contains("y.toml") && e.contains("collect.point: `schedule.eval_frequency` = 0"), "{e}");
         // The paper profile has no [train.*] tables (it is the reference), so they can be added.
         let bad = format!("{}\n[train.point]\nmeta_bach = 3\n", BUILTIN[0].1);
         let e = format!("{:#}", Profile::parse(&bad, "z.toml").unwrap_err());
@@ -315,6 +312,15 @@ mod tests {
         let bad = format!("{}\n[figures]\ntsne_contexts_per_task = 0\n", BUILTIN[0].1);
         let e = format!("{:#}", Profile::parse(&bad, "v.toml").unwrap_err());
         assert!(e.contains("v.toml") && e.contains("tsne_contexts_per_task"), "{e}");
+        let bad = format!("{}\n[train.point.corro]\ntemperature = 0.0\n", BUILTIN[0].1);
+        let e = format!("{:#}", Profile::parse(&bad, "u.toml").unwrap_err());
+        assert!(
+            e.contains("u.toml") && e.contains("`corro.temperature` = 0: must be a finite number > 0"),
+            "{e}"
+        );
+        let bad = BUILTIN[2].1.replacen("actor_lr = 1e-4", "actor_lr = nan", 1);
+        let e = format!("{:#}", Profile::parse(&bad, "t.toml").unwrap_err());
+        assert!(e.contains("t.toml") && e.contains("collect.point: `sac.actor_lr` = NaN"), "{e}");
         assert_eq!(Profile::load("paper").unwrap().figures, FigureProfile::default());
         let e = format!("{:#}", Profile::load("fastest").unwrap_err());
         assert!(e.contains("fastest") && e.contains("paper"), "{e}");

@@ -15,6 +15,9 @@ use sha2::{Digest, Sha256};
 /// `run.json`'s `data_checksum`, the checksum of a manifest that records that identity.
 pub const PROVENANCE_KEYS: &[&str] =
     &["train_time_s", "eval_time_s", "wall_time_s", "git_revision", "omrl_version", "data_checksum"];
+/// A checkpoint's `checksums.json`: its entry for `trainer.json` (a file holding wall-clock
+/// seconds) and its self-checksum are provenance too.
+pub const CHECKSUM_RECORD: &str = "checksums.json";
 /// `progress.csv` columns holding wall-clock seconds.
 pub const WALL_CLOCK_COLUMNS: &[&str] = &["Train Time (s)", "Eval Time (s)"];
 
@@ -57,12 +60,33 @@ fn timeless(name: &str, bytes: Vec<u8>) -> Vec<u8> {
     } else if name.ends_with(".json") {
         let mut v: serde_json::Value = serde_json::from_slice(&bytes).expect("a JSON file");
         strip_json(&mut v);
+        if name.ends_with(CHECKSUM_RECORD) {
+            v["files"]["trainer.json"] = serde_json::Value::Null;
+            v["checksum"] = serde_json::Value::Null;
+        }
         v.to_string().into_bytes()
     } else if name.ends_with(".csv") {
         strip_csv(&text()).into_bytes()
     } else {
         bytes
     }
+}
+
+/// Collects the `ci` store of `family` into `out` (every task, seed 0, two tasks at once): the
+/// dataset the integration tests train on.
+pub fn ci_store(out: &Path, family: &str) {
+    let profile = omrl_bench::profile::Profile::load("ci").unwrap();
+    omrl_bench::collect::collect(&omrl_bench::collect::CollectOptions {
+        family: family.into(),
+        out: out.to_path_buf(),
+        profile_name: "ci".into(),
+        config: profile.collect_for(family).clone(),
+        tasks: None,
+        jobs: 2,
+        seed: 0,
+        progress: false,
+    })
+    .unwrap();
 }
 
 /// Every file below `dir` (path relative to it → bytes), wall-clock fields blanked.

@@ -12,31 +12,14 @@ use std::path::Path;
 use std::sync::Mutex;
 
 use omrl_agents::protocol::Protocol;
-use omrl_bench::collect::{CollectOptions, collect};
-use omrl_bench::profile::Profile;
 use omrl_bench::train::{
     RunSpec, TestProtocol, TrainOptions, evaluate_protocol, load_checkpoint, reopen, train,
 };
 use omrl_kernels::isa::{self, Isa};
-use omrl_tests::{first_difference, timeless_tree};
+use omrl_tests::{ci_store, first_difference, timeless_tree};
 
 /// Serialises the tests of this file: the forced path is process-wide.
 static FORCED_PATH: Mutex<()> = Mutex::new(());
-
-fn ci_store(data: &Path) {
-    let profile = Profile::load("ci").unwrap();
-    collect(&CollectOptions {
-        family: "point-robot".into(),
-        out: data.to_path_buf(),
-        profile_name: "ci".into(),
-        config: profile.collect_for("point-robot").clone(),
-        tasks: None,
-        jobs: 2,
-        seed: 0,
-        progress: false,
-    })
-    .unwrap();
-}
 
 fn options(data: &Path, run: &Path, method: &str) -> TrainOptions {
     TrainOptions {
@@ -55,7 +38,7 @@ fn options(data: &Path, run: &Path, method: &str) -> TrainOptions {
 /// Collects, trains every registered method and evaluates each from its checkpoint, in `work`.
 fn everything(work: &Path) {
     let data = work.join("data");
-    ci_store(&data);
+    ci_store(&data, "point-robot");
     for spec in omrl_agents::methods::REGISTRY {
         let run = work.join(spec.name);
         train(&options(&data, &run, spec.name)).unwrap();
@@ -104,7 +87,7 @@ fn a_run_resumed_on_another_kernel_path_continues_to_the_same_bits() {
     let (slow, fast) = (Isa::Portable, isa::detected());
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
-    ci_store(&data);
+    ci_store(&data, "point-robot");
     let (straight, resumed) = (dir.path().join("straight"), dir.path().join("resumed"));
     isa::force(Some(fast));
     train(&options(&data, &straight, "csro")).unwrap();

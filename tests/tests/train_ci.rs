@@ -4,26 +4,13 @@
 use std::path::{Path, PathBuf};
 
 use omrl_agents::protocol::Protocol;
-use omrl_bench::collect::{CollectOptions, collect};
-use omrl_bench::profile::Profile;
 use omrl_bench::train::{
     IterationRecord, RunSpec, TestProtocol, TrainOptions, evaluate_protocol, load_checkpoint, reopen, train,
 };
 
 fn store(dir: &Path, family: &str) -> PathBuf {
     let out = dir.join(format!("data-{family}"));
-    let profile = Profile::load("ci").unwrap();
-    collect(&CollectOptions {
-        family: family.into(),
-        out: out.clone(),
-        profile_name: "ci".into(),
-        config: profile.collect_for(family).clone(),
-        tasks: None,
-        jobs: 2,
-        seed: 0,
-        progress: false,
-    })
-    .unwrap();
+    omrl_tests::ci_store(&out, family);
     out
 }
 

@@ -3,6 +3,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::validate::{
+    InvalidValue, MAX_BATCH, MAX_LAYERS, MAX_STEPS, MAX_WIDTH, Rules, f32_bytes, fits_in_memory,
+};
+
 /// The BRAC behaviour-regularisation part of the backbone (reference-csro.md §3.3 steps 4, 5,
 /// 14, 15; §6 items 11–14).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -28,6 +32,24 @@ pub struct BracConfig {
     pub alpha_lr: f64,
     /// Divergence the α update aims at (`target_divergence`, 0.05).
     pub target_divergence: f64,
+}
+
+impl BracConfig {
+    /// Checks the section's values (`brac.…`). `c_iter` may be 0 only with `use_brac` off.
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        let r = Rules::new("brac");
+        if self.use_brac {
+            r.count("c_iter", self.c_iter, MAX_STEPS)?;
+        } else {
+            r.count_or_zero("c_iter", self.c_iter, MAX_STEPS)?;
+        }
+        r.positive("c_lr", self.c_lr)?;
+        r.non_negative("penalty_weight", self.penalty_weight)?;
+        r.non_negative("alpha_init", self.alpha_init)?;
+        r.non_negative("alpha_max", self.alpha_max)?;
+        r.positive("alpha_lr", self.alpha_lr)?;
+        r.finite("target_divergence", self.target_divergence)
+    }
 }
 
 /// The variational family of CSRO's CLUB network `q_ψ(z | s, a)` (reference-csro.md §3.3 step 7,
@@ -75,6 +97,16 @@ pub struct CsroObjective {
     pub dml_averaging: DmlAveraging,
 }
 
+impl CsroObjective {
+    /// Checks the section's values (`csro.…`).
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        let r = Rules::new("csro");
+        r.non_negative("club_loss_weight", self.club_loss_weight)?;
+        r.non_negative("club_model_loss_weight", self.club_model_loss_weight)?;
+        r.non_negative("z_loss_weight", self.z_loss_weight)
+    }
+}
+
 /// Offline PEARL's encoder objective (baselines.md §1.2): the KL of the product-of-Gaussians
 /// posterior to the prior, added to the encoder loss.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -90,6 +122,15 @@ pub struct PearlObjective {
 impl Default for PearlObjective {
     fn default() -> Self {
         Self { kl_lambda: 0.1, prior_std: 1.0 }
+    }
+}
+
+impl PearlObjective {
+    /// Checks the section's values (`pearl.…`).
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        let r = Rules::new("pearl");
+        r.non_negative("kl_lambda", self.kl_lambda)?;
+        r.positive("prior_std", self.prior_std)
     }
 }
 
@@ -175,6 +216,24 @@ impl Default for CorroObjective {
     }
 }
 
+impl CorroObjective {
+    /// Checks the section's values (`corro.…`).
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        let r = Rules::new("corro");
+        r.count_or_zero("encoder_steps", self.encoder_steps, MAX_STEPS)?;
+        r.count("queries", self.queries, MAX_BATCH)?;
+        r.count("negatives_per_query", self.negatives_per_query, MAX_BATCH)?;
+        r.positive("temperature", self.temperature)?;
+        r.non_negative("reward_std", self.reward_std)?;
+        r.positive("lr", self.lr)?;
+        r.count_or_zero("cvae_steps", self.cvae_steps, MAX_STEPS)?;
+        r.count("cvae_batch", self.cvae_batch, MAX_BATCH)?;
+        r.count("cvae_hidden", self.cvae_hidden, MAX_WIDTH)?;
+        r.count("cvae_latent", self.cvae_latent, MAX_WIDTH)?;
+        r.non_negative("cvae_beta", self.cvae_beta)
+    }
+}
+
 /// BOReL's belief VAE and its pre-training (baselines.md §4.1–§4.2, §4.4): the recurrent encoder
 /// over `(a, s', r)`, the decoders, the ELBO weights and the epoch schedule, trained on the train
 /// tasks before meta-training and frozen after.
@@ -239,6 +298,35 @@ impl Default for BorelObjective {
             subsample_elbos: None,
             lr: 3e-4,
         }
+    }
+}
+
+impl BorelObjective {
+    /// Checks the section's values (`borel.…`); the decoders need at least one hidden layer.
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        let r = Rules::new("borel");
+        r.count("latent", self.latent, MAX_WIDTH)?;
+        r.count("action_embed", self.action_embed, MAX_WIDTH)?;
+        r.count("state_embed", self.state_embed, MAX_WIDTH)?;
+        r.count("reward_embed", self.reward_embed, MAX_WIDTH)?;
+        r.count("gru_hidden", self.gru_hidden, MAX_WIDTH)?;
+        r.count("decoder_hidden (layers)", self.decoder_hidden.len(), MAX_LAYERS)?;
+        for (i, &w) in self.decoder_hidden.iter().enumerate() {
+            r.count(&format!("decoder_hidden[{i}]"), w, MAX_WIDTH)?;
+        }
+        r.non_negative("reward_loss_weight", self.reward_loss_weight)?;
+        r.non_negative("state_loss_weight", self.state_loss_weight)?;
+        r.non_negative("kl_weight", self.kl_weight)?;
+        if !(1..=2).contains(&self.sequence_episodes) {
+            return Err(r.invalid("sequence_episodes", self.sequence_episodes, "must be 1 or 2"));
+        }
+        r.count("epochs", self.epochs, MAX_STEPS)?;
+        r.count("sequences_per_batch", self.sequences_per_batch, MAX_BATCH)?;
+        r.count("tasks_per_batch", self.tasks_per_batch, MAX_BATCH)?;
+        if let Some(k) = self.subsample_elbos {
+            r.count("subsample_elbos", k, MAX_BATCH)?;
+        }
+        r.positive("lr", self.lr)
     }
 }
 
@@ -441,75 +529,73 @@ impl MetaConfig {
         Some(c)
     }
 
-    /// Checks every field's range; the message names the field.
-    pub fn validate(&self) -> Result<(), String> {
-        let positive = [
-            ("meta_batch", self.meta_batch),
-            ("batch_size", self.batch_size),
-            ("embedding_batch_size", self.embedding_batch_size),
-            ("episodes_per_checkpoint", self.episodes_per_checkpoint),
-            ("latent_size", self.latent_size),
-            ("net_size", self.net_size),
-            ("encoder_size", self.encoder_size),
-            ("hidden_layers", self.hidden_layers),
-            ("num_iterations", self.num_iterations),
-            ("num_train_steps_per_itr", self.num_train_steps_per_itr),
-            ("corro.queries", self.corro.queries),
-            ("corro.negatives_per_query", self.corro.negatives_per_query),
-            ("corro.cvae_batch", self.corro.cvae_batch),
-            ("corro.cvae_hidden", self.corro.cvae_hidden),
-            ("corro.cvae_latent", self.corro.cvae_latent),
-            ("borel.latent", self.borel.latent),
-            ("borel.action_embed", self.borel.action_embed),
-            ("borel.state_embed", self.borel.state_embed),
-            ("borel.reward_embed", self.borel.reward_embed),
-            ("borel.gru_hidden", self.borel.gru_hidden),
-            ("borel.sequences_per_batch", self.borel.sequences_per_batch),
-            ("borel.tasks_per_batch", self.borel.tasks_per_batch),
-            ("borel.subsample_elbos", self.borel.subsample_elbos.unwrap_or(1)),
-        ];
-        if let Some((name, _)) = positive.iter().find(|(_, v)| *v == 0) {
-            return Err(format!("`{name}` must be positive"));
-        }
+    /// Checks every value against its rule (docs/robustness.md §Configs); the error names the
+    /// dotted key (`corro.temperature`, `brac.c_lr`, …).
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        let r = Rules::new("");
+        r.count("meta_batch", self.meta_batch, MAX_BATCH)?;
+        r.count("batch_size", self.batch_size, MAX_BATCH)?;
+        r.count("embedding_batch_size", self.embedding_batch_size, MAX_BATCH)?;
         let [start, stop, step] = self.checkpoints;
         if step == 0 || start >= stop {
-            return Err(format!(
-                "`checkpoints` = {:?} is an empty range(start, stop, step)",
-                self.checkpoints
+            return Err(r.invalid(
+                "checkpoints",
+                format!("{:?}", self.checkpoints),
+                "must be a non-empty range(start, stop, step)",
             ));
         }
-        if !(0.0..=1.0).contains(&self.discount) {
-            return Err(format!("`discount` = {} is outside [0, 1]", self.discount));
-        }
-        if !(0.0..=1.0).contains(&self.soft_target_tau) {
-            return Err(format!("`soft_target_tau` = {} is outside [0, 1]", self.soft_target_tau));
-        }
-        let rates = [
+        r.count("episodes_per_checkpoint", self.episodes_per_checkpoint, MAX_STEPS)?;
+        r.count("latent_size", self.latent_size, MAX_WIDTH)?;
+        r.count("net_size", self.net_size, MAX_WIDTH)?;
+        r.count("encoder_size", self.encoder_size, MAX_WIDTH)?;
+        r.count("hidden_layers", self.hidden_layers, MAX_LAYERS)?;
+        r.unit("discount", self.discount)?;
+        r.positive("reward_scale", self.reward_scale)?;
+        r.unit("soft_target_tau", self.soft_target_tau)?;
+        for (key, lr) in [
             ("policy_lr", self.policy_lr),
             ("qf_lr", self.qf_lr),
             ("vf_lr", self.vf_lr),
             ("context_lr", self.context_lr),
-            ("brac.c_lr", self.brac.c_lr),
-            ("corro.lr", self.corro.lr),
-            ("corro.temperature", self.corro.temperature),
-            ("borel.lr", self.borel.lr),
-        ];
-        if let Some((name, v)) = rates.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
-            return Err(format!("`{name}` = {v} must be a positive learning rate"));
+        ] {
+            r.positive(key, lr)?;
         }
-        if !(1..=2).contains(&self.borel.sequence_episodes) {
-            return Err(format!(
-                "`borel.sequence_episodes` = {} must be 1 or 2",
-                self.borel.sequence_episodes
-            ));
-        }
-        if self.brac.use_brac && self.brac.c_iter == 0 {
-            return Err("`brac.c_iter` must be positive when `brac.use_brac` is on".into());
-        }
-        if self.brac.alpha_max < 0.0 {
-            return Err(format!("`brac.alpha_max` = {} must be ≥ 0", self.brac.alpha_max));
-        }
-        Ok(())
+        r.non_negative("policy_mean_reg_weight", self.policy_mean_reg_weight)?;
+        r.non_negative("policy_std_reg_weight", self.policy_std_reg_weight)?;
+        self.brac.validate()?;
+        self.csro.validate()?;
+        self.pearl.validate()?;
+        self.corro.validate()?;
+        self.borel.validate()?;
+        r.count("num_iterations", self.num_iterations, MAX_STEPS)?;
+        r.count("num_train_steps_per_itr", self.num_train_steps_per_itr, MAX_STEPS)
+    }
+
+    /// Estimated bytes of one training step on data with `obs_dim`/`action_dim`: the backbone's
+    /// five networks and the two encoder-side ones with gradients and Adam's moments, and the
+    /// activations of the meta-batch's SAC batches and contexts (docs/robustness.md §Configs).
+    pub fn memory_bytes(&self, obs_dim: usize, action_dim: usize) -> u64 {
+        let (h, e, d) = (self.net_size, self.encoder_size, self.hidden_layers);
+        let input = 2 * obs_dim + action_dim + 1 + self.latent_size;
+        let backbone = f32_bytes(&[h, h, d]).saturating_add(f32_bytes(&[input, h])).saturating_mul(6);
+        let encoders = f32_bytes(&[e, e, d]).saturating_add(f32_bytes(&[input, e])).saturating_mul(2);
+        let params = backbone.saturating_add(encoders).saturating_mul(4);
+        let sac = f32_bytes(&[self.meta_batch, self.batch_size, h.max(input), d, 6, 8]);
+        let context = f32_bytes(&[self.meta_batch, self.embedding_batch_size, e.max(input), d, 2, 8]);
+        params.saturating_add(sac).saturating_add(context)
+    }
+
+    /// [`MetaConfig::validate`], then refuses a config whose step would not fit in `memory`
+    /// bytes (this machine's, [`crate::validate::machine_memory`]).
+    pub fn validate_for(
+        &self,
+        obs_dim: usize,
+        action_dim: usize,
+        memory: Option<u64>,
+    ) -> Result<(), InvalidValue> {
+        self.validate()?;
+        let keys = "net_size, encoder_size, hidden_layers, meta_batch, batch_size, embedding_batch_size";
+        fits_in_memory(keys, self.memory_bytes(obs_dim, action_dim), memory)
     }
 
     /// The config with every method-specific section not in `reads` at its default: what defines
@@ -569,14 +655,42 @@ mod tests {
 
     #[test]
     fn validation_names_the_field() {
-        let mut c = MetaConfig::reference("cheetah-vel").unwrap();
-        c.embedding_batch_size = 0;
-        assert!(c.validate().unwrap_err().contains("embedding_batch_size"));
-        let mut c = MetaConfig::reference("cheetah-vel").unwrap();
-        c.checkpoints = [10, 5, 1];
-        assert!(c.validate().unwrap_err().contains("checkpoints"));
-        let mut c = MetaConfig::reference("cheetah-vel").unwrap();
-        c.brac.c_lr = -1.0;
-        assert!(c.validate().unwrap_err().contains("brac.c_lr"));
+        let bad = |edit: fn(&mut MetaConfig)| {
+            let mut c = MetaConfig::reference("cheetah-vel").unwrap();
+            edit(&mut c);
+            c.validate().unwrap_err()
+        };
+        assert_eq!(bad(|c| c.embedding_batch_size = 0).key, "embedding_batch_size");
+        assert_eq!(bad(|c| c.checkpoints = [10, 5, 1]).key, "checkpoints");
+        assert_eq!(bad(|c| c.brac.c_lr = -1.0).key, "brac.c_lr");
+        let e = bad(|c| c.corro.temperature = 0.0);
+        assert_eq!(e.to_string(), "`corro.temperature` = 0: must be a finite number > 0");
+        assert_eq!(bad(|c| c.pearl.prior_std = 0.0).key, "pearl.prior_std");
+        assert_eq!(bad(|c| c.borel.decoder_hidden.clear()).key, "borel.decoder_hidden (layers)");
+    }
+
+    #[test]
+    fn every_number_has_a_rule() {
+        let mut cfg = MetaConfig::reference("cheetah-vel").unwrap();
+        cfg.borel.subsample_elbos = Some(4);
+        let value = toml::Value::try_from(&cfg).unwrap();
+        let mutations = crate::validate::tests::mutations(&value);
+        assert!(mutations.len() > 60, "{}", mutations.len());
+        for (key, bad) in mutations {
+            // `checkpoints` are u32 labels: 2^40 does not even parse, which is a refusal too.
+            let Ok(c) = bad.try_into::<MetaConfig>() else { continue };
+            let e = c.validate().expect_err(&key);
+            assert_eq!(e.key, key, "{e}");
+        }
+    }
+
+    #[test]
+    fn a_step_that_cannot_fit_is_refused_before_allocating() {
+        let mut c = MetaConfig::reference("point-robot").unwrap();
+        c.validate_for(6, 2, Some(8 << 30)).unwrap();
+        c.net_size = 1 << 16;
+        c.batch_size = 1 << 20;
+        let e = c.validate_for(6, 2, Some(1 << 40)).unwrap_err().to_string();
+        assert!(e.contains("net_size") && e.contains("GiB"), "{e}");
     }
 }

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::backbone::MetaConfig;
+use crate::validate::{InvalidValue, MAX_BATCH, MAX_REPEATS, MAX_STEPS, Rules};
 
 /// Budget, posterior-update threshold, horizon, repeats and random-exploration steps of one
 /// meta-test protocol run (reference-csro.md §4.1–§4.4, values per family in §5.2).
@@ -94,16 +95,19 @@ impl ProtocolConfig {
         self.num_exp_traj_eval.saturating_mul(self.max_path_length)
     }
 
-    /// Checks the values a protocol cannot run with; the message names the field.
+    /// Checks every value against its rule (docs/robustness.md §Configs); the error names the
+    /// key (`protocol.…`).
     pub fn validate(&self) -> Result<(), ProtocolError> {
-        let positive = [
-            ("num_steps_per_eval", self.num_steps_per_eval),
-            ("max_path_length", self.max_path_length),
-            ("num_evals", self.num_evals),
-        ];
-        let pool = ("idaq_pool_context", self.idaq_pool_context.unwrap_or(1));
-        if let Some((name, _)) = positive.iter().chain([&pool]).find(|(_, v)| *v == 0) {
-            return Err(ProtocolError::Config(format!("protocol.{name} must be at least 1")));
+        let r = Rules::new("protocol");
+        r.count("num_steps_per_eval", self.num_steps_per_eval, MAX_STEPS)?;
+        r.count_or_zero("num_exp_traj_eval", self.num_exp_traj_eval, MAX_STEPS)?;
+        r.count("max_path_length", self.max_path_length, MAX_STEPS)?;
+        r.count("num_evals", self.num_evals, MAX_REPEATS)?;
+        if let Some(n) = self.random_steps {
+            r.count_or_zero("random_steps", n, MAX_STEPS)?;
+        }
+        if let Some(n) = self.idaq_pool_context {
+            r.count("idaq_pool_context", n, MAX_BATCH)?;
         }
         if self.posterior_threshold() > self.num_steps_per_eval {
             return Err(ProtocolError::Config(format!(
@@ -124,6 +128,9 @@ pub enum ProtocolError {
     /// A config value the protocol cannot work with; the message names the field.
     #[error("{0}")]
     Config(String),
+    /// A config value outside its rule (docs/robustness.md §Configs).
+    #[error(transparent)]
+    Invalid(#[from] InvalidValue),
     /// [`ProtocolConfig::reference`] has no values for this family.
     #[error("no reference protocol values for task family `{name}` (known: {known})")]
     UnknownFamily {
@@ -241,6 +248,18 @@ mod tests {
         ] {
             let e = bad.validate().unwrap_err().to_string();
             assert!(e.contains(field), "{e}");
+        }
+    }
+
+    #[test]
+    fn every_number_has_a_rule() {
+        let cfg =
+            ProtocolConfig { random_steps: Some(3), ..ProtocolConfig::reference("point-robot").unwrap() };
+        let value = toml::Value::try_from(&cfg).unwrap();
+        for (key, bad) in crate::validate::tests::mutations(&value) {
+            let c: ProtocolConfig = bad.try_into().unwrap();
+            let e = c.validate().expect_err(&key).to_string();
+            assert!(e.contains(&key), "{key}: {e}");
         }
     }
 }

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::nn::LogStdBound;
+use crate::validate::{InvalidValue, MAX_BATCH, MAX_LAYERS, MAX_STEPS, MAX_WIDTH, Rules, f32_bytes};
 
 /// Hyper-parameters of the SAC behaviour learner. Read from TOML profiles, so every field must be
 /// given and unknown keys are rejected; [`SacConfig::paper`] holds the reference values.
@@ -78,28 +79,40 @@ impl SacConfig {
         LogStdBound::TanhAffine { lo: self.log_std_bounds[0], hi: self.log_std_bounds[1] }
     }
 
-    /// Checks the values a run cannot work with; returns a description of the first problem.
-    pub fn validate(&self) -> Result<(), String> {
-        let positive = [
-            ("hidden_dim", self.hidden_dim),
-            ("hidden_depth", self.hidden_depth),
-            ("batch_size", self.batch_size),
-            ("critic_target_update_frequency", self.critic_target_update_frequency),
-            ("actor_update_frequency", self.actor_update_frequency),
-        ];
-        if let Some((name, _)) = positive.iter().find(|(_, v)| *v == 0) {
-            return Err(format!("sac.{name} must be at least 1"));
-        }
-        if !(0.0..=1.0).contains(&self.critic_tau) || !(0.0..=1.0).contains(&self.discount) {
-            return Err("sac.critic_tau and sac.discount must lie in [0, 1]".into());
-        }
-        if self.init_temperature <= 0.0 {
-            return Err("sac.init_temperature must be positive".into());
-        }
-        if self.log_std_bounds[0] >= self.log_std_bounds[1] {
-            return Err("sac.log_std_bounds must be [lo, hi] with lo < hi".into());
-        }
-        Ok(())
+    /// Checks every value against its rule (docs/robustness.md §Configs); the error names the
+    /// key (`sac.…`).
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        let r = Rules::new("sac");
+        r.count("hidden_dim", self.hidden_dim, MAX_WIDTH)?;
+        r.count("hidden_depth", self.hidden_depth, MAX_LAYERS)?;
+        r.count("batch_size", self.batch_size, MAX_BATCH)?;
+        r.unit("discount", self.discount)?;
+        r.positive("init_temperature", self.init_temperature)?;
+        r.positive("actor_lr", self.actor_lr)?;
+        r.positive("critic_lr", self.critic_lr)?;
+        r.positive("alpha_lr", self.alpha_lr)?;
+        r.below_one("adam_betas[0]", self.adam_betas[0])?;
+        r.below_one("adam_betas[1]", self.adam_betas[1])?;
+        r.unit("critic_tau", self.critic_tau)?;
+        r.count("critic_target_update_frequency", self.critic_target_update_frequency, MAX_STEPS)?;
+        r.count("actor_update_frequency", self.actor_update_frequency, MAX_STEPS)?;
+        r.interval("log_std_bounds", self.log_std_bounds)
+    }
+
+    /// Estimated bytes of the actor, the critics and their targets with gradients and Adam's
+    /// moments, and of one update's activations (docs/robustness.md §Configs).
+    pub fn memory_bytes(&self, obs_dim: usize, action_dim: usize) -> u64 {
+        let (h, d) = (self.hidden_dim, self.hidden_depth);
+        let hidden = f32_bytes(&[h, h, d]);
+        let actor = f32_bytes(&[obs_dim + 2 * action_dim + 1, h]).saturating_add(hidden);
+        let critic = f32_bytes(&[obs_dim + action_dim + 1, h]).saturating_add(hidden);
+        // Actor and two critics with gradients and two moments; two target critics.
+        let params = actor
+            .saturating_add(critic.saturating_mul(2))
+            .saturating_mul(4)
+            .saturating_add(critic.saturating_mul(2));
+        let activations = f32_bytes(&[self.batch_size, h, d, 3, 8]);
+        params.saturating_add(activations)
     }
 }
 
@@ -136,6 +149,17 @@ mod tests {
             cfg.validate().unwrap();
         }
         let bad = SacConfig { batch_size: 0, ..SacConfig::paper() };
-        assert!(bad.validate().unwrap_err().contains("batch_size"));
+        assert_eq!(bad.validate().unwrap_err().key, "sac.batch_size");
+    }
+
+    #[test]
+    fn every_number_has_a_rule() {
+        let value = toml::Value::try_from(SacConfig::paper()).unwrap();
+        for (key, bad) in crate::validate::tests::mutations(&value) {
+            let cfg: SacConfig = bad.try_into().unwrap();
+            let e = cfg.validate().expect_err(&key);
+            // `log_std_bounds` is checked as one interval.
+            assert!(format!("sac.{key}").starts_with(&e.key), "{key}: {e}");
+        }
     }
 }

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use super::agent::SacAgent;
 use super::buffer::ReplayBuffer;
 use super::config::SacConfig;
+use crate::validate::{InvalidValue, MAX_STEPS, Rules, f32_bytes, fits_in_memory};
 
 /// The schedule of one behaviour run (§2.3 table). Read from TOML profiles: every field must be
 /// given and unknown keys are rejected.
@@ -50,16 +51,16 @@ impl ScheduleConfig {
         }
     }
 
-    /// Checks the values a run cannot work with; returns a description of the first problem.
-    pub fn validate(&self) -> Result<(), String> {
-        if self.num_train_steps == 0 || self.eval_frequency == 0 {
-            return Err("schedule.num_train_steps and schedule.eval_frequency must be at least 1".into());
-        }
-        if self.num_seed_steps == 0 {
-            // The first update samples the replay buffer, which must not be empty.
-            return Err("schedule.num_seed_steps must be at least 1".into());
-        }
-        Ok(())
+    /// Checks every value against its rule (docs/robustness.md §Configs); the error names the
+    /// key (`schedule.…`). The first update samples the replay buffer, so at least one seed step
+    /// must come first.
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        let r = Rules::new("schedule");
+        r.count("num_train_steps", self.num_train_steps, MAX_STEPS)?;
+        r.count("num_seed_steps", self.num_seed_steps, MAX_STEPS)?;
+        r.count("eval_frequency", self.eval_frequency, MAX_STEPS)?;
+        r.count_or_zero("num_eval_episodes", self.num_eval_episodes, MAX_STEPS)?;
+        r.count_or_zero("num_eval_sample_episodes", self.num_eval_sample_episodes, MAX_STEPS)
     }
 }
 
@@ -74,6 +75,21 @@ pub struct BehaviourConfig {
 }
 
 impl BehaviourConfig {
+    /// Checks both parts' values and that a run on a family with these dimensions fits in
+    /// `memory` bytes (the learner and its replay buffer of `num_train_steps` transitions).
+    pub fn validate_for(
+        &self,
+        obs_dim: usize,
+        action_dim: usize,
+        memory: Option<u64>,
+    ) -> Result<(), InvalidValue> {
+        self.sac.validate()?;
+        self.schedule.validate()?;
+        let replay = f32_bytes(&[self.schedule.num_train_steps, 2 * obs_dim + action_dim + 3]);
+        let bytes = self.sac.memory_bytes(obs_dim, action_dim).saturating_add(replay);
+        fits_in_memory("sac.hidden_dim, sac.batch_size, schedule.num_train_steps", bytes, memory)
+    }
+
     /// The reference config for `family`: [`SacConfig::paper`] with the point schedule for the
     /// Point-Robot families (the reference picks `train_point.yaml` for `point-robot`; its
     /// sparse variants share its dynamics and horizon) and the MuJoCo schedule otherwise.

@@ -24,20 +24,23 @@ use crate::train::{
 
 /// The name `omrl eval` gives a result: `<protocol>-<tasks>.json` under the run's config, and
 /// `<protocol>-<tasks>-b<budget>-t<random steps>-r<repeats>.json` (`ref` for a value not
-/// overridden) when any of them is overridden, so a reference-protocol result is never replaced.
+/// overridden) when any of them is overridden, and `-s<seed>` after it for an evaluation seed
+/// other than the run's own, so a reference-protocol result is never replaced.
 pub fn eval_file_name(
     protocol: TestProtocol,
     tasks: &str,
     budget: Option<usize>,
     random_steps: Option<usize>,
     repeats: Option<usize>,
+    seed: Option<u64>,
 ) -> String {
     let show = |v: Option<usize>| v.map_or("ref".to_owned(), |v| v.to_string());
     let variant = match (budget, random_steps, repeats) {
         (None, None, None) => String::new(),
         (b, t, r) => format!("-b{}-t{}-r{}", show(b), show(t), show(r)),
     };
-    format!("{protocol}-{tasks}{variant}.json")
+    let seed = seed.map_or(String::new(), |s| format!("-s{s}"));
+    format!("{protocol}-{tasks}{variant}{seed}.json")
 }
 
 /// A run directory whose data and trained policy (the latest checkpoint) are loaded on first
@@ -88,11 +91,11 @@ impl LoadedRun {
         protocol: TestProtocol,
         repeats: Option<usize>,
     ) -> anyhow::Result<ProtocolResult> {
-        let name = eval_file_name(protocol, "test", None, None, repeats);
+        let name = eval_file_name(protocol, "test", None, None, repeats, None);
         let file = self.dir.join(EVAL_DIR).join(&name);
         if file.is_file() {
             let text =
-                std::fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
+                crate::bounded::read_text(&file).with_context(|| format!("reading {}", file.display()))?;
             let result: ProtocolResult =
                 serde_json::from_str(&text).with_context(|| format!("parsing {}", file.display()))?;
             let mut trajectories = result.tasks.iter().flat_map(|t| &t.runs).flat_map(|r| &r.trajectories);
@@ -120,9 +123,10 @@ mod tests {
     #[test]
     fn eval_file_names_mark_overrides() {
         let np = TestProtocol::Reference(Protocol::Np);
-        assert_eq!(eval_file_name(np, "test", None, None, None), "np-test.json");
-        assert_eq!(eval_file_name(TestProtocol::Idaq, "train", None, None, None), "idaq-train.json");
-        assert_eq!(eval_file_name(np, "test", None, None, Some(100)), "np-test-bref-tref-r100.json");
-        assert_eq!(eval_file_name(np, "test", Some(40), Some(3), None), "np-test-b40-t3-rref.json");
+        assert_eq!(eval_file_name(np, "test", None, None, None, None), "np-test.json");
+        assert_eq!(eval_file_name(TestProtocol::Idaq, "train", None, None, None, None), "idaq-train.json");
+        assert_eq!(eval_file_name(np, "test", None, None, Some(100), None), "np-test-bref-tref-r100.json");
+        assert_eq!(eval_file_name(np, "test", Some(40), Some(3), None, None), "np-test-b40-t3-rref.json");
+        assert_eq!(eval_file_name(np, "test", None, None, None, Some(7)), "np-test-s7.json");
     }
 }

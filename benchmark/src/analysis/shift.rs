@@ -46,7 +46,7 @@ pub fn run_shift(run: &mut LoadedRun, results: &[ProtocolResult]) -> anyhow::Res
     let file = run.dir().join(EVAL_DIR).join(SHIFT_FILE);
     let config = ShiftConfig::for_protocol(&run.spec().protocol);
     if file.is_file() {
-        let text = std::fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
+        let text = crate::bounded::read_text(&file).with_context(|| format!("reading {}", file.display()))?;
         let cached: RunShift =
             serde_json::from_str(&text).with_context(|| format!("parsing {}", file.display()))?;
         if cached.config == config && results.iter().all(|r| cached.protocols.contains_key(&r.protocol)) {

@@ -14,7 +14,7 @@ pub enum BenchCommand {
         /// Families (or family/backend labels) to measure (default: all).
         families: Vec<String>,
         /// Env steps per family.
-        #[arg(long, default_value_t = 200_000)]
+        #[arg(long, default_value_t = 200_000, value_parser = super::steps_flag)]
         steps: usize,
         /// Print JSON instead of Markdown.
         #[arg(long)]
@@ -27,7 +27,7 @@ pub enum BenchCommand {
         #[arg(long, default_values_t = ["paper".to_owned(), "fast".to_owned()])]
         profile: Vec<String>,
         /// Timed updates per profile.
-        #[arg(long, default_value_t = 20)]
+        #[arg(long, default_value_t = 20, value_parser = super::steps_flag)]
         iters: usize,
         /// Print JSON instead of Markdown.
         #[arg(long)]
@@ -44,7 +44,7 @@ pub enum BenchCommand {
         #[arg(long, default_value = "paper")]
         profile: String,
         /// Timed steps per family (after 2 warm-up steps).
-        #[arg(long, default_value_t = 10)]
+        #[arg(long, default_value_t = 10, value_parser = super::steps_flag)]
         steps: usize,
         /// Print JSON instead of Markdown.
         #[arg(long)]

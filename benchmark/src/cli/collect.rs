@@ -23,7 +23,7 @@ pub struct CollectArgs {
     #[arg(long, default_value = "all")]
     pub tasks: String,
     /// Tasks trained in parallel (each also uses the machine's cores for its matrix products).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = super::jobs_flag)]
     pub jobs: usize,
     /// Run seed: every task's RNG streams derive from it (and the task index).
     #[arg(long, default_value_t = 0)]

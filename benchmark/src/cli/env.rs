@@ -22,7 +22,7 @@ pub enum EnvCommand {
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// At most this many steps (default: until the episode ends).
-        #[arg(long)]
+        #[arg(long, value_parser = super::steps_flag)]
         steps: Option<usize>,
         /// Write the CSV here instead of stdout.
         #[arg(long)]

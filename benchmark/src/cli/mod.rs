@@ -5,11 +5,48 @@ pub mod analysis;
 pub mod bench;
 pub mod collect;
 pub mod dataset;
+pub mod entry;
 pub mod env;
 pub mod report;
 pub mod train;
 
+use omrl_agents::validate::{MAX_STEPS, Rules};
+
 use crate::profile::Profile;
+
+/// The most training runs or collection tasks at once (`--jobs`).
+pub const MAX_JOBS: usize = 1024;
+/// The most seeds per method (`--seeds`).
+pub const MAX_SEEDS: usize = 10_000;
+
+/// A count flag, checked by the rules config values are checked by (docs/robustness.md §Configs).
+fn count_flag(text: &str, flag: &str, min: usize, max: usize) -> Result<usize, String> {
+    let v: usize = text.parse().map_err(|_| format!("`{text}` is not a whole number ≥ 0"))?;
+    let r = Rules::new("");
+    if min == 0 { r.count_or_zero(flag, v, max) } else { r.count(flag, v, max) }
+        .map_err(|e| e.to_string())?;
+    Ok(v)
+}
+
+/// `--jobs`: 1 to [`MAX_JOBS`].
+pub(crate) fn jobs_flag(text: &str) -> Result<usize, String> {
+    count_flag(text, "--jobs", 1, MAX_JOBS)
+}
+
+/// `--seeds`: 1 to [`MAX_SEEDS`].
+pub(crate) fn seeds_flag(text: &str) -> Result<u64, String> {
+    count_flag(text, "--seeds", 1, MAX_SEEDS).map(|v| v as u64)
+}
+
+/// `--steps`, `--iters`, `--budget`: 1 to [`MAX_STEPS`].
+pub(crate) fn steps_flag(text: &str) -> Result<usize, String> {
+    count_flag(text, "a step count", 1, MAX_STEPS)
+}
+
+/// `--max-iterations`, `--random-steps`: 0 to [`MAX_STEPS`].
+pub(crate) fn steps_or_zero_flag(text: &str) -> Result<usize, String> {
+    count_flag(text, "a step count", 0, MAX_STEPS)
+}
 
 /// `omrl profile NAME`: prints the profile as TOML.
 pub fn show_profile(name: &str) -> anyhow::Result<()> {
@@ -47,4 +84,19 @@ pub fn list_envs() -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn count_flags_are_bounded_and_name_the_flag() {
+        assert_eq!(jobs_flag("2"), Ok(2));
+        let e = jobs_flag("1000000").unwrap_err();
+        assert!(e.contains("--jobs") && e.contains("1024"), "{e}");
+        assert!(seeds_flag("0").unwrap_err().contains("--seeds"));
+        assert!(steps_flag("-3").unwrap_err().contains("not a whole number"));
+        assert_eq!(steps_or_zero_flag("0"), Ok(0));
+    }
 }

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use crate::analysis::eval_file_name;
+use crate::lock::DirLock;
 use crate::train::{
     RunSpec, TestProtocol, TrainOptions, eval_command_seed, evaluate_protocol, load_checkpoint, reopen,
     save_eval, train,
@@ -37,7 +38,7 @@ pub struct TrainArgs {
     #[arg(long)]
     pub resume: bool,
     /// Stop after this many iterations in total; `--resume` later continues.
-    #[arg(long)]
+    #[arg(long, value_parser = super::steps_or_zero_flag)]
     pub max_iterations: Option<usize>,
     /// No progress bar.
     #[arg(long)]
@@ -99,21 +100,24 @@ pub struct EvalArgs {
     /// Dataset store, if it moved since training (must be the same data).
     #[arg(long)]
     pub data: Option<PathBuf>,
-    /// Evaluation seed (default: derived from the run seed).
+    /// Evaluation seed (default: derived from the run seed). A result with a seed given goes to
+    /// `RUN/eval/<protocol>-<tasks>-s<seed>.json`, beside the default seed's.
     #[arg(long)]
     pub seed: Option<u64>,
     /// Reported-transition budget per run (`num_steps_per_eval`; default: the run's config).
-    #[arg(long)]
+    #[arg(long, value_parser = super::steps_flag)]
     pub budget: Option<usize>,
     /// Np's random-action steps t_r (default: half the budget, as the reference).
-    #[arg(long)]
+    #[arg(long, value_parser = super::steps_or_zero_flag)]
     pub random_steps: Option<usize>,
     /// Repeats per task (`num_evals`; default: the run's config, 2 in the reference).
     #[arg(long)]
     pub repeats: Option<usize>,
 }
 
-/// Runs `omrl eval`: scores the run's latest checkpoint, writes `RUN/eval/<protocol>-<tasks>.json`.
+/// Runs `omrl eval`: scores the run's latest checkpoint (verified against its checksums first),
+/// writes `RUN/eval/<protocol>-<tasks>.json` (a name per variant and seed,
+/// [`eval_file_name`]). Holds the run directory's lock while it writes.
 pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
     let mut spec = RunSpec::read(&a.run)?;
     let p = &mut spec.protocol;
@@ -121,6 +125,8 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
     p.random_steps = a.random_steps.or(p.random_steps);
     p.num_evals = a.repeats.unwrap_or(p.num_evals);
     p.validate().context("the --budget / --random-steps / --repeats given")?;
+    let _lock = DirLock::acquire(&a.run, "the run directory")
+        .with_context(|| format!("locking {}", a.run.display()))?;
     let inputs = reopen(&spec, a.data.as_deref())?;
     let (learner, records) = load_checkpoint(&a.run, &spec)?
         .with_context(|| format!("run {} has no checkpoint yet", a.run.display()))?;
@@ -131,7 +137,7 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
     let seed = a.seed.unwrap_or_else(|| eval_command_seed(&spec));
     let result = evaluate_protocol(&learner.eval_policy(), &inputs, &spec, a.protocol, &tasks, seed)?;
     let tasks_name = if a.tasks == TaskSet::Test { "test" } else { "train" };
-    let name = eval_file_name(a.protocol, tasks_name, a.budget, a.random_steps, a.repeats);
+    let name = eval_file_name(a.protocol, tasks_name, a.budget, a.random_steps, a.repeats, a.seed);
     let path = save_eval(&a.run, &name, &result)?;
     println!("| task | final return | returns of the reported trajectories |");
     println!("|---|---|---|");
@@ -166,10 +172,10 @@ pub struct ReproduceArgs {
     #[arg(long, value_delimiter = ',')]
     pub tables: Option<Vec<String>>,
     /// Seeds 0..K of every method.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = super::seeds_flag)]
     pub seeds: u64,
     /// Training runs at once (each also uses the cores for its matrix products).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = super::jobs_flag)]
     pub jobs: usize,
     /// Directory of the dataset stores, one per family: DATA/FAMILY-PROFILE (collected if
     /// missing, resumed if partial).

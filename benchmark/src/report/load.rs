@@ -89,7 +89,7 @@ impl RunData {
         if !path.exists() {
             return Ok(iterations);
         }
-        let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+        let text = crate::bounded::read_text(&path).with_context(|| format!("reading {}", path.display()))?;
         let report: serde_json::Value =
             serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
         let pretrain = report["wall_time_s"]
@@ -144,7 +144,7 @@ fn load_evals(run: &Path) -> anyhow::Result<Vec<EvalFile>> {
                 continue;
             }
             let text =
-                std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+                crate::bounded::read_text(&path).with_context(|| format!("reading {}", path.display()))?;
             let result: ProtocolResult = serde_json::from_str(&text)
                 .with_context(|| format!("parsing {} (an `omrl eval` result)", path.display()))?;
             ensure!(
@@ -164,7 +164,7 @@ fn load_evals(run: &Path) -> anyhow::Result<Vec<EvalFile>> {
 pub fn load_run(run: &Path) -> anyhow::Result<RunData> {
     let spec = RunSpec::read(run)?;
     let path = run.join(PROGRESS_JSONL);
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let text = crate::bounded::read_text(&path).with_context(|| format!("reading {}", path.display()))?;
     let records = parse_progress(&text, &path)?;
     if !records.iter().any(|r| r.eval.is_some()) {
         bail!(

@@ -149,7 +149,7 @@ fn run_all(opts: &ReproduceOptions, jobs: &[(&str, &str, u64)]) -> anyhow::Resul
     let next = Mutex::new(0usize);
     let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
     std::thread::scope(|scope| {
-        for _ in 0..opts.jobs.max(1) {
+        for _ in 0..opts.jobs.clamp(1, jobs.len().max(1)) {
             scope.spawn(|| {
                 loop {
                     let i = {
@@ -217,6 +217,7 @@ pub fn cell(scores: &Scores, seeds: u64, family: &str, method: &str, protocol: T
 /// returns every (family, method, protocol) cell of the studies.
 pub fn reproduce(opts: &ReproduceOptions) -> anyhow::Result<Vec<Cell>> {
     let start = Instant::now();
+    anyhow::ensure!(opts.seeds >= 1, "seeds = 0: a table needs at least one seed per method");
     let suite = Suite::named(&opts.suite, opts.tables.as_deref())?;
     let profile = Profile::load(&opts.profile)?;
     let studies = suite.studies();

@@ -199,9 +199,12 @@ impl Manifest {
                 ));
             }
         }
-        self.split
-            .validate(family.num_tasks())
-            .map_err(|e| StoreError::mismatch(path, format!("field `split`: {e}")))?;
+        if self.split != family.split() {
+            return Err(StoreError::mismatch(
+                path,
+                format!("field `split` differs from {}'s train/test split", family.name()),
+            ));
+        }
         for f in &self.files {
             if f.task >= family.num_tasks() || f.file != task_file_name(f.task) {
                 return Err(StoreError::mismatch(
@@ -254,6 +257,11 @@ mod tests {
         m.family = "moon-walker".into();
         let e = Manifest::parse(&m.to_json(), Path::new("m.json")).unwrap_err().to_string();
         assert!(e.contains("moon-walker") && e.contains("`family`"), "{e}");
+        let mut m = manifest();
+        m.split.test.swap(0, 1);
+        m.split.train.push(m.split.test.pop().unwrap());
+        let e = Manifest::parse(&m.to_json(), Path::new("m.json")).unwrap_err().to_string();
+        assert!(e.contains("`split`"), "{e}");
         let mut m = manifest();
         m.obs_dim = 3;
         let e = Manifest::parse(&m.to_json(), Path::new("m.json")).unwrap_err().to_string();

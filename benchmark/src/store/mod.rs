@@ -17,9 +17,14 @@ pub use manifest::{FileEntry, Generator, Manifest, SCHEMA_VERSION, sha256_hex, t
 pub use task_data::{CheckpointSummary, Column, ColumnKind, TaskData, TaskFileMeta};
 
 use crate::atomic::write_atomic;
+use crate::bounded::{self, MAX_TEXT_BYTES};
+use crate::lock::{DirLock, LOCK_FILE, is_bookkeeping};
 
 /// The manifest file name inside a store directory.
 pub const MANIFEST: &str = "manifest.json";
+
+/// The largest task file a store may hold: eight times a paper-profile Humanoid task's.
+pub const MAX_TASK_FILE_BYTES: u64 = 4 << 30;
 
 /// A store opened for reading.
 #[derive(Debug, Clone)]
@@ -30,7 +35,7 @@ pub struct Store {
 
 fn read_manifest(dir: &Path) -> Result<Manifest, StoreError> {
     let path = dir.join(MANIFEST);
-    let bytes = fs::read(&path).map_err(|e| StoreError::io(&path, e))?;
+    let bytes = bounded::read_inside(dir, &path, MAX_TEXT_BYTES).map_err(|e| StoreError::io(&path, e))?;
     let text =
         String::from_utf8(bytes).map_err(|e| StoreError::malformed(&path, format!("not UTF-8: {e}")))?;
     Manifest::parse(&text, &path)
@@ -76,7 +81,8 @@ impl Store {
 
 fn load_entry(dir: &Path, m: &Manifest, entry: &FileEntry) -> Result<TaskData, StoreError> {
     let path = dir.join(&entry.file);
-    let bytes = fs::read(&path).map_err(|e| StoreError::io(&path, e))?;
+    let bytes = bounded::read_inside(dir, &path, entry.bytes.min(MAX_TASK_FILE_BYTES))
+        .map_err(|e| StoreError::io(&path, e))?;
     if bytes.len() as u64 != entry.bytes {
         return Err(StoreError::mismatch(
             &path,
@@ -116,6 +122,7 @@ fn load_entry(dir: &Path, m: &Manifest, entry: &FileEntry) -> Result<TaskData, S
 pub struct StoreWriter {
     dir: PathBuf,
     manifest: Manifest,
+    _lock: DirLock,
 }
 
 impl StoreWriter {
@@ -123,8 +130,10 @@ impl StoreWriter {
     /// of the same family, seed and collection config. The profile's *name* is provenance only:
     /// two profiles with the same collection settings (say `fast` and a longer-training copy of
     /// it) make the same bytes, so either resumes the other's store, which keeps its first name.
-    /// Another family, seed or config is an error (the data would mix two runs). Stale temp files
-    /// of an interrupted run are removed.
+    /// Another family, seed or config is an error (the data would mix two runs), and so is a
+    /// non-empty directory that holds no store (its files would be overwritten). The writer
+    /// holds the store's lock until it is dropped, so a second writer is refused
+    /// (docs/robustness.md §Writers). Stale temp files of an interrupted run are removed.
     pub fn create_or_resume(
         dir: impl AsRef<Path>,
         family: &dyn TaskFamily,
@@ -132,6 +141,7 @@ impl StoreWriter {
     ) -> Result<Self, StoreError> {
         let dir = dir.as_ref().to_path_buf();
         fs::create_dir_all(&dir).map_err(|e| StoreError::io(&dir, e))?;
+        let lock = DirLock::acquire(&dir, "the dataset store").map_err(|e| StoreError::io(&dir, e))?;
         let manifest_path = dir.join(MANIFEST);
         let manifest = if manifest_path.exists() {
             let existing = read_manifest(&dir)?;
@@ -153,15 +163,26 @@ impl StoreWriter {
             }
             existing
         } else {
+            let entries = fs::read_dir(&dir).map_err(|e| StoreError::io(&dir, e))?.flatten();
+            let names = entries.map(|e| e.file_name().to_string_lossy().into_owned());
+            if let Some(other) = names.into_iter().find(|n| !is_bookkeeping(n)) {
+                return Err(StoreError::mismatch(
+                    &dir,
+                    format!(
+                        "the directory is not empty (it holds `{other}`) but has no {MANIFEST}, so it is \
+                         not a store; collect into a new or empty --out"
+                    ),
+                ));
+            }
             Manifest::new(family, generator)
         };
         for entry in fs::read_dir(&dir).map_err(|e| StoreError::io(&dir, e))?.flatten() {
             let name = entry.file_name().to_string_lossy().into_owned();
-            if name.starts_with('.') && name.ends_with(".tmp") {
+            if name != LOCK_FILE && is_bookkeeping(&name) {
                 let _ = fs::remove_file(entry.path());
             }
         }
-        let writer = Self { dir, manifest };
+        let writer = Self { dir, manifest, _lock: lock };
         writer.write_manifest()?;
         Ok(writer)
     }
@@ -262,6 +283,32 @@ mod tests {
     }
 
     #[test]
+    fn a_directory_of_other_files_is_not_written_into() {
+        let dir = tempfile::tempdir().unwrap();
+        fs::write(dir.path().join(task_file_name(0)), b"someone's data").unwrap();
+        let e = StoreWriter::create_or_resume(dir.path(), &PointRobot::dense(), generator(1)).unwrap_err();
+        assert!(e.to_string().contains("not empty") && e.to_string().contains("task_00"), "{e}");
+        assert_eq!(fs::read(dir.path().join(task_file_name(0))).unwrap(), b"someone's data");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn task_files_that_are_not_regular_files_of_the_recorded_size_are_refused_unread() {
+        let dir = tempfile::tempdir().unwrap();
+        written(dir.path());
+        let path = dir.path().join(task_file_name(0));
+        fs::remove_file(&path).unwrap();
+        std::os::unix::fs::symlink("/dev/zero", &path).unwrap();
+        let e = Store::open(dir.path()).unwrap().verify().unwrap_err().to_string();
+        assert!(e.contains("task_00") && e.contains("outside"), "{e}");
+        fs::remove_file(&path).unwrap();
+        let sparse = fs::File::create(&path).unwrap();
+        sparse.set_len(2 << 30).unwrap();
+        let e = Store::open(dir.path()).unwrap().verify().unwrap_err().to_string();
+        assert!(e.contains("task_00") && e.contains("more than the"), "{e}");
+    }
+
+    #[test]
     fn truncation_is_detected() {
         let dir = tempfile::tempdir().unwrap();
         written(dir.path());
@@ -282,6 +329,9 @@ mod tests {
         assert!(w.is_done(0).unwrap());
         assert!(!w.is_done(5).unwrap());
         assert!(!dir.path().join(".task_07.safetensors.1.tmp").exists());
+        let e = StoreWriter::create_or_resume(dir.path(), &PointRobot::dense(), generator(1)).unwrap_err();
+        assert!(e.to_string().contains("being written by another omrl process"), "{e}");
+        drop(w);
         let e = StoreWriter::create_or_resume(dir.path(), &PointRobot::dense(), generator(2)).unwrap_err();
         assert!(e.to_string().contains("another seed or collection config"), "{e}");
         let other_config = Generator { config: serde_json::json!({ "lr": 1 }), ..generator(1) };
@@ -290,6 +340,7 @@ mod tests {
         let renamed = Generator { profile: "copy-of-ci.toml".into(), ..generator(1) };
         let mut w = StoreWriter::create_or_resume(dir.path(), &PointRobot::dense(), renamed).unwrap();
         assert!(w.is_done(0).unwrap());
+        drop(w);
         assert_eq!(Store::open(dir.path()).unwrap().manifest().generator.profile, "ci");
         let e = StoreWriter::create_or_resume(dir.path(), &PointRobot::idaq_setting_a(), generator(1))
             .unwrap_err();

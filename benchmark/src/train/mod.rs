@@ -5,11 +5,13 @@
 //! (one [`IterationRecord`] per iteration), `checkpoint/` (the latest learner and trainer
 //! state, replaced atomically after every iteration) and `eval/` (results of `omrl eval`).
 
+mod checksums;
 pub mod data;
 mod record;
 mod run;
 mod spec;
 
+pub use checksums::CHECKSUMS;
 pub use record::{IterationEval, IterationRecord, ProtocolSummary, progress_csv, progress_jsonl};
 pub use run::{
     RunInputs, TestProtocol, TrainOptions, TrainReport, eval_command_seed, evaluate_protocol,

@@ -22,12 +22,14 @@ use omrl_sim::seeding::stream;
 use rand::RngCore;
 use serde::{Deserialize, Serialize};
 
+use super::checksums;
 use super::data::{self, MetaData};
 use super::record::{IterationEval, IterationRecord, ProtocolSummary, progress_csv, progress_jsonl};
 use super::spec::{
     CHECKPOINT, PRETRAIN_FILE, PROGRESS_CSV, PROGRESS_JSONL, RUN_FILE, RUN_SCHEMA_VERSION, RunSpec,
 };
 use crate::atomic::write_atomic;
+use crate::lock::{DirLock, is_bookkeeping};
 use crate::profile::Profile;
 use crate::progress::milestone;
 use crate::provenance::{GIT_REVISION, OMRL_VERSION};
@@ -104,7 +106,17 @@ fn open_inputs(store: &Store, cfg: &omrl_agents::backbone::MetaConfig) -> anyhow
 /// data directory, checking it is the same dataset.
 pub fn reopen(spec: &RunSpec, data: Option<&Path>) -> anyhow::Result<RunInputs> {
     let dir = data.map_or_else(|| PathBuf::from(&spec.data_dir), Path::to_path_buf);
-    let store = Store::open(&dir)?;
+    let store = Store::open(&dir).with_context(|| {
+        if data.is_none() && Path::new(&spec.data_dir).is_relative() {
+            format!(
+                "the run's dataset `{}` is a path relative to the directory `omrl train` ran in; run from \
+                 there or pass --data",
+                spec.data_dir
+            )
+        } else {
+            format!("opening the run's dataset {}", dir.display())
+        }
+    })?;
     if store.manifest().checksum != spec.data_checksum {
         bail!("dataset {} is not the one the run was trained on (manifest checksum differs)", dir.display());
     }
@@ -124,8 +136,15 @@ pub fn load_checkpoint(
     if !dir.exists() {
         return Ok(None);
     }
+    if !checksums::verify(&dir)? {
+        eprintln!(
+            "warning: checkpoint {} has no {} (an omrl before checksums wrote it), so it is loaded unverified",
+            dir.display(),
+            checksums::CHECKSUMS
+        );
+    }
     let path = dir.join(TRAINER_STATE);
-    let text = fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let text = crate::bounded::read_text(&path).with_context(|| format!("reading {}", path.display()))?;
     let state: TrainerState =
         serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
     let learner = load_learner(&dir, &spec.method, &spec.config)?;
@@ -155,7 +174,8 @@ fn save_checkpoint(run: &Path, learner: &MetaLearner, records: &[IterationRecord
     let state = TrainerState { iterations_done: records.len(), records: records.to_vec() };
     let json = serde_json::to_vec_pretty(&state)?;
     fs::write(tmp.join(TRAINER_STATE), json).with_context(|| format!("writing {}", tmp.display()))?;
-    sync_dir(&tmp)?;
+    checksums::write(&tmp)?;
+    sync_dir(&tmp).with_context(|| format!("flushing {}", tmp.display()))?;
     if dir.exists() {
         fs::rename(&dir, &old).with_context(|| format!("moving {} aside", dir.display()))?;
     }
@@ -171,7 +191,7 @@ fn save_checkpoint(run: &Path, learner: &MetaLearner, records: &[IterationRecord
 }
 
 /// Flushes a directory's files to disk so a rename publishes complete files.
-fn sync_dir(dir: &Path) -> anyhow::Result<()> {
+fn sync_dir(dir: &Path) -> std::io::Result<()> {
     for entry in fs::read_dir(dir)? {
         fs::File::open(entry?.path())?.sync_all()?;
     }
@@ -320,6 +340,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
         );
     }
     let run = &opts.out;
+    let _lock = lock_run(run, opts.resume)?;
     let (mut learner, mut records) = if opts.resume && run.join(RUN_FILE).exists() {
         let saved = RunSpec::read(run)?;
         if !saved.same_run(&spec) {
@@ -333,14 +354,9 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
             None => (fresh_learner(method, &spec, &inputs, run, opts.progress)?, Vec::new()),
         }
     } else {
-        if run.exists() && fs::read_dir(run)?.next().is_some() {
-            bail!(
-                "run directory {} is not empty; pass --resume to continue it, or choose a new --out",
-                run.display()
-            );
-        }
-        fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
-        write_atomic(&run.join(RUN_FILE), serde_json::to_string_pretty(&spec)?.as_bytes())?;
+        let path = run.join(RUN_FILE);
+        write_atomic(&path, serde_json::to_string_pretty(&spec)?.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
         (fresh_learner(method, &spec, &inputs, run, opts.progress)?, Vec::new())
     };
 
@@ -377,6 +393,39 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
     }
     bar.finish_with_message(last_eval_message(records.len(), planned, &records));
     Ok(TrainReport { iterations_done: records.len(), iterations_planned: planned, records })
+}
+
+/// Creates the run directory `run` if needed and locks it (docs/robustness.md §Writers). A
+/// directory with files of its own must be a run being resumed: without `--resume` that is an
+/// error, and so is `--resume` of a directory that holds no `run.json`.
+fn lock_run(run: &Path, resume: bool) -> anyhow::Result<DirLock> {
+    if run.exists() && !run.is_dir() {
+        bail!("--out {} exists and is not a directory; give a directory for the run", run.display());
+    }
+    let own_files = |dir: &Path| -> anyhow::Result<Vec<String>> {
+        let entries = fs::read_dir(dir).with_context(|| format!("listing {}", dir.display()))?;
+        let names = entries.flatten().map(|e| e.file_name().to_string_lossy().into_owned());
+        Ok(names.filter(|n| !is_bookkeeping(n)).collect())
+    };
+    if run.exists() {
+        let files = own_files(run)?;
+        if !files.is_empty() && !resume {
+            bail!(
+                "run directory {} is not empty; pass --resume to continue it, or choose a new --out",
+                run.display()
+            );
+        }
+        if !files.is_empty() && !run.join(RUN_FILE).exists() {
+            bail!(
+                "--resume: {} holds files ({}) but no {RUN_FILE}, so it is not a run omrl can continue; choose a \
+                 new --out",
+                run.display(),
+                files.join(", ")
+            );
+        }
+    }
+    fs::create_dir_all(run).with_context(|| format!("creating the run directory {}", run.display()))?;
+    DirLock::acquire(run, "the run directory").with_context(|| format!("locking {}", run.display()))
 }
 
 /// A new learner (weights from `train/init`) after the method's pre-training on the train tasks
@@ -427,7 +476,9 @@ fn fresh_learner(
     }
     if !stages.is_empty() {
         let report = serde_json::json!({ "stages": stages, "wall_time_s": start.elapsed().as_secs_f64() });
-        write_atomic(&run.join(PRETRAIN_FILE), serde_json::to_string_pretty(&report)?.as_bytes())?;
+        let path = run.join(PRETRAIN_FILE);
+        write_atomic(&path, serde_json::to_string_pretty(&report)?.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(learner)
 }

@@ -78,7 +78,7 @@ impl RunSpec {
     /// Reads `RUN/run.json`.
     pub fn read(run: &Path) -> anyhow::Result<Self> {
         let path = run.join(RUN_FILE);
-        let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+        let text = crate::bounded::read_text(&path).with_context(|| format!("reading {}", path.display()))?;
         let spec: RunSpec =
             serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
         anyhow::ensure!(
@@ -87,6 +87,12 @@ impl RunSpec {
             path.display(),
             spec.schema_version
         );
+        let invalid = |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: {e}", path.display());
+        spec.config.validate().map_err(|e| invalid(&e))?;
+        spec.protocol.validate().map_err(|e| invalid(&e))?;
+        omrl_agents::validate::Rules::new("trainer")
+            .count("eval_every", spec.trainer.eval_every, omrl_agents::validate::MAX_STEPS)
+            .map_err(|e| invalid(&e))?;
         Ok(spec)
     }
 }
