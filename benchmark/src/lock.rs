@@ -1,5 +1,5 @@
 //! One writer per directory (docs/robustness.md §Writers): `omrl collect` holds an advisory lock
-//! (flock) on its store and `omrl train` / `omrl eval` on their run directory, so a second writer
+//! (flock) on its store and `omrl train` / `omrl eval` / `omrl shift` on their run directory, so a second writer
 //! is refused with the holder's pid instead of both writing and one's work being lost. The lock
 //! file is removed when the lock is released; a stale one left by a killed process holds no
 //! lock (the kernel drops it with the process) and is taken over.

@@ -495,6 +495,12 @@ fn no_writer_loses_anothers_files() {
             &["being written by another omrl process", pid],
         ),
         case("eval of a run being written", locked("run"), "eval run --protocol np", &["being written", pid]),
+        case(
+            "shift of a run being written",
+            locked("run"),
+            "shift run --protocol np",
+            &["being written", pid],
+        ),
     ]);
 }
 

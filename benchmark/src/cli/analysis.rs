@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context;
 use clap::Args;
 
 use crate::analysis::LoadedRun;
@@ -30,6 +31,8 @@ pub struct ShiftArgs {
 /// Runs `omrl shift`: prints the measures as Markdown and writes RUN/eval/shift-test.json.
 pub fn run(a: ShiftArgs) -> anyhow::Result<()> {
     let mut run = LoadedRun::open(&a.run)?;
+    let _lock = crate::lock::DirLock::acquire(&a.run, "the run directory")
+        .with_context(|| format!("locking {}", a.run.display()))?;
     let protocols = if a.protocols.is_empty() { PROTOCOLS.map(|(p, _)| p).to_vec() } else { a.protocols };
     let results = protocols.iter().map(|&p| run.test_result(p, None)).collect::<anyhow::Result<Vec<_>>>()?;
     let shift = run_shift(&mut run, &results)?;
