@@ -5,8 +5,7 @@ use std::time::Instant;
 
 use rand::Rng;
 
-use super::{ContextLayout, MetaConfig, MetaLearner, TaskBuffer};
-use crate::methods::MethodSpec;
+use super::{ContextLayout, MetaConfig, MetaLearner, MethodSpec, TaskBuffer};
 use omrl_sim::seeding::stream;
 
 /// Per-step wall times of a CSRO benchmark.

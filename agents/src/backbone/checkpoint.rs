@@ -11,8 +11,7 @@ use burn::store::{BurnpackStore, ModuleSnapshot};
 use serde::{Deserialize, Serialize};
 
 use super::learner::{MetaLearner, adam};
-use super::{ContextLayout, MetaConfig};
-use crate::methods::method_by_name;
+use super::{ContextLayout, MetaConfig, MethodSpec};
 
 /// File names inside a checkpoint directory (the method adds its own).
 const BACKBONE: &str = "backbone.bpk";
@@ -102,14 +101,18 @@ pub fn save_learner(learner: &MetaLearner, dir: &Path) -> Result<(), CheckpointE
 }
 
 /// Restores a learner saved by [`save_learner`] from `dir`. The saved method and config must
-/// equal `method` and `cfg`, up to the sections the method does not read (a run resumed under
+/// equal `spec`'s and `cfg`, up to the sections the method does not read (a run resumed under
 /// another config is an error, not a silent mix).
-pub fn load_learner(dir: &Path, method: &str, cfg: &MetaConfig) -> Result<MetaLearner, CheckpointError> {
+pub fn load_learner(
+    dir: &Path,
+    spec: &'static MethodSpec,
+    cfg: &MetaConfig,
+) -> Result<MetaLearner, CheckpointError> {
     let path = dir.join(STATE);
     let text = std::fs::read_to_string(&path).map_err(|e| CheckpointError::new(&path, e))?;
     let state: LearnerState = serde_json::from_str(&text).map_err(|e| CheckpointError::new(&path, e))?;
-    let spec = method_by_name(method).map_err(|e| CheckpointError::new(&path, e))?;
-    if state.method != method || state.config.without_unread(spec.reads) != cfg.without_unread(spec.reads) {
+    if state.method != spec.name || state.config.without_unread(spec.reads) != cfg.without_unread(spec.reads)
+    {
         return Err(CheckpointError::new(&path, "was saved by a different method or meta-training config"));
     }
     // Any weights will do: every parameter (and its id) is replaced by the files'.

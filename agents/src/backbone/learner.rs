@@ -13,15 +13,15 @@ use rand::seq::index;
 
 use super::brac::{kl_dual_estimate, output_penalty, read_alpha};
 use super::losses::{policy_loss, q_target, twin_q_loss, v_loss};
-use super::{ContextLayout, MetaConfig, StepStats, Summary, TaskBuffer, sample_context, sample_sac};
-use crate::methods::{
+use super::method::{
     Encoded, EncoderLoss, Method, MethodSpec, PretrainProgress, PretrainStage, Representation, TaskInference,
 };
+use super::policy::{BeliefFilter, MetaPolicy};
+use super::{ContextLayout, MetaConfig, StepStats, Summary, TaskBuffer, sample_context, sample_sac};
 use crate::nn::{
     LogStdBound, Mlp, MlpConfig, MlpInit, TanhCorrection, TanhGaussian, f32_tensor, host, normal_noise,
     scalar, soft_update, target_copy, uniform_noise,
 };
-use crate::protocol::{BeliefFilter, MetaPolicy};
 
 /// Adam's ε: PyTorch's default (burn's is 1e-5); betas are PyTorch's defaults (§3.4).
 const ADAM_EPS: f32 = 1e-8;

@@ -1,7 +1,9 @@
 //! The common offline meta-RL backbone every method trains on (reference-csro.md §3): per-task
 //! offline buffers and meta-batch sampling (§3.1), the hyper-parameters (§3.4, §5), BRAC's
 //! pieces (§3.3 steps 4, 5, 14, 15), and [`MetaLearner`]: one training step in §3.3 order with a
-//! [`crate::methods::Method`] plugged in, with exact checkpoints.
+//! [`Method`] plugged in, with exact checkpoints. It also owns the interfaces the layers above
+//! implement: the method interface ([`Method`], [`MethodSpec`]) and the test-time policy
+//! ([`MetaPolicy`]), so methods and protocols depend on the backbone and never the reverse.
 
 pub mod bench;
 pub mod brac;
@@ -10,6 +12,8 @@ mod checkpoint;
 mod config;
 mod learner;
 pub mod losses;
+mod method;
+mod policy;
 mod stats;
 
 pub use buffer::{ContextLayout, Episode, SacBatch, TaskBuffer, sample_context, sample_sac};
@@ -20,6 +24,11 @@ pub use config::{
 };
 pub(crate) use learner::adam;
 pub use learner::{BackboneModel, Critics, EvalPolicy, MetaLearner};
+pub use method::{
+    Encoded, EncoderLoss, Method, MethodSpec, PretrainProgress, PretrainStage, Protocol, Representation,
+    TaskEncoder, TaskInference, TransitionBeliefs,
+};
+pub use policy::{BeliefFilter, MetaPolicy};
 pub use stats::{StepStats, Summary};
 
 #[cfg(test)]

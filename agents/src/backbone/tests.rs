@@ -105,7 +105,7 @@ fn resuming_from_a_checkpoint_gives_the_same_bits() {
     let dir = tempfile::tempdir().unwrap();
     save_learner(&first, dir.path()).unwrap();
     drop(first);
-    let mut resumed = load_learner(dir.path(), "csro", &cfg).unwrap();
+    let mut resumed = load_learner(dir.path(), &csro::SPEC, &cfg).unwrap();
     assert_eq!(resumed.steps(), 2);
     for s in 2..4u64 {
         resumed.train_step(&buffers, &mut stream(1, &["step", &s.to_string()]), false);
@@ -114,7 +114,7 @@ fn resuming_from_a_checkpoint_gives_the_same_bits() {
     assert_eq!(resumed.alpha_raw(), straight.alpha_raw());
     let mut other = cfg.clone();
     other.discount = 0.5;
-    let err = load_learner(dir.path(), "csro", &other).unwrap_err().to_string();
+    let err = load_learner(dir.path(), &csro::SPEC, &other).unwrap_err().to_string();
     assert!(err.contains("learner.json") && err.contains("different"), "{err}");
 }
 
@@ -185,15 +185,16 @@ fn every_registered_method_trains_saves_and_resumes() {
         steps(&mut first, 0..2);
         let dir = tempfile::tempdir().unwrap();
         save_learner(&first, dir.path()).unwrap();
-        let mut resumed = load_learner(dir.path(), spec.name, &cfg).unwrap();
+        let mut resumed = load_learner(dir.path(), spec, &cfg).unwrap();
         steps(&mut resumed, 2..3);
         assert_eq!(fingerprint(&resumed), fingerprint(&straight), "{}", spec.name);
-        assert!(load_learner(dir.path(), "focal-x", &cfg).is_err());
+        let another = REGISTRY.iter().find(|s| s.name != spec.name).unwrap();
+        assert!(load_learner(dir.path(), another, &cfg).is_err(), "{} loaded as {}", spec.name, another.name);
         // Another method's section does not define this method's run; its own does.
         let mut other = cfg.clone();
         other.borel.kl_weight *= 2.0;
         other.corro.temperature *= 2.0;
         let reads_them = spec.reads.contains(&Section::Borel) || spec.reads.contains(&Section::Corro);
-        assert_eq!(load_learner(dir.path(), spec.name, &other).is_err(), reads_them, "{}", spec.name);
+        assert_eq!(load_learner(dir.path(), spec, &other).is_err(), reads_them, "{}", spec.name);
     }
 }

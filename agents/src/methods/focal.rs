@@ -5,7 +5,7 @@
 
 use super::csro;
 use super::{MethodSpec, encoder_switches};
-use crate::protocol::Protocol;
+use crate::backbone::Protocol;
 
 /// FOCAL: distance metric learning only.
 pub const SPEC: MethodSpec = MethodSpec {

@@ -18,11 +18,11 @@ use super::{
     Encoded, EncoderLoss, Gradients, Method, MethodSpec, Representation, TaskEncoder, TaskInference,
     context_rows, csro, encoder_switches,
 };
+use crate::backbone::Protocol;
 use crate::backbone::Section;
 use crate::backbone::{CheckpointError, ContextLayout, MetaConfig, PearlObjective, load_module, save_module};
 use crate::nn::ops::{self, softplus};
 use crate::nn::{Mlp, MlpConfig, MlpInit, host, normal, normal_noise, scalar};
-use crate::protocol::Protocol;
 
 /// Offline PEARL, probabilistic encoder (the paper's OffPearl).
 pub const SPEC: MethodSpec = MethodSpec {

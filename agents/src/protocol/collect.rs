@@ -1,68 +1,16 @@
 //! Context collectors: how one evaluation run on one task gathers its context and when it
-//! re-infers z (reference-csro.md §4.2–§4.4), and the per-run log they return.
+//! re-infers z (reference-csro.md §4.2–§4.4); the per-run log they return is in `record`.
 
 use std::fmt;
 use std::str::FromStr;
 
 use omrl_sim::Env;
 use rand::{Rng, RngCore};
-use serde::{Deserialize, Serialize};
 
 use super::config::{ProtocolConfig, ProtocolError};
-use super::idaq::ZSource;
-use super::policy::{BeliefFilter, MetaPolicy};
-use crate::backbone::{ContextLayout, TaskBuffer};
-
-/// One reported trajectory of a run: its return and length and what z it was conditioned on
-/// (reference-csro.md §4.1, §4.5).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrajectoryRecord {
-    /// Undiscounted sum of the env's rewards (§4.1).
-    #[serde(rename = "return")]
-    pub ret: f64,
-    /// Transitions.
-    pub len: usize,
-    /// Rows in the context when the trajectory started.
-    pub context_len: usize,
-    /// Rows of the run's context z was inferred from; `None` while z is still the prior (§4.1
-    /// `clear_z`) or when it is not inferred from the run's context (IDAQ's train-task z's,
-    /// baselines.md §5.2).
-    pub z_context: Option<usize>,
-    /// The z it was conditioned on (§4.1), for the context-shift analysis and the t-SNE figure
-    /// (issue 4). Empty only in result files written before it was recorded.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub z: Vec<f32>,
-    /// The exploration episodes collected before it (Np only, §4.3; empty otherwise).
-    pub exploration: Vec<ExplorationRecord>,
-    /// Where z came from (IDAQ only, baselines.md §5.2; absent otherwise).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub z_source: Option<ZSource>,
-}
-
-/// One Np exploration episode (reference-csro.md §4.3), all of it appended to the context.
-///
-/// The step counter `num = init_num + t` grows with `t` while the threshold is fixed, so the
-/// random steps are exactly the first `random_steps` steps and the rest are stochastic-policy
-/// steps: the two counts record every step's kind.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ExplorationRecord {
-    /// Undiscounted return.
-    #[serde(rename = "return")]
-    pub ret: f64,
-    /// Transitions.
-    pub len: usize,
-    /// Leading steps with a uniform `[−1, 1]^A` action.
-    pub random_steps: usize,
-    /// Rows the policy steps' z was inferred from; `None` for the prior.
-    pub z_context: Option<usize>,
-}
-
-/// Everything one evaluation run on one task reported, in order (reference-csro.md §4.1).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EpisodeLog {
-    /// The reported trajectories; their lengths sum to at least `num_steps_per_eval`.
-    pub trajectories: Vec<TrajectoryRecord>,
-}
+use super::record::{EpisodeLog, ExplorationRecord, TrajectoryRecord};
+use crate::backbone::{BeliefFilter, MetaPolicy};
+use crate::backbone::{ContextLayout, Protocol, TaskBuffer};
 
 /// How a meta-test protocol gathers its context and when it re-infers z: the seam between the
 /// test loop and each method's context strategy (reference-csro.md §4.2–§4.4; IDAQ's collector
@@ -467,18 +415,6 @@ pub(super) fn offline_indices(
     } else {
         buffer.sample_indices(n, rng)
     }
-}
-
-/// The three meta-test protocols of the reference (reference-csro.md §4.2–§4.4), by name.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Protocol {
-    /// Context from the task's offline data (§4.4).
-    Offline,
-    /// Context from the reported trajectories themselves (§4.2).
-    Online,
-    /// Context from separate random-then-policy exploration episodes (§4.3).
-    Np,
 }
 
 impl Protocol {

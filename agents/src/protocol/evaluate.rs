@@ -6,9 +6,10 @@ use omrl_sim::seeding::stream;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::collect::{ContextCollector, EpisodeLog};
+use super::collect::ContextCollector;
 use super::config::{ProtocolConfig, ProtocolError};
-use super::policy::MetaPolicy;
+use super::record::EpisodeLog;
+use crate::backbone::MetaPolicy;
 use crate::backbone::TaskBuffer;
 
 /// The offline buffer of a task, by task index (`None` where there is none); only collectors

@@ -4,39 +4,14 @@
 use omrl_sim::Env;
 use omrl_sim::seeding::stream;
 use rand::{Rng, RngCore};
-use serde::{Deserialize, Serialize};
 
 use super::collect::{
-    ContextCollector, EpisodeLog, StepZ, TrajectoryRecord, check_run, check_width, offline_indices,
-    report_until_budget, rollout,
+    ContextCollector, StepZ, check_run, check_width, offline_indices, report_until_budget, rollout,
 };
 use super::config::{POINT_FAMILIES, ProtocolConfig, ProtocolError};
-use super::policy::MetaPolicy;
+use super::record::{EpisodeLog, TrajectoryRecord, ZSource};
+use crate::backbone::MetaPolicy;
 use crate::backbone::{ContextLayout, TaskBuffer};
-
-/// Where the z of one IDAQ trajectory came from (baselines.md §5.2 steps 1–3).
-///
-/// It names the value's origin, not the phase: a posterior-phase trajectory after a
-/// non-improving one runs the best trajectory's belief again (§5.2 step 5), which is a train
-/// task's z when the best trajectory was an exploration one. The phase is the trajectory's index
-/// against [`IdaqCollector::exploration_trajectories`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ZSource {
-    /// The candidate-pool z of the train task at `index` in the train list (§5.2 step 1).
-    TrainTask {
-        /// Position in the train list the pool was built from.
-        index: usize,
-    },
-    /// The posterior mean from the run's context (§5.2 step 2); `z_context` gives its rows.
-    Posterior,
-    /// z\*, the z of the 0-based logged trajectory `trajectory`, which holds the highest return
-    /// so far (§5.2 step 3).
-    Best {
-        /// Index in [`EpisodeLog::trajectories`] of the best trajectory.
-        trajectory: usize,
-    },
-}
 
 /// `onlineadapt_max_num_candidates` for Point-Robot families (baselines.md §5.3, IDAQ's JSON).
 const POINT_K: usize = 20;

@@ -28,21 +28,19 @@ mod collect;
 mod config;
 mod evaluate;
 mod idaq;
-mod policy;
+mod record;
 mod shift;
 #[cfg(test)]
 mod testkit;
 #[cfg(test)]
 mod tests;
 
-pub use collect::{
-    ContextCollector, EpisodeLog, ExplorationRecord, NpCollector, OfflineCollector, OnlineCollector,
-    Protocol, TrajectoryRecord,
-};
+pub use crate::backbone::{BeliefFilter, MetaPolicy, Protocol};
+pub use collect::{ContextCollector, NpCollector, OfflineCollector, OnlineCollector};
 pub use config::{ProtocolConfig, ProtocolError};
 pub use evaluate::{OfflineLookup, ProtocolResult, TaskResult, evaluate};
-pub use idaq::{IdaqCollector, ZSource};
-pub use policy::{BeliefFilter, MetaPolicy};
+pub use idaq::IdaqCollector;
+pub use record::{EpisodeLog, ExplorationRecord, TrajectoryRecord, ZSource};
 pub use shift::{
     ContextShift, OfflineReference, ShiftConfig, TaskLatents, TaskShift, context_shift, final_latents,
     offline_reference,

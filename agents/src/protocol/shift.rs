@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use super::collect::{check_width, offline_indices};
 use super::config::{ProtocolConfig, ProtocolError};
 use super::evaluate::ProtocolResult;
-use super::policy::MetaPolicy;
+use crate::backbone::MetaPolicy;
 use crate::backbone::TaskBuffer;
 
 /// The z's of one task.

@@ -147,7 +147,7 @@ pub fn load_checkpoint(
     let text = crate::bounded::read_text(&path).with_context(|| format!("reading {}", path.display()))?;
     let state: TrainerState =
         serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    let learner = load_learner(&dir, &spec.method, &spec.config)?;
+    let learner = load_learner(&dir, method_by_name(&spec.method)?, &spec.config)?;
     let expected = state.iterations_done as u64 * spec.config.num_train_steps_per_itr as u64;
     if learner.steps() != expected || state.records.len() != state.iterations_done {
         bail!(

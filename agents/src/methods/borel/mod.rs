@@ -34,11 +34,11 @@ use super::{
     encoder_switches,
 };
 use crate::backbone::Section;
+use crate::backbone::{BeliefFilter, Protocol};
 use crate::backbone::{
     BorelObjective, CheckpointError, ContextLayout, MetaConfig, TaskBuffer, adam, load_module, save_module,
 };
 use crate::nn::{f32_tensor, host, scalar};
-use crate::protocol::{BeliefFilter, Protocol};
 
 /// BOReL without reward relabelling.
 pub const SPEC: MethodSpec = MethodSpec {

@@ -32,13 +32,13 @@ use super::{
     Encoded, EncoderLoss, Gradients, Method, MethodSpec, PretrainProgress, PretrainStage, Representation,
     TaskEncoder, TaskInference, encoder_switches,
 };
+use crate::backbone::Protocol;
 use crate::backbone::Section;
 use crate::backbone::{
     CheckpointError, ContextLayout, CorroNegatives, CorroObjective, MetaConfig, TaskBuffer, adam,
     load_module, save_module,
 };
 use crate::nn::{Mlp, MlpConfig, MlpInit, f32_tensor, host, l2_normalise, normal, normal_noise, ops, scalar};
-use crate::protocol::Protocol;
 
 /// CORRO with CVAE negatives (its default).
 pub const SPEC: MethodSpec = MethodSpec {

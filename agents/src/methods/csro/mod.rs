@@ -21,9 +21,9 @@ use super::{
     Encoded, EncoderLoss, Gradients, Method, MethodSpec, Representation, TaskEncoder, TaskInference,
     context_rows, encoder_switches,
 };
+use crate::backbone::Protocol;
 use crate::backbone::{CheckpointError, ContextLayout, CsroObjective, MetaConfig, load_module, save_module};
 use crate::nn::{Activation, Mlp, MlpConfig, MlpInit, host, l2_normalise, scalar};
-use crate::protocol::Protocol;
 
 /// CSRO as the paper runs it: minMI + DML, Np at test time.
 pub const SPEC: MethodSpec = MethodSpec {

@@ -3,7 +3,7 @@
 
 use rand::RngCore;
 
-use crate::backbone::ContextLayout;
+use super::ContextLayout;
 
 /// A trained agent seen from the test protocols: infer a task representation from a context,
 /// and act given it. Implemented by every method's learner; the protocols never see networks.

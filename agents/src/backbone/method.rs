@@ -1,0 +1,222 @@
+//! The method interface the backbone trains (baselines.md §0): what a method adds — its
+//! training-time representation and encoder losses, its pre-training, its test-time inference —
+//! and the registry entry that names and builds it. The backbone owns this interface, so the
+//! methods (`crate::methods`) depend on the backbone and never the reverse.
+
+use std::path::Path;
+
+use burn::optim::ModuleOptimizer;
+use burn::tensor::{Device, Gradients, Tensor};
+use rand::RngCore;
+use serde::{Deserialize, Serialize};
+
+use super::{BeliefFilter, CheckpointError, ContextLayout, MetaConfig, Section, TaskBuffer};
+
+/// The training-time task representation of a meta-batch (§3.3 step 2).
+#[derive(Debug, Clone)]
+pub struct Encoded {
+    /// Per-transition encoder outputs `[T·N, ·]` (with gradient); the first L columns are
+    /// what `Z mean train` logs.
+    pub embeddings: Tensor<2>,
+    /// One z per task `[T, L]` (with gradient).
+    pub z: Tensor<2>,
+    /// The per-task Gaussian posterior `(mean, variance)`, `[T, L]` each, for probabilistic
+    /// encoders (baselines.md §1).
+    pub posterior: Option<(Tensor<2>, Tensor<2>)>,
+}
+
+/// A method's encoder loss for one step and the values it logs (§3.3 steps 7–10, §4.6).
+#[derive(Debug, Default)]
+pub struct EncoderLoss {
+    /// The loss whose gradient the encoder steps on, if any.
+    pub loss: Option<Tensor<1>>,
+    /// `Club model Loss`, when the method has a CLUB network.
+    pub club_model_loss: Option<f64>,
+    /// `Club Loss` (λ·minMI).
+    pub club_loss: Option<f64>,
+    /// `Z Loss` (the DML term).
+    pub z_loss: Option<f64>,
+    /// `KL Loss` (kl_lambda·KL of the posterior to the prior).
+    pub kl_loss: Option<f64>,
+}
+
+/// Test-time z inference (§3.2 `infer_posterior`, §4.1 `clear_z`), detached from training.
+pub trait TaskInference: Send + Sync {
+    /// The z used before any context (`clear_z`): zeros for deterministic encoders, a sample of
+    /// the prior from `rng` for probabilistic ones.
+    fn prior(&self, rng: &mut dyn RngCore) -> Vec<f32>;
+
+    /// The posterior z from context rows `[n ≥ 1, D]`, row-major; probabilistic encoders sample
+    /// it with `rng`.
+    fn infer(&self, context: &[f32], rng: &mut dyn RngCore) -> Vec<f32>;
+
+    /// Whether [`Self::prior`] and [`Self::infer`] draw z at random, so that the protocols redraw
+    /// it after every trajectory ([`crate::protocol::MetaPolicy::samples_z`]); `false` by default.
+    fn samples_z(&self) -> bool {
+        false
+    }
+
+    /// The step-by-step belief, for methods whose z follows every transition (BOReL); `None` by
+    /// default.
+    fn belief_filter(&self) -> Option<&dyn BeliefFilter> {
+        None
+    }
+}
+
+/// One stage of a method's pre-training (baselines.md §8 item 5: reported apart from the
+/// meta-training steps): its name, Adam steps, its loss averaged over the first and the last
+/// tenth of the steps, and the diagnostics the method logs for the stage.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PretrainStage {
+    /// Stage name (`cvae`, `infonce`, …).
+    pub name: String,
+    /// Adam steps taken.
+    pub steps: usize,
+    /// Mean loss over the first tenth of the steps.
+    pub first_loss: f64,
+    /// Mean loss over the last tenth of the steps.
+    pub last_loss: f64,
+    /// Named diagnostics of the stage, as the method defines them (CORRO's negative gaps and
+    /// representation scale, docs/corro.md); empty for most stages.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub measures: std::collections::BTreeMap<String, f64>,
+}
+
+impl PretrainStage {
+    /// The stage summary of per-step `losses` (non-empty).
+    pub fn of(name: &str, losses: &[f64]) -> Self {
+        let tenth = losses.len().div_ceil(10).max(1);
+        let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
+        Self {
+            name: name.to_owned(),
+            steps: losses.len(),
+            first_loss: mean(&losses[..tenth]),
+            last_loss: mean(&losses[losses.len() - tenth..]),
+            measures: std::collections::BTreeMap::new(),
+        }
+    }
+}
+
+/// Reports pre-training progress: `(stage, steps done, steps in the stage)`.
+pub type PretrainProgress<'a> = dyn FnMut(&str, usize, usize) + 'a;
+
+/// What a method adds to the backbone during training (baselines.md §0 items 1–4).
+pub trait Method: Send {
+    /// Trains the method's networks that come before meta-training (baselines.md §0 item 4:
+    /// CORRO's CVAE and encoder, BOReL's VAE) on the train tasks' buffers, every draw from `rng`;
+    /// returns one summary per stage. The default has no pre-training.
+    fn pretrain(
+        &mut self,
+        _train: &[TaskBuffer],
+        _rng: &mut dyn RngCore,
+        _progress: &mut PretrainProgress<'_>,
+    ) -> Vec<PretrainStage> {
+        Vec::new()
+    }
+
+    /// Where the backbone's z comes from during training: a task-level z from a context (every
+    /// method but BOReL) or a belief per transition (BOReL, baselines.md §4.4).
+    fn representation(&mut self) -> Representation<'_>;
+
+    /// Width of the z the backbone's networks see next to the state: `latent_size` for task-level
+    /// encoders, BOReL's `2·latent_size` (`[μ, log σ²]`).
+    fn z_width(&self, cfg: &MetaConfig) -> usize {
+        cfg.latent_size
+    }
+
+    /// The encoder for the test protocols (a plain-device copy).
+    fn inference(&self) -> Box<dyn TaskInference>;
+
+    /// Writes the method's networks into `dir`.
+    fn save(&self, dir: &Path) -> Result<(), CheckpointError>;
+
+    /// Replaces the method's networks by those saved in `dir`.
+    fn load(&mut self, dir: &Path) -> Result<(), CheckpointError>;
+}
+
+/// A method's training-time task representation (baselines.md §0 item 1), borrowed from it.
+pub enum Representation<'a> {
+    /// One z per task, from a context of independent transitions (§3.3 step 2), broadcast to the
+    /// task's SAC rows; the encoder has its own losses and Adam step.
+    Task(&'a mut dyn TaskEncoder),
+    /// One z per SAC row and one per next state, from a frozen belief over the row's trajectory
+    /// (BOReL's hyper-states `s⁺ = [s, z_t]`, `s'⁺ = [s', z_{t+1}]`); no encoder loss and no
+    /// context sampling in meta-training.
+    Transition(&'a mut dyn TransitionBeliefs),
+}
+
+/// A task-level context encoder and its objective (§3.3 steps 2, 7–11).
+pub trait TaskEncoder: Send {
+    /// §3.3 step 2: the task representation of a context `[T·N, D]` of `tasks` tasks;
+    /// probabilistic encoders draw their reparameterisation noise from `rng`.
+    fn encode(&self, context: Tensor<2>, tasks: usize, rng: &mut dyn RngCore) -> Encoded;
+
+    /// §3.3 steps 7–10: trains the method's auxiliary networks (one optimiser state per
+    /// parameter in `optim`) and returns the encoder loss. `task_ids` are the meta-batch's task
+    /// indices, `context` its rows.
+    fn encoder_loss(
+        &mut self,
+        encoded: &Encoded,
+        context: &Tensor<2>,
+        task_ids: &[usize],
+        optim: &mut ModuleOptimizer,
+        want_stats: bool,
+    ) -> EncoderLoss;
+
+    /// §3.3 step 11: the encoder's Adam step on the gradients of the joint backward.
+    fn step_encoder(&mut self, grads: &mut Gradients, optim: &mut ModuleOptimizer);
+}
+
+/// Per-transition beliefs of the train tasks' rows (BOReL, baselines.md §4.3–§4.4), fixed during
+/// meta-training.
+pub trait TransitionBeliefs: Send {
+    /// The belief before and after each of `rows` (task-major, `rows.len() / task_ids.len()` per
+    /// task, indices into `train[task_ids[k]]`): two row-major `[rows, z_width]` blocks, `z_t`
+    /// (the prior at a sequence's first row) and `z_{t+1}` (after the row's own transition).
+    fn beliefs(&mut self, train: &[TaskBuffer], task_ids: &[usize], rows: &[usize]) -> (Vec<f32>, Vec<f32>);
+}
+
+/// A registered method: its name, what it is, and how it is built.
+#[derive(Clone, Copy)]
+pub struct MethodSpec {
+    /// Registry name (`omrl train --method NAME`).
+    pub name: &'static str,
+    /// The method whose numbers in the CSRO paper this one is compared with: its own name, or,
+    /// for a variant when the paper does not say which variant it ran, the method's (`corro-rr`
+    /// is held to CORRO's, docs/corro.md).
+    pub paper_name: &'static str,
+    /// One line for `omrl methods`.
+    pub description: &'static str,
+    /// Where it is specified.
+    pub section: &'static str,
+    /// The protocol its paper evaluates it with (Np for CSRO, the online prior protocol for the
+    /// baselines; every method runs under every protocol).
+    pub default_protocol: Protocol,
+    /// The method-specific config sections it reads beyond the backbone's and CSRO's switches;
+    /// the others do not define its runs ([`MetaConfig::without_unread`]).
+    pub reads: &'static [Section],
+    /// Changes the reference config into this method's (so `run.json` shows what really ran).
+    pub configure: fn(&mut MetaConfig),
+    /// Builds the method's networks for `layout`, drawing weights from `rng`.
+    pub build: fn(&MetaConfig, &ContextLayout, &mut dyn RngCore, &Device) -> Box<dyn Method>,
+}
+
+impl std::fmt::Debug for MethodSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MethodSpec").field("name", &self.name).finish_non_exhaustive()
+    }
+}
+
+/// The three meta-test protocols of the reference (reference-csro.md §4.2–§4.4), by name: what a
+/// method's paper scores it with ([`MethodSpec::default_protocol`]). The protocols module
+/// implements them (`Protocol::collector`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Protocol {
+    /// Context from the task's offline data (§4.4).
+    Offline,
+    /// Context from the reported trajectories themselves (§4.2).
+    Online,
+    /// Context from separate random-then-policy exploration episodes (§4.3).
+    Np,
+}
