@@ -5,8 +5,10 @@
 //! - [`alloc`]: [`alloc::retain_freed_memory`], allocator tuning that binaries should apply
 //!   (large tensors otherwise cost a page-fault storm per allocation).
 //! - [`backbone`]: the offline meta-RL backbone: buffers, meta-batch sampling (§3).
-//! - [`methods`]: the method seam ([`methods::Method`]) and the registry: CSRO, its ablation,
-//!   FOCAL, OffPearl (baselines.md §0).
+//! - [`methods`]: the registered methods ([`methods::REGISTRY`], listed by `omrl methods`):
+//!   CSRO and its ablation, FOCAL, OffPearl and its deterministic variant, CORRO and its
+//!   reward-randomising variant, BOReL (baselines.md §0).
+//!   The interface they implement ([`backbone::Method`]) belongs to the backbone.
 //! - [`protocol`]: the meta-test protocols and their context collectors (§4).
 //! - [`sac`]: the SAC behaviour learner and the schedule that turns one SAC run per task into
 //!   checkpoint trajectories (reference-csro.md §2.2, §2.3).

@@ -1,5 +1,5 @@
 //! The hostile-input corpus (docs/robustness.md §Corpus): bad inputs of every kind the robustness
-//! review found, run through the `omrl` program itself (built by this crate as `omrl-corpus`),
+//! review found, run through the `omrl` program itself (built by this crate as `omrl-under-test`),
 //! each in its own copy of a `ci` store and run. Every case must end with a non-zero exit and a
 //! message naming the file or key — no panic, no abort, no hang (60 s), no more than 4 GiB of
 //! data memory — and leave every file it was given as it was.
@@ -88,7 +88,7 @@ struct Outcome {
 /// Runs `omrl ARGS` in `cwd` under the corpus's limits; a run past [`TIMEOUT`] is killed and
 /// reported as a hang.
 fn omrl(cwd: &Path, args: &[&str]) -> Outcome {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_omrl-corpus"));
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_omrl-under-test"));
     cmd.args(args)
         .current_dir(cwd)
         .env("RAYON_NUM_THREADS", "1")

@@ -1,6 +1,6 @@
 //! The `omrl` command line: its arguments (clap) and the dispatch to the commands' drivers. The
 //! binary's `main` only calls [`main`], so a test crate can build the same program as its own
-//! binary and run it as a user would (tests/tests/hostile_inputs.rs).
+//! binary and run it as a user would (tests/tests/cli.rs, tests/tests/hostile_inputs.rs).
 
 use std::process::ExitCode;
 

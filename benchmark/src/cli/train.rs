@@ -23,7 +23,7 @@ pub struct TrainArgs {
     /// Expected task family; an error if the store holds another.
     #[arg(long = "env")]
     pub family: Option<String>,
-    /// Offline meta-RL method (see `omrl methods`: csro, csro-no-minmi, focal, offpearl-det).
+    /// Offline meta-RL method (`omrl methods` lists every registered one).
     #[arg(long, default_value = "csro")]
     pub method: String,
     /// Run seed: weights, every training step's sampling and every evaluation derive from it.
@@ -78,9 +78,9 @@ pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
 /// Which tasks `omrl eval` scores.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum TaskSet {
-    /// The 10 test tasks (the reported metric, §4.1).
+    /// The family's test tasks (the reported metric, §4.1; `omrl envs` gives each split).
     Test,
-    /// The 30 train tasks.
+    /// The family's train tasks.
     Train,
 }
 

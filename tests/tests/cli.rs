@@ -6,7 +6,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn omrl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_omrl")).args(args).output().expect("omrl runs")
+    Command::new(env!("CARGO_BIN_EXE_omrl-under-test")).args(args).output().expect("omrl runs")
 }
 
 fn stdout(o: &Output) -> String {
@@ -125,7 +125,8 @@ fn locomotion_families_collect_with_the_same_command() {
 #[test]
 fn a_schedule_without_checkpoints_is_an_error_not_an_empty_store() {
     let dir = tempfile::tempdir().unwrap();
-    let ci = fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/profiles/ci.toml")).unwrap();
+    let ci =
+        fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../benchmark/profiles/ci.toml")).unwrap();
     let profile = dir.path().join("short.toml");
     fs::write(&profile, ci.replacen("num_train_steps = 300", "num_train_steps = 210", 1)).unwrap();
     let out = dir.path().join("store");
@@ -181,7 +182,7 @@ fn train_killed_with_sigkill_resumes_to_the_same_bits() {
     let store = dir.path().join("store");
     collect_ci_all(&store);
     // The ci profile with 6 iterations of 20 steps, so the kill lands mid-run.
-    let ci = include_str!("../profiles/ci.toml");
+    let ci = include_str!("../../benchmark/profiles/ci.toml");
     let text = ci.replacen(
         "num_iterations = 2\nnum_train_steps_per_itr = 4",
         "num_iterations = 6\nnum_train_steps_per_itr = 20",
@@ -205,11 +206,11 @@ fn train_killed_with_sigkill_resumes_to_the_same_bits() {
         .to_vec()
     };
     let straight = dir.path().join("straight");
-    let o = Command::new(env!("CARGO_BIN_EXE_omrl")).args(args(&straight)).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_omrl-under-test")).args(args(&straight)).output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
 
     let killed = dir.path().join("killed");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_omrl")).args(args(&killed)).spawn().unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_omrl-under-test")).args(args(&killed)).spawn().unwrap();
     let progress = killed.join("progress.jsonl");
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
     while fs::read_to_string(&progress).map_or(0, |t| t.lines().count()) < 2 {
@@ -222,12 +223,12 @@ fn train_killed_with_sigkill_resumes_to_the_same_bits() {
     assert!(done < 6, "the run finished before the kill; make it longer");
 
     // Without --resume the non-empty directory is refused; with it the run completes.
-    let o = Command::new(env!("CARGO_BIN_EXE_omrl")).args(args(&killed)).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_omrl-under-test")).args(args(&killed)).output().unwrap();
     assert!(!o.status.success() && stderr(&o).contains("--resume"), "{}", stderr(&o));
     let mut resume = args(&killed);
     resume.retain(|a| a != "--quiet");
     resume.push("--resume".into());
-    let o = Command::new(env!("CARGO_BIN_EXE_omrl")).args(&resume).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_omrl-under-test")).args(&resume).output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     // Not on a terminal, progress is one line per iteration instead of a bar.
     assert!(stderr(&o).contains("iteration 6/6"), "{}", stderr(&o));
@@ -287,7 +288,7 @@ fn train_and_eval_reject_bad_input_clearly() {
 fn a_closed_stdout_pipe_is_not_a_panic() {
     use std::io::Read;
     use std::process::Stdio;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_omrl"))
+    let mut child = Command::new(env!("CARGO_BIN_EXE_omrl-under-test"))
         .arg("methods")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -305,7 +306,11 @@ fn a_closed_stdout_pipe_is_not_a_panic() {
 #[test]
 fn a_forced_kernel_path_is_checked_at_start_up() {
     let run = |value: &str| {
-        Command::new(env!("CARGO_BIN_EXE_omrl")).arg("envs").env("OMRL_ISA", value).output().unwrap()
+        Command::new(env!("CARGO_BIN_EXE_omrl-under-test"))
+            .arg("envs")
+            .env("OMRL_ISA", value)
+            .output()
+            .unwrap()
     };
     let bad = run("sse9");
     assert!(!bad.status.success());
