@@ -13,10 +13,11 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::{Context, bail};
-use omrl_agents::backbone::MetaConfig;
+use omrl_agents::backbone::{MetaConfig, merge_toml};
 use omrl_agents::protocol::ProtocolConfig;
 use omrl_agents::sac::BehaviourConfig;
 use omrl_agents::validate::{InvalidValue, MAX_BATCH, MAX_STEPS, Rules, machine_memory};
+use omrl_sim::FamilyGroup;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
@@ -100,21 +101,9 @@ impl Default for FigureProfile {
     }
 }
 
-/// The group a family's overrides start from.
-fn group_of(family: &str) -> &'static str {
-    if family.contains("point-robot") { "point" } else { "locomotion" }
-}
-
-/// Applies `overrides` onto `value` key by key, recursing into tables.
-fn merge(value: &mut toml::Table, overrides: &toml::Table) {
-    for (key, v) in overrides {
-        match (value.get_mut(key), v) {
-            (Some(toml::Value::Table(inner)), toml::Value::Table(o)) => merge(inner, o),
-            _ => {
-                value.insert(key.clone(), v.clone());
-            }
-        }
-    }
+/// The group a registered family's overrides start from ([`omrl_sim::FamilyReference::group`]).
+fn group_of(family: &str) -> anyhow::Result<FamilyGroup> {
+    Ok(omrl_sim::family_by_name(family)?.reference().group)
 }
 
 /// `base` with the profile's `[section.GROUP]` then `[section.FAMILY]` overrides applied.
@@ -126,9 +115,9 @@ fn resolve<T: Serialize + DeserializeOwned>(
 ) -> anyhow::Result<T> {
     let mut value = toml::Table::try_from(base).context("serialising the reference config")?;
     let mut applied = Vec::new();
-    for key in [group_of(family), family] {
+    for key in [group_of(family)?.name(), family] {
         if let Some(o) = tables.get(key) {
-            merge(&mut value, o);
+            merge_toml(&mut value, o);
             applied.push(format!("[{section}.{key}]"));
         }
     }
@@ -155,13 +144,12 @@ impl Profile {
         let memory = machine_memory();
         for family in omrl_sim::families() {
             let name = family.name();
-            if MetaConfig::reference(name).is_some() {
-                p.meta_config(name).map_err(|e| anyhow::anyhow!("profile {origin}: {e:#}"))?;
-                p.protocol_config(name).map_err(|e| anyhow::anyhow!("profile {origin}: {e:#}"))?;
-            }
-            p.collect_for(name)
+            p.meta_config(name).map_err(|e| anyhow::anyhow!("profile {origin}: {e:#}"))?;
+            p.protocol_config(name).map_err(|e| anyhow::anyhow!("profile {origin}: {e:#}"))?;
+            let group = family.reference().group;
+            p.collect_of(group)
                 .validate_for(family.obs_dim(), family.action_dim(), memory)
-                .map_err(|e| anyhow::anyhow!("profile {origin}: collect.{}: {e}", group_of(name)))?;
+                .map_err(|e| anyhow::anyhow!("profile {origin}: collect.{}: {e}", group.name()))?;
         }
         Ok(p)
     }
@@ -185,32 +173,35 @@ impl Profile {
         )
     }
 
-    /// The behaviour-data settings for a family (Point-Robot variants use `point`).
-    pub fn collect_for(&self, family: &str) -> &BehaviourConfig {
-        if group_of(family) == "point" { &self.collect.point } else { &self.collect.locomotion }
+    /// The behaviour-data settings of the registered family `family` (its group's).
+    pub fn collect_for(&self, family: &str) -> anyhow::Result<&BehaviourConfig> {
+        Ok(self.collect_of(group_of(family)?))
+    }
+
+    /// The behaviour-data settings of a group.
+    pub fn collect_of(&self, group: FamilyGroup) -> &BehaviourConfig {
+        match group {
+            FamilyGroup::Point => &self.collect.point,
+            FamilyGroup::Locomotion => &self.collect.locomotion,
+        }
     }
 
     /// The meta-training config of `family`: the reference's with this profile's overrides,
     /// validated.
     pub fn meta_config(&self, family: &str) -> anyhow::Result<MetaConfig> {
-        let Some(base) = MetaConfig::reference(family) else {
-            bail!("family `{family}` has no reference meta-training config");
-        };
+        let f = omrl_sim::family_by_name(family)?;
+        let base = MetaConfig::reference(family).expect("every registered family has a reference config");
         let cfg = resolve(&base, &self.train, "train", family)?;
         let invalid = |e: InvalidValue| anyhow::anyhow!("train config of {family}: {e}");
-        cfg.validate().map_err(invalid)?;
-        // As `MetaConfig::reference` caps it: only a family the sim registry has can be checked
-        // (ant-goal and humanoid-dir have a reference config but no env yet).
-        if let Ok(f) = omrl_sim::family_by_name(family) {
-            cfg.validate_for(f.obs_dim(), f.action_dim(), machine_memory()).map_err(invalid)?;
-            let train_tasks = f.split().train.len();
-            if cfg.meta_batch > train_tasks {
-                bail!(
-                    "train config of {family}: meta_batch = {} distinct tasks, but the family has only \
-                     {train_tasks} train tasks",
-                    cfg.meta_batch
-                );
-            }
+        cfg.validate_for(f.obs_dim(), f.action_dim(), machine_memory()).map_err(invalid)?;
+        // As `MetaConfig::reference` caps it: distinct tasks need that many train tasks.
+        let train_tasks = f.split().train.len();
+        if cfg.meta_batch > train_tasks {
+            bail!(
+                "train config of {family}: meta_batch = {} distinct tasks, but the family has only \
+                 {train_tasks} train tasks",
+                cfg.meta_batch
+            );
         }
         Ok(cfg)
     }
@@ -273,8 +264,6 @@ mod tests {
         let text = format!("{}\n[train.sparse-point-robot-idaq-b]\nmeta_batch = 16\n", BUILTIN[0].1);
         let e = format!("{:#}", Profile::parse(&text, "m.toml").unwrap_err());
         assert!(e.contains("m.toml") && e.contains("meta_batch = 16") && e.contains("15 train tasks"), "{e}");
-        // A family with a reference config but no env yet still resolves.
-        assert_eq!(p.meta_config("ant-goal").unwrap(), MetaConfig::reference("ant-goal").unwrap());
     }
 
     #[test]

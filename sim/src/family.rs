@@ -96,6 +96,9 @@ pub trait TaskFamily: Send + Sync {
     fn behaviour_metric(&self) -> Option<BehaviourMetric> {
         None
     }
+    /// What the reference sets for this family around the env: collection schedule, meta-test
+    /// budget, IDAQ's values, meta-training config ([`crate::reference`]).
+    fn reference(&self) -> crate::FamilyReference;
     /// A fresh environment for task `task`; call [`Env::reset`] before stepping.
     ///
     /// # Panics

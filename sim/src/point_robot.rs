@@ -9,7 +9,10 @@ use std::f64::consts::PI;
 use omrl_kernels::math;
 use rand::RngCore;
 
-use crate::{ActionBox, BehaviourMetric, Env, Step, TaskFamily, TaskParams, TaskSplit};
+use crate::{
+    ActionBox, BehaviourMetric, Env, EvalBudget, FamilyGroup, FamilyReference, IdaqReference, Step,
+    TaskFamily, TaskParams, TaskSplit,
+};
 
 /// Horizon of every Point-Robot variant (the reference config's `max_episode_steps`).
 pub const HORIZON: usize = 20;
@@ -180,7 +183,29 @@ impl PointRobot {
     }
 }
 
+/// The reference's settings for Point-Robot, which its sparse variants and the IDAQ settings
+/// share (same dynamics and horizon): 400-step evaluation, K = 20 and 10 exploration
+/// trajectories for IDAQ, and `configs/point-robot.json` (no BRAC).
+const REFERENCE: FamilyReference = FamilyReference {
+    group: FamilyGroup::Point,
+    eval: EvalBudget { num_steps_per_eval: 400, num_exp_traj_eval: 1, max_path_length: 20 },
+    idaq: IdaqReference { candidates: 20, exploration_trajectories: 10 },
+    meta_overrides: &[r#"
+embedding_batch_size = 1024
+checkpoints = [2200, 5000, 200]
+discount = 0.9
+reward_scale = 100.0
+num_iterations = 65
+brac.use_brac = false
+csro.club_loss_weight = 25.0
+borel.tasks_per_batch = 8
+"#],
+};
+
 impl TaskFamily for PointRobot {
+    fn reference(&self) -> FamilyReference {
+        REFERENCE
+    }
     /// Distance to the goal after the step, `−r`, for the dense family (a sparse reward does not
     /// determine it).
     fn behaviour_metric(&self) -> Option<BehaviourMetric> {

@@ -80,7 +80,7 @@ pub fn ci_store(out: &Path, family: &str) {
         family: family.into(),
         out: out.to_path_buf(),
         profile_name: "ci".into(),
-        config: profile.collect_for(family).clone(),
+        config: profile.collect_for(family).unwrap().clone(),
         tasks: None,
         jobs: 2,
         seed: 0,

@@ -14,7 +14,7 @@ fn options(out: &Path, tasks: &[usize], jobs: usize, seed: u64) -> CollectOption
         family: "point-robot".into(),
         out: out.to_path_buf(),
         profile_name: "ci".into(),
-        config: profile.collect_for("point-robot").clone(),
+        config: profile.collect_for("point-robot").unwrap().clone(),
         tasks: Some(tasks.to_vec()),
         jobs,
         seed,

@@ -419,8 +419,21 @@ pub struct MetaConfig {
     pub num_train_steps_per_itr: usize,
 }
 
-/// The MuJoCo-family defaults of `configs/default.py` with the CSRO per-env values of §5.2
-/// applied by [`MetaConfig::reference`].
+/// `overrides` applied onto `value` key by key, recursing into tables: how a family's reference
+/// overrides and a profile's `[train.*]` tables change a config.
+pub fn merge_toml(value: &mut toml::Table, overrides: &toml::Table) {
+    for (key, v) in overrides {
+        match (value.get_mut(key), v) {
+            (Some(toml::Value::Table(inner)), toml::Value::Table(o)) => merge_toml(inner, o),
+            _ => {
+                value.insert(key.clone(), v.clone());
+            }
+        }
+    }
+}
+
+/// The MuJoCo-family defaults of `configs/default.py`, onto which [`MetaConfig::reference`]
+/// applies each family's own values.
 fn mujoco_default() -> MetaConfig {
     MetaConfig {
         meta_batch: 16,
@@ -474,58 +487,29 @@ fn mujoco_default() -> MetaConfig {
 }
 
 impl MetaConfig {
-    /// The reference CSRO configuration of `family` (reference-csro.md §5.2, `configs/*.json`
-    /// over `configs/default.py`), or `None` for a family the reference has no config for.
-    /// The point-robot variants (sparse, IDAQ settings) use point-robot's.
+    /// The reference CSRO configuration of the family registered as `family`: the MuJoCo defaults
+    /// with the overrides the family states next to its env
+    /// ([`omrl_sim::FamilyReference::meta_overrides`], the authors' `configs/<env>.json`), or
+    /// `None` for a name the registry does not have.
+    ///
+    /// # Panics
+    /// If a family's stated overrides do not parse as a config (compiled-in data, tested for
+    /// every registered family).
     pub fn reference(family: &str) -> Option<Self> {
-        let mut c = mujoco_default();
-        match family {
-            f if f.contains("point-robot") => {
-                c.embedding_batch_size = 1024;
-                c.checkpoints = [2200, 5000, 200];
-                c.discount = 0.9;
-                c.reward_scale = 100.0;
-                c.brac.use_brac = false;
-                c.csro.club_loss_weight = 25.0;
-                c.num_iterations = 65;
-                c.borel.tasks_per_batch = 8;
-            }
-            "cheetah-vel" => {
-                c.embedding_batch_size = 100;
-                c.checkpoints = [100_000, 1_000_000, 50_000];
-                c.brac.alpha_init = 50.0;
-            }
-            "ant-goal" => {
-                c.corro.cvae_hidden = 128;
-                c.corro.cvae_latent = 64;
-                c.meta_batch = 10;
-                c.embedding_batch_size = 512;
-                c.checkpoints = [100_000, 1_000_000, 50_000];
-                c.csro.club_loss_weight = 50.0;
-                c.num_train_steps_per_itr = 2000;
-            }
-            "humanoid-dir" => c.csro.club_loss_weight = 50.0,
-            "hopper-rand-params" | "walker-rand-params" => {
-                c.use_next_obs_in_context = true;
-                c.brac.alpha_init = 50.0;
-                c.brac.alpha_max = 1e4;
-                c.csro.club_loss_weight = 25.0;
-                c.corro.cvae_hidden = 128;
-                c.corro.cvae_latent = 64;
-                c.borel.decode_state = true;
-                if family == "walker-rand-params" {
-                    c.latent_size = 40;
-                }
-            }
-            _ => return None,
+        let f = omrl_sim::family_by_name(family).ok()?;
+        let mut value = toml::Table::try_from(mujoco_default()).expect("the defaults serialise");
+        for text in f.reference().meta_overrides {
+            let overrides: toml::Table =
+                text.parse().unwrap_or_else(|e| panic!("{family}'s reference overrides: {e}"));
+            merge_toml(&mut value, &overrides);
         }
+        let mut c: MetaConfig =
+            value.try_into().unwrap_or_else(|e| panic!("{family}'s reference overrides: {e}"));
         // A family with fewer train tasks than the meta-batch (IDAQ setting B keeps 15 of the 16)
         // trains on all of them every step. omrl's decision: still distinct tasks
         // (`mb_replace = False`, no DML positives, as in CSRO and IDAQ's `CPEARL`), rather than
         // a meta-batch drawn with replacement.
-        if let Ok(f) = omrl_sim::family_by_name(family) {
-            c.meta_batch = c.meta_batch.min(f.split().train.len());
-        }
+        c.meta_batch = c.meta_batch.min(f.split().train.len());
         Some(c)
     }
 
@@ -635,11 +619,6 @@ mod tests {
         );
         assert_eq!(point.checkpoint_labels(), (2200..5000).step_by(200).collect::<Vec<_>>());
         assert_eq!(point.checkpoint_labels().len(), 14);
-        let ant = MetaConfig::reference("ant-goal").unwrap();
-        assert_eq!(
-            (ant.meta_batch, ant.num_train_steps_per_itr, ant.csro.club_loss_weight),
-            (10, 2000, 50.0)
-        );
         let walker = MetaConfig::reference("walker-rand-params").unwrap();
         assert_eq!(
             (walker.latent_size, walker.use_next_obs_in_context, walker.brac.alpha_max),
@@ -648,7 +627,9 @@ mod tests {
         assert_eq!(MetaConfig::reference("cheetah-vel").unwrap().checkpoint_labels().len(), 18);
         assert_eq!(MetaConfig::reference("hopper-rand-params").unwrap().checkpoint_labels().len(), 19);
         assert!(MetaConfig::reference("cartpole").is_none());
-        for c in [point, ant, walker] {
+        assert_eq!(walker.corro.cvae_hidden, 128);
+        assert!(MetaConfig::reference("ant-goal").is_none(), "no env yet, so no config");
+        for c in [point, walker] {
             c.validate().unwrap();
         }
     }

@@ -20,7 +20,7 @@ pub use buffer::{ContextLayout, Episode, SacBatch, TaskBuffer, sample_context, s
 pub use checkpoint::{CheckpointError, load_learner, load_module, save_learner, save_module};
 pub use config::{
     BorelObjective, BracConfig, ClubVariance, CorroNegatives, CorroObjective, CriticReward, CsroObjective,
-    DmlAveraging, MetaConfig, PearlObjective, Section,
+    DmlAveraging, MetaConfig, PearlObjective, Section, merge_toml,
 };
 pub(crate) use learner::adam;
 pub use learner::{BackboneModel, Critics, EvalPolicy, MetaLearner};

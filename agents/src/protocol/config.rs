@@ -41,41 +41,20 @@ fn default_num_evals() -> usize {
     2
 }
 
-/// The families that use Point-Robot's protocol values (§5.2: every Point-Robot variant).
-pub(super) const POINT_FAMILIES: [&str; 6] = [
-    "point-robot",
-    "sparse-point-robot",
-    "sparse-point-robot-binary",
-    "sparse-point-robot-idaq-a",
-    "sparse-point-robot-idaq-b",
-    "sparse-point-robot-idaq-c",
-];
-
-/// The 200-step locomotion families with a 600-step budget (§5.2).
-const BUDGET_600_FAMILIES: [&str; 4] =
-    ["cheetah-vel", "humanoid-dir", "hopper-rand-params", "walker-rand-params"];
-
 impl ProtocolConfig {
-    /// The reference values for the family registered as `family` (§5.2): Point-Robot variants
-    /// 400 / 1 / 20, cheetah-vel, humanoid-dir, hopper and walker 600 / 2 / 200, ant-goal
-    /// 800 / 2 / 200 (`num_steps_per_eval` / `num_exp_traj_eval` / `max_path_length`), two
-    /// repeats, the reference's random-step threshold and IDAQ's pool context of the family's
-    /// reference `embedding_batch_size`.
+    /// The reference values for the family registered as `family`: the budget the family states
+    /// ([`omrl_sim::FamilyReference::eval`]; §5.2: Point-Robot variants 400 / 1 / 20, the
+    /// 200-step locomotion families 600 / 2 / 200 as `num_steps_per_eval` / `num_exp_traj_eval` /
+    /// `max_path_length`), two repeats, the reference's random-step threshold and IDAQ's pool
+    /// context of the family's reference `embedding_batch_size`.
     pub fn reference(family: &str) -> Result<Self, ProtocolError> {
-        let (num_steps_per_eval, num_exp_traj_eval, max_path_length) = if POINT_FAMILIES.contains(&family) {
-            (400, 1, 20)
-        } else if BUDGET_600_FAMILIES.contains(&family) {
-            (600, 2, 200)
-        } else if family == "ant-goal" {
-            (800, 2, 200)
-        } else {
-            let known = [&POINT_FAMILIES[..], &BUDGET_600_FAMILIES[..], &["ant-goal"]].concat().join(", ");
-            return Err(ProtocolError::UnknownFamily { name: family.into(), known });
-        };
+        let f = omrl_sim::family_by_name(family)
+            .map_err(|e| ProtocolError::UnknownFamily { name: e.name, known: e.known })?;
+        let eval = f.reference().eval;
         Ok(Self {
-            num_steps_per_eval,
-            num_exp_traj_eval,
-            max_path_length,
+            num_steps_per_eval: eval.num_steps_per_eval,
+            num_exp_traj_eval: eval.num_exp_traj_eval,
+            max_path_length: eval.max_path_length,
             num_evals: default_num_evals(),
             random_steps: None,
             idaq_pool_context: MetaConfig::reference(family).map(|c| c.embedding_batch_size),
@@ -205,13 +184,11 @@ mod tests {
             cheetah
         );
         assert_eq!(walker.idaq_pool_context, Some(256));
-        let ant = ProtocolConfig::reference("ant-goal").unwrap();
-        assert_eq!((ant.num_steps_per_eval, ant.random_step_threshold()), (800, 400));
-        for name in POINT_FAMILIES.iter().chain(&BUDGET_600_FAMILIES).chain(&["ant-goal"]) {
-            ProtocolConfig::reference(name).unwrap().validate().unwrap();
+        for f in omrl_sim::families() {
+            ProtocolConfig::reference(f.name()).unwrap().validate().unwrap();
         }
         let e = ProtocolConfig::reference("point-robbot").unwrap_err().to_string();
-        assert!(e.contains("point-robbot") && e.contains("ant-goal"), "{e}");
+        assert!(e.contains("point-robbot") && e.contains("walker-rand-params"), "{e}");
     }
 
     #[test]

@@ -8,20 +8,14 @@ use rand::{Rng, RngCore};
 use super::collect::{
     ContextCollector, StepZ, check_run, check_width, offline_indices, report_until_budget, rollout,
 };
-use super::config::{POINT_FAMILIES, ProtocolConfig, ProtocolError};
+use super::config::{ProtocolConfig, ProtocolError};
 use super::record::{EpisodeLog, TrajectoryRecord, ZSource};
 use crate::backbone::MetaPolicy;
 use crate::backbone::{ContextLayout, TaskBuffer};
 
-/// `onlineadapt_max_num_candidates` for Point-Robot families (baselines.md §5.3, IDAQ's JSON).
-const POINT_K: usize = 20;
-/// `onlineadapt_max_num_candidates` for every other family (baselines.md §5.3).
-const OTHER_K: usize = 5;
-/// IDAQ's `num_exp_traj_eval` for point and cheetah (baselines.md §5.1 run scripts), which §5.3
-/// keeps for Point-Robot's 400-step budget; the default of [`IdaqCollector::new`].
+/// IDAQ's `num_exp_traj_eval` for point and cheetah (baselines.md §5.1 run scripts), the default
+/// of [`IdaqCollector::new`]; a family's own value is in its `FamilyReference::idaq`.
 const IDAQ_EXPLORATION: usize = 10;
-/// §5.3's exploration count under the 600-step MuJoCo budget: 2 exploration + the final z\*.
-const OTHER_EXPLORATION: usize = 2;
 
 /// IDAQ's test-time procedure with the return-based criterion (baselines.md §5.2
 /// `OMRLOnlineAdaptAlgorithm.collect_paths` with `is_onlineadapt_max`, `PEARLAgent`'s
@@ -139,8 +133,9 @@ impl IdaqCollector {
         Ok(Self { pool, candidates_k, exploration_trajectories: IDAQ_EXPLORATION })
     }
 
-    /// [`Self::new`] with the §5.3 values for the family registered as `family`: K =
-    /// [`Self::reference_k`] and [`Self::reference_exploration`] exploration trajectories.
+    /// [`Self::new`] with the IDAQ values the family registered as `family` states
+    /// ([`omrl_sim::FamilyReference::idaq`], §5.3: K = 20 and 10 exploration trajectories on
+    /// Point-Robot's 400-step budget, 5 and 2 on the 600-step locomotion budget).
     pub fn reference(
         policy: &dyn MetaPolicy,
         train: &[&TaskBuffer],
@@ -148,19 +143,12 @@ impl IdaqCollector {
         embedding_batch_size: usize,
         seed: u64,
     ) -> Result<Self, ProtocolError> {
-        let collector = Self::new(policy, train, embedding_batch_size, Self::reference_k(family), seed)?;
-        Ok(collector.with_exploration_trajectories(Self::reference_exploration(family)))
-    }
-
-    /// K = `onlineadapt_max_num_candidates` (§5.3): 20 for Point-Robot families, 5 otherwise.
-    pub fn reference_k(family: &str) -> usize {
-        if POINT_FAMILIES.contains(&family) { POINT_K } else { OTHER_K }
-    }
-
-    /// §5.3's exploration-trajectory count under CSRO's budget: IDAQ's 10 for Point-Robot
-    /// families (400 steps), 2 otherwise (600 steps: 2 exploration + the final z\*).
-    pub fn reference_exploration(family: &str) -> usize {
-        if POINT_FAMILIES.contains(&family) { IDAQ_EXPLORATION } else { OTHER_EXPLORATION }
+        let idaq = omrl_sim::family_by_name(family)
+            .map_err(|e| ProtocolError::UnknownFamily { name: e.name, known: e.known })?
+            .reference()
+            .idaq;
+        let collector = Self::new(policy, train, embedding_batch_size, idaq.candidates, seed)?;
+        Ok(collector.with_exploration_trajectories(idaq.exploration_trajectories))
     }
 
     /// Sets the number of exploration trajectories (§5.2 `num_exp_traj_eval`); a run rejects 0,

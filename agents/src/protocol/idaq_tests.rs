@@ -110,8 +110,9 @@ fn pool() -> Vec<Vec<f32>> {
 
 /// A collector on [`pool`] with `family`'s §5.3 K and exploration count.
 fn reference_collector(family: &str) -> IdaqCollector {
-    let c = IdaqCollector::from_pool(pool(), IdaqCollector::reference_k(family)).unwrap();
-    c.with_exploration_trajectories(IdaqCollector::reference_exploration(family))
+    let idaq = omrl_sim::family_by_name(family).unwrap().reference().idaq;
+    let c = IdaqCollector::from_pool(pool(), idaq.candidates).unwrap();
+    c.with_exploration_trajectories(idaq.exploration_trajectories)
 }
 
 fn run_idaq(c: &IdaqCollector, bonus: f32, horizon: usize, family: &str) -> EpisodeLog {
@@ -399,17 +400,15 @@ fn bad_input_is_an_error() {
 
 #[test]
 fn reference_values_and_log_serde() {
+    let values = |family: &str| {
+        let idaq = omrl_sim::family_by_name(family).unwrap().reference().idaq;
+        (idaq.candidates, idaq.exploration_trajectories)
+    };
     for family in ["point-robot", "sparse-point-robot", "sparse-point-robot-idaq-c"] {
-        assert_eq!(
-            (IdaqCollector::reference_k(family), IdaqCollector::reference_exploration(family)),
-            (20, 10)
-        );
+        assert_eq!(values(family), (20, 10));
     }
-    for family in ["cheetah-vel", "hopper-rand-params", "walker-rand-params", "ant-goal"] {
-        assert_eq!(
-            (IdaqCollector::reference_k(family), IdaqCollector::reference_exploration(family)),
-            (5, 2)
-        );
+    for family in ["cheetah-vel", "hopper-rand-params", "walker-rand-params"] {
+        assert_eq!(values(family), (5, 2));
     }
     let log = run_idaq(&IdaqCollector::from_pool(pool(), 5).unwrap(), 0.01, 200, "cheetah-vel");
     let json = serde_json::to_string(&log).unwrap();

@@ -19,7 +19,13 @@ fn run(
     offline: Option<&TaskBuffer>,
     family: &str,
 ) -> EpisodeLog {
-    let cfg = ProtocolConfig::reference(family).unwrap();
+    // `ant-goal` (no env yet) stands for its 800-step budget on the locomotion horizon.
+    let cfg = match family {
+        "ant-goal" => {
+            ProtocolConfig { num_steps_per_eval: 800, ..ProtocolConfig::reference("cheetah-vel").unwrap() }
+        }
+        _ => ProtocolConfig::reference(family).unwrap(),
+    };
     c.run(p, env, offline, &cfg, &mut stream(0, &["test"])).unwrap()
 }
 

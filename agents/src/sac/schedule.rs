@@ -2,7 +2,7 @@
 //! (reference-csro.md §2.3, pytorch_sac's `train.py` `Workspace.run` as CSRO modified it).
 
 use omrl_sim::seeding::stream;
-use omrl_sim::{Env, Step, TaskFamily, Trajectory};
+use omrl_sim::{Env, FamilyGroup, Step, TaskFamily, Trajectory};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -90,14 +90,13 @@ impl BehaviourConfig {
         fits_in_memory("sac.hidden_dim, sac.batch_size, schedule.num_train_steps", bytes, memory)
     }
 
-    /// The reference config for `family`: [`SacConfig::paper`] with the point schedule for the
-    /// Point-Robot families (the reference picks `train_point.yaml` for `point-robot`; its
-    /// sparse variants share its dynamics and horizon) and the MuJoCo schedule otherwise.
+    /// The reference config for `family`: [`SacConfig::paper`] with the schedule of the family's
+    /// group ([`omrl_sim::FamilyReference::group`]: `train_point.yaml` for Point-Robot and its
+    /// variants, `train.yaml` for the MuJoCo families).
     pub fn paper(family: &dyn TaskFamily) -> Self {
-        let schedule = if family.name().contains("point-robot") {
-            ScheduleConfig::paper_point()
-        } else {
-            ScheduleConfig::paper_mujoco()
+        let schedule = match family.reference().group {
+            FamilyGroup::Point => ScheduleConfig::paper_point(),
+            FamilyGroup::Locomotion => ScheduleConfig::paper_mujoco(),
         };
         Self { sac: SacConfig::paper(), schedule }
     }

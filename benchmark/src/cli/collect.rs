@@ -41,7 +41,7 @@ pub fn run(a: CollectArgs) -> anyhow::Result<()> {
         family: a.family.clone(),
         out: a.out.clone(),
         profile_name: a.profile.clone(),
-        config: profile.collect_for(&a.family).clone(),
+        config: profile.collect_for(&a.family)?.clone(),
         tasks: Some(parse_tasks(&a.tasks, family.as_ref())?),
         jobs: a.jobs,
         seed: a.seed,

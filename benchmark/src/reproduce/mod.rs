@@ -130,7 +130,7 @@ pub fn reproduce(opts: &ReproduceOptions) -> anyhow::Result<Vec<Cell>> {
             family: study.family.clone(),
             out: opts.store(&study.family),
             profile_name: opts.profile.clone(),
-            config: profile.collect_for(&study.family).clone(),
+            config: profile.collect_for(&study.family)?.clone(),
             tasks: None,
             jobs: opts.jobs.max(1),
             seed: 0,

@@ -14,7 +14,10 @@ use super::env::{LocoEnv, TaskRules, sq_norm};
 use super::{Backend, Profile, make_physics};
 use crate::model::{ModelDesc, PhysParams, Physics, robots};
 use crate::point_robot::linspace;
-use crate::{BehaviourMetric, Env, TaskFamily, TaskParams, TaskSplit, action_sq_norm};
+use crate::reference::{LOCOMOTION_EVAL, LOCOMOTION_IDAQ};
+use crate::{
+    BehaviourMetric, Env, FamilyGroup, FamilyReference, TaskFamily, TaskParams, TaskSplit, action_sq_norm,
+};
 
 /// Number of tasks.
 pub const NUM_TASKS: usize = 40;
@@ -102,6 +105,19 @@ impl TaskRules for CheetahRules {
 }
 
 impl TaskFamily for CheetahVel {
+    /// 600-step evaluation and `configs/cheetah-vel.json`.
+    fn reference(&self) -> FamilyReference {
+        FamilyReference {
+            group: FamilyGroup::Locomotion,
+            eval: LOCOMOTION_EVAL,
+            idaq: LOCOMOTION_IDAQ,
+            meta_overrides: &[r#"
+embedding_batch_size = 100
+checkpoints = [100000, 1000000, 50000]
+brac.alpha_init = 50.0
+"#],
+        }
+    }
     /// `|v − v*| = −r − 0.05·‖a‖²` per step (the control range is `[−1, 1]`, so agent and env
     /// actions coincide).
     fn behaviour_metric(&self) -> Option<BehaviourMetric> {

@@ -44,7 +44,10 @@ use super::env::{LocoEnv, TaskRules, sq_norm};
 use super::{Backend, Profile, make_physics};
 use crate::model::{ModelDesc, PhysParams, Physics, robots};
 use crate::mt19937::Mt19937;
-use crate::{BehaviourMetric, Env, TaskFamily, TaskParams, TaskSplit, action_sq_norm};
+use crate::reference::{LOCOMOTION_EVAL, LOCOMOTION_IDAQ};
+use crate::{
+    BehaviourMetric, Env, FamilyGroup, FamilyReference, TaskFamily, TaskParams, TaskSplit, action_sq_norm,
+};
 
 /// Number of tasks.
 pub const NUM_TASKS: usize = 40;
@@ -219,7 +222,32 @@ fn flatten(rows: &[[f64; 3]]) -> Vec<f64> {
     rows.iter().flatten().copied().collect()
 }
 
+/// `configs/hopper-rand-params.json`: s' in the context, BRAC's α from 50 up to 10⁴, CORRO's
+/// larger CVAE and BOReL decoding s' (the dynamics vary).
+const RAND_PARAMS_OVERRIDES: &str = r#"
+use_next_obs_in_context = true
+brac.alpha_init = 50.0
+brac.alpha_max = 10000.0
+csro.club_loss_weight = 25.0
+corro.cvae_hidden = 128
+corro.cvae_latent = 64
+borel.decode_state = true
+"#;
+
 impl TaskFamily for RandParams {
+    /// 600-step evaluation; hopper's config, which walker's repeats with a 40-wide z.
+    fn reference(&self) -> FamilyReference {
+        let meta_overrides: &'static [&'static str] = match self.robot {
+            Robot::Hopper => &[RAND_PARAMS_OVERRIDES],
+            Robot::Walker => &[RAND_PARAMS_OVERRIDES, "latent_size = 40"],
+        };
+        FamilyReference {
+            group: FamilyGroup::Locomotion,
+            eval: LOCOMOTION_EVAL,
+            idaq: LOCOMOTION_IDAQ,
+            meta_overrides,
+        }
+    }
     /// Forward velocity `Δx/dt = r − 1 + 1e-3·‖a‖²` per step (control range `[−1, 1]`).
     fn behaviour_metric(&self) -> Option<BehaviourMetric> {
         Some(BehaviourMetric {
