@@ -7,7 +7,7 @@
 //! - [`backbone`]: the offline meta-RL backbone: buffers, meta-batch sampling (§3).
 //! - [`methods`]: the registered methods ([`methods::REGISTRY`], listed by `omrl methods`):
 //!   CSRO and its ablation, FOCAL, OffPearl and its deterministic variant, CORRO and its
-//!   reward-randomising variant, BOReL (baselines.md §0).
+//!   reward-randomising variant, BOReL (docs/extending.md).
 //!   The interface they implement ([`backbone::Method`]) belongs to the backbone.
 //! - [`protocol`]: the meta-test protocols and their context collectors (§4).
 //! - [`sac`]: the SAC behaviour learner and the schedule that turns one SAC run per task into

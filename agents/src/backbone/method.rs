@@ -1,4 +1,4 @@
-//! The method interface the backbone trains (baselines.md §0): what a method adds — its
+//! The method interface the backbone trains (docs/extending.md §A new method): what a method adds — its
 //! training-time representation and encoder losses, its pre-training, its test-time inference —
 //! and the registry entry that names and builds it. The backbone owns this interface, so the
 //! methods (`crate::methods`) depend on the backbone and never the reverse.
@@ -21,7 +21,7 @@ pub struct Encoded {
     /// One z per task `[T, L]` (with gradient).
     pub z: Tensor<2>,
     /// The per-task Gaussian posterior `(mean, variance)`, `[T, L]` each, for probabilistic
-    /// encoders (baselines.md §1).
+    /// encoders (docs/extending.md §A new method).
     pub posterior: Option<(Tensor<2>, Tensor<2>)>,
 }
 
@@ -63,9 +63,9 @@ pub trait TaskInference: Send + Sync {
     }
 }
 
-/// One stage of a method's pre-training (baselines.md §8 item 5: reported apart from the
-/// meta-training steps): its name, Adam steps, its loss averaged over the first and the last
-/// tenth of the steps, and the diagnostics the method logs for the stage.
+/// One stage of a method's pre-training (reported apart from the meta-training steps): its name,
+/// Adam steps, its loss averaged over the first and the last tenth of the steps, and the
+/// diagnostics the method logs for the stage.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PretrainStage {
     /// Stage name (`cvae`, `infonce`, …).
@@ -100,10 +100,10 @@ impl PretrainStage {
 /// Reports pre-training progress: `(stage, steps done, steps in the stage)`.
 pub type PretrainProgress<'a> = dyn FnMut(&str, usize, usize) + 'a;
 
-/// What a method adds to the backbone during training (baselines.md §0 items 1–4).
+/// What a method adds to the backbone during training (docs/extending.md §A new method).
 pub trait Method: Send {
-    /// Trains the method's networks that come before meta-training (baselines.md §0 item 4:
-    /// CORRO's CVAE and encoder, BOReL's VAE) on the train tasks' buffers, every draw from `rng`;
+    /// Trains the method's networks that come before meta-training (CORRO's CVAE and encoder,
+    /// BOReL's VAE) on the train tasks' buffers, every draw from `rng`;
     /// returns one summary per stage. The default has no pre-training.
     fn pretrain(
         &mut self,
@@ -115,7 +115,7 @@ pub trait Method: Send {
     }
 
     /// Where the backbone's z comes from during training: a task-level z from a context (every
-    /// method but BOReL) or a belief per transition (BOReL, baselines.md §4.4).
+    /// method but BOReL) or a belief per transition (BOReL, docs/extending.md §A new method).
     fn representation(&mut self) -> Representation<'_>;
 
     /// Width of the z the backbone's networks see next to the state: `latent_size` for task-level
@@ -134,7 +134,7 @@ pub trait Method: Send {
     fn load(&mut self, dir: &Path) -> Result<(), CheckpointError>;
 }
 
-/// A method's training-time task representation (baselines.md §0 item 1), borrowed from it.
+/// A method's training-time task representation (docs/extending.md §A new method), borrowed from it.
 pub enum Representation<'a> {
     /// One z per task, from a context of independent transitions (§3.3 step 2), broadcast to the
     /// task's SAC rows; the encoder has its own losses and Adam step.
@@ -167,7 +167,7 @@ pub trait TaskEncoder: Send {
     fn step_encoder(&mut self, grads: &mut Gradients, optim: &mut ModuleOptimizer);
 }
 
-/// Per-transition beliefs of the train tasks' rows (BOReL, baselines.md §4.3–§4.4), fixed during
+/// Per-transition beliefs of the train tasks' rows (BOReL, docs/extending.md §A new method), fixed during
 /// meta-training.
 pub trait TransitionBeliefs: Send {
     /// The belief before and after each of `rows` (task-major, `rows.len() / task_ids.len()` per
@@ -207,7 +207,7 @@ impl std::fmt::Debug for MethodSpec {
     }
 }
 
-/// The three meta-test protocols of the reference (reference-csro.md §4.2–§4.4), by name: what a
+/// The three meta-test protocols of the reference (docs/protocols.md), by name: what a
 /// method's paper scores it with ([`MethodSpec::default_protocol`]). The protocols module
 /// implements them (`Protocol::collector`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]

@@ -1,5 +1,5 @@
 //! Context collectors: how one evaluation run on one task gathers its context and when it
-//! re-infers z (reference-csro.md §4.2–§4.4); the per-run log they return is in `record`.
+//! re-infers z (docs/protocols.md); the per-run log they return is in `record`.
 
 use std::fmt;
 use std::str::FromStr;

@@ -1,11 +1,11 @@
-//! What one evaluation run reports (reference-csro.md §4.1, §4.5): its trajectories, each with
+//! What one evaluation run reports (docs/protocols.md): its trajectories, each with
 //! the z it ran and where that z came from. The collectors (`collect`, `idaq`) write these
 //! records and the analyses read them, so they live apart from both.
 
 use serde::{Deserialize, Serialize};
 
 /// One reported trajectory of a run: its return and length and what z it was conditioned on
-/// (reference-csro.md §4.1, §4.5).
+/// (docs/protocols.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrajectoryRecord {
     /// Undiscounted sum of the env's rewards (§4.1).
@@ -17,7 +17,7 @@ pub struct TrajectoryRecord {
     pub context_len: usize,
     /// Rows of the run's context z was inferred from; `None` while z is still the prior (§4.1
     /// `clear_z`) or when it is not inferred from the run's context (IDAQ's train-task z's,
-    /// baselines.md §5.2).
+    /// docs/protocols.md §The protocols).
     pub z_context: Option<usize>,
     /// The z it was conditioned on (§4.1), for the context-shift analysis and the t-SNE figure
     /// (issue 4). Empty only in result files written before it was recorded.
@@ -25,12 +25,12 @@ pub struct TrajectoryRecord {
     pub z: Vec<f32>,
     /// The exploration episodes collected before it (Np only, §4.3; empty otherwise).
     pub exploration: Vec<ExplorationRecord>,
-    /// Where z came from (IDAQ only, baselines.md §5.2; absent otherwise).
+    /// Where z came from (IDAQ only, docs/protocols.md §The protocols; absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub z_source: Option<ZSource>,
 }
 
-/// One Np exploration episode (reference-csro.md §4.3), all of it appended to the context.
+/// One Np exploration episode (docs/protocols.md), all of it appended to the context.
 ///
 /// The step counter `num = init_num + t` grows with `t` while the threshold is fixed, so the
 /// random steps are exactly the first `random_steps` steps and the rest are stochastic-policy
@@ -48,14 +48,14 @@ pub struct ExplorationRecord {
     pub z_context: Option<usize>,
 }
 
-/// Everything one evaluation run on one task reported, in order (reference-csro.md §4.1).
+/// Everything one evaluation run on one task reported, in order (docs/protocols.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeLog {
     /// The reported trajectories; their lengths sum to at least `num_steps_per_eval`.
     pub trajectories: Vec<TrajectoryRecord>,
 }
 
-/// Where the z of one IDAQ trajectory came from (baselines.md §5.2 steps 1–3).
+/// Where the z of one IDAQ trajectory came from (docs/protocols.md §The protocols).
 ///
 /// It names the value's origin, not the phase: a posterior-phase trajectory after a
 /// non-improving one runs the best trajectory's belief again (§5.2 step 5), which is a train

@@ -29,7 +29,7 @@ struct Args {
 enum Command {
     /// Train one SAC behaviour policy per task and write the offline dataset store.
     ///
-    /// Follows the CSRO reference's data generation (reference-csro.md §2): SAC per task, and at
+    /// Follows the CSRO reference's data generation: SAC per task, and at
     /// every checkpoint 1 (point) or 20 deterministic and 50 stochastic episodes dumped. The store
     /// is DIR/manifest.json plus DIR/task_NN.safetensors. Re-running the same command resumes: finished
     /// tasks are verified and skipped, an interrupted task is redone from scratch.
@@ -52,9 +52,9 @@ enum Command {
     Env(cli::env::EnvCommand),
     /// Train an offline meta-RL method on a dataset store (checkpoints every iteration, --resume).
     ///
-    /// Follows the reference's outer loop (reference-csro.md §3.5): iterations of training steps
-    /// (§3.3), an evaluation of the online, offline and Np protocols on the test tasks after each
-    /// (§4), and a checkpoint after each: Ctrl-C or kill -9 loses at most the current iteration,
+    /// Follows the reference's outer loop: iterations of training steps, an evaluation of the
+    /// online, offline and Np protocols on the test tasks after each (docs/protocols.md), and a
+    /// checkpoint after each: Ctrl-C or kill -9 loses at most the current iteration,
     /// and `--resume` ends with the same bits as an uninterrupted run. Writes RUN/run.json,
     /// RUN/progress.csv (the reference's columns), RUN/progress.jsonl and RUN/checkpoint/.
     ///
