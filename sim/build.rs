@@ -1,5 +1,5 @@
 //! With the `mujoco` feature, links the embedded Python with an rpath to its own libpython
-//! (physics.md §3.2: otherwise the loader may pick the system's libpython of another patch
+//! (docs/physics.md §3.2: otherwise the loader may pick the system's libpython of another patch
 //! release). Without it, nothing.
 
 fn main() {

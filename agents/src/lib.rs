@@ -4,14 +4,15 @@
 //!   policy head, target networks, SafeTensors weights).
 //! - [`alloc`]: [`alloc::retain_freed_memory`], allocator tuning that binaries should apply
 //!   (large tensors otherwise cost a page-fault storm per allocation).
-//! - [`backbone`]: the offline meta-RL backbone: buffers, meta-batch sampling (§3).
+//! - [`backbone`]: the offline meta-RL backbone: buffers, meta-batch sampling (docs/backbone.md §3).
 //! - [`methods`]: the registered methods ([`methods::REGISTRY`], listed by `omrl methods`):
 //!   CSRO and its ablation, FOCAL, OffPearl and its deterministic variant, CORRO and its
-//!   reward-randomising variant, BOReL (docs/extending.md).
+//!   reward-randomising variant, BOReL, and the worked example FOCAL-pull (docs/methods.md,
+//!   docs/extending.md §A new method).
 //!   The interface they implement ([`backbone::Method`]) belongs to the backbone.
-//! - [`protocol`]: the meta-test protocols and their context collectors (§4).
+//! - [`protocol`]: the meta-test protocols and their context collectors (docs/protocols.md §4).
 //! - [`sac`]: the SAC behaviour learner and the schedule that turns one SAC run per task into
-//!   checkpoint trajectories (reference-csro.md §2.2, §2.3).
+//!   checkpoint trajectories (docs/dataset.md §2.2, §2.3).
 //! - [`validate`]: the rules every config value is checked against, and the memory estimate
 //!   that refuses a config too large for the machine (docs/robustness.md).
 //!

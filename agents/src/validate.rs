@@ -137,6 +137,20 @@ pub fn fits_in_memory(keys: &str, bytes: u64, limit: Option<u64>) -> Checked {
 pub(crate) mod tests {
     use super::*;
 
+    /// Proves that every number of the method section `cfg` has a rule: each mutation of
+    /// [`mutations`] that still parses must fail validation naming exactly that key. `at_least`
+    /// guards against a walk that finds nothing.
+    pub(crate) fn every_number_has_a_rule<T: crate::backbone::MethodConfig>(cfg: &T, at_least: usize) {
+        let value = toml::Value::try_from(cfg).unwrap();
+        let mutations = mutations(&value);
+        assert!(mutations.len() >= at_least, "{} mutations", mutations.len());
+        for (key, bad) in mutations {
+            let Ok(c) = bad.try_into::<T>() else { continue };
+            let e = c.validate().expect_err(&key);
+            assert_eq!(e.key, format!("{}.{key}", T::SECTION), "{e}");
+        }
+    }
+
     /// Every float of `value` (a serialised config) set to NaN and every integer set to a huge
     /// value, one at a time, as `(dotted key, mutated value)`. Config tests use it to prove that
     /// every number of a section has a rule (docs/robustness.md §Configs).

@@ -1,5 +1,5 @@
 //! `omrl collect`: train one SAC behaviour policy per task and store its checkpoint dumps
-//! (reference-csro.md §2.1–§2.3), in parallel over tasks, resumable.
+//! (docs/dataset.md §2.1–§2.3), in parallel over tasks, resumable.
 
 use std::collections::VecDeque;
 use std::path::PathBuf;

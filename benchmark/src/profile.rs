@@ -29,7 +29,7 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("faithful", include_str!("../profiles/faithful.toml")),
 ];
 
-/// Behaviour-data generation settings, per schedule group (reference-csro.md §2.3: the reference
+/// Behaviour-data generation settings, per schedule group (docs/dataset.md §2.3: the reference
 /// uses `train_point.yaml` for Point-Robot and `train.yaml` for every MuJoCo family).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -70,7 +70,7 @@ pub struct Profile {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrainerProfile {
-    /// Evaluate every this many iterations (the reference: every one, §3.5); the last iteration
+    /// Evaluate every this many iterations (the reference: every one, docs/backbone.md §3.5); the last iteration
     /// is always evaluated.
     pub eval_every: usize,
 }
@@ -192,8 +192,15 @@ impl Profile {
         let f = omrl_sim::family_by_name(family)?;
         let base = MetaConfig::reference(family).expect("every registered family has a reference config");
         let cfg = resolve(&base, &self.train, "train", family)?;
-        let invalid = |e: InvalidValue| anyhow::anyhow!("train config of {family}: {e}");
+        let tables: Vec<String> = [group_of(family)?.name(), family]
+            .into_iter()
+            .filter(|k| self.train.contains_key(*k))
+            .map(|k| format!("[train.{k}]"))
+            .collect();
+        let invalid =
+            |e: InvalidValue| anyhow::anyhow!("train config of {family} ({}): {e}", tables.join(" + "));
         cfg.validate_for(f.obs_dim(), f.action_dim(), machine_memory()).map_err(invalid)?;
+        cfg.validate_sections(&omrl_agents::methods::sections()).map_err(invalid)?;
         // As `MetaConfig::reference` caps it: distinct tasks need that many train tasks.
         let train_tasks = f.split().train.len();
         if cfg.meta_batch > train_tasks {
@@ -272,10 +279,17 @@ mod tests {
         assert_eq!(faithful.collect, fast.collect, "the same datasets");
         let dense = faithful.meta_config("point-robot").unwrap();
         assert_eq!((dense.num_iterations, dense.num_train_steps_per_itr), (53, 500));
-        assert_eq!(dense.corro.encoder_steps, 100_000);
+        use omrl_agents::methods::corro::CorroConfig;
+        assert_eq!(dense.section::<CorroConfig>().encoder_steps, 100_000);
         let mut shortened = MetaConfig { num_iterations: 16, ..dense };
-        shortened.corro.encoder_steps = 20_000;
-        assert_eq!(shortened, fast.meta_config("point-robot").unwrap(), "only the run lengths differ");
+        shortened.edit(|c: &mut CorroConfig| c.encoder_steps = 20_000);
+        // Every section in full: a profile sets only some of a section's keys.
+        let full = |c: MetaConfig| c.keep_sections(&omrl_agents::methods::sections()).unwrap();
+        assert_eq!(
+            full(shortened),
+            full(fast.meta_config("point-robot").unwrap()),
+            "only the run lengths differ"
+        );
         for family in ["sparse-point-robot", "sparse-point-robot-idaq-a", "cheetah-vel"] {
             assert_eq!(faithful.meta_config(family).unwrap(), fast.meta_config(family).unwrap(), "{family}");
         }
@@ -295,6 +309,12 @@ mod tests {
         let bad = format!("{}\n[train.point]\nmeta_bach = 3\n", BUILTIN[0].1);
         let e = format!("{:#}", Profile::parse(&bad, "z.toml").unwrap_err());
         assert!(e.contains("z.toml") && e.contains("[train.point]") && e.contains("meta_bach"), "{e}");
+        let bad = format!("{}\n[train.point.corr]\ntemperature = 0.5\n", BUILTIN[0].1);
+        let e = format!("{:#}", Profile::parse(&bad, "v.toml").unwrap_err());
+        assert!(e.contains("`corr`") && e.contains("no method reads it") && e.contains("corro"), "{e}");
+        let bad = format!("{}\n[train.point.corro]\ntemprature = 0.5\n", BUILTIN[0].1);
+        let e = format!("{:#}", Profile::parse(&bad, "u.toml").unwrap_err());
+        assert!(e.contains("`corro`") && e.contains("temprature"), "{e}");
         let bad = format!("{}\n[eval.cartpole]\nnum_evals = 3\n", BUILTIN[0].1);
         let e = format!("{:#}", Profile::parse(&bad, "w.toml").unwrap_err());
         assert!(e.contains("eval.cartpole"), "{e}");

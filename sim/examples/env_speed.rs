@@ -1,6 +1,6 @@
 //! Env steps/s of every locomotion family under both rapier profiles (and on MuJoCo through pyo3
 //! with `--features mujoco`), against MuJoCo: the same-process MuJoCo figure when measured, else
-//! the gymnasium anchor of measured-anchors.md. Run with
+//! the gymnasium anchor of docs/anchors.md §MuJoCo. Run with
 //! `cargo run --release -p omrl-sim [--features mujoco] --example env_speed [STEPS] [ROUNDS]`;
 //! each figure is the median of ROUNDS runs of STEPS random-action steps on task 0.
 

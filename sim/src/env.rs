@@ -1,4 +1,4 @@
-//! The single-task environment API (reference-csro.md §1.0).
+//! The single-task environment API (docs/families.md §1.0).
 
 use rand::RngCore;
 
@@ -10,7 +10,7 @@ pub struct Step {
     /// The task's reward: what returns are reported in (the sparse value for sparse families).
     pub reward: f64,
     /// The dense shaping reward, for families whose reported reward is sparse
-    /// (baselines.md §7: the critic may train on it); `None` for dense families.
+    /// (docs/methods.md §7: the critic may train on it); `None` for dense families.
     pub dense_reward: Option<f64>,
     /// The episode ended by the task's own rule (a fall, say), not by the time limit.
     pub terminated: bool,
@@ -47,7 +47,7 @@ impl Clone for Box<dyn Env> {
 
 /// The inner env's action bounds and the map from agent space `[-1, 1]^A` into them.
 ///
-/// reference-csro.md §1.0 (`NormalizedBoxEnv`): `a_env = lb + (a + 1)·½·(ub − lb)`, then
+/// docs/families.md §1.0 (`NormalizedBoxEnv`): `a_env = lb + (a + 1)·½·(ub − lb)`, then
 /// clipped to `[lb, ub]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ActionBox {

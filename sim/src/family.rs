@@ -1,4 +1,4 @@
-//! Task families: 40 tasks, their parameters and the train/test split (reference-csro.md §1.0).
+//! Task families: 40 tasks, their parameters and the train/test split (docs/families.md §1.0).
 
 use std::collections::BTreeMap;
 
@@ -20,7 +20,7 @@ pub struct TaskSplit {
 }
 
 impl TaskSplit {
-    /// The reference's interleaved split (reference-csro.md §1.0, `interpolation: true`):
+    /// The reference's interleaved split (docs/families.md §1.0, `interpolation: true`):
     /// `gap = n_train / n_test + 1`, test = `{0, gap, 2·gap, …} + gap / 2`, train = the rest.
     /// For 40 tasks: test `[2, 6, …, 38]`, the other 30 train.
     pub fn interleaved(n_tasks: usize, n_test: usize) -> Self {
@@ -66,7 +66,7 @@ pub fn action_sq_norm(action: &[f32]) -> f64 {
     action.iter().map(|&x| f64::from(x) * f64::from(x)).sum()
 }
 
-/// A family of related tasks sharing dimensions and dynamics structure (reference-csro.md §1).
+/// A family of related tasks sharing dimensions and dynamics structure (docs/families.md §1).
 pub trait TaskFamily: Send + Sync {
     /// Registry name, e.g. `point-robot`.
     fn name(&self) -> &str;

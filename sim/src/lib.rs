@@ -4,7 +4,7 @@
 //!
 //! - [`Env`]: one task instance with explicit state, `reset(rng)` and `step(action)` in the
 //!   spirit of Gymnasium and Brax. Actions are in agent space `[-1, 1]^A`; the env applies its
-//!   family's scaling and clipping ([`ActionBox`], reference-csro.md §1.0).
+//!   family's scaling and clipping ([`ActionBox`], docs/families.md §1.0).
 //! - [`TaskFamily`]: a family of 40 tasks (name, dims, horizon, per-task parameters and the
 //!   reference train/test split, [`TaskSplit`]).
 //! - [`FamilyReference`]: what the reference sets per family around the env (collection

@@ -1,5 +1,5 @@
 //! numpy's legacy global generator: MT19937 with `np.random.seed(int)` seeding and numpy's
-//! 53-bit double conversion (reference-csro.md §1.7).
+//! 53-bit double conversion (docs/families.md §1.7).
 //!
 //! The rand-params task tables of the reference are drawn with `np.random.seed(1234)` followed by
 //! `np.random.uniform(-3, 3, size)` calls; this module reproduces those numbers bit for bit so the

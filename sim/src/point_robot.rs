@@ -1,4 +1,4 @@
-//! Point-Robot and its sparse variants (reference-csro.md §1.1, baselines.md §7, the CSRO paper's
+//! Point-Robot and its sparse variants (docs/families.md §1.1, docs/methods.md §7, the CSRO paper's
 //! appendix on IDAQ's settings A/B/C).
 //!
 //! Every variant: obs = position `(x, y)`, start `(0, 0)`, the agent acts in `[-1, 1]²` scaled
@@ -23,7 +23,7 @@ pub const SPARSE_RADIUS: f64 = 0.2;
 /// Reward radius of IDAQ's setting A.
 pub const SETTING_A_RADIUS: f64 = 0.05;
 
-/// How a sparse variant pays inside the goal radius `ρ` (baselines.md §7).
+/// How a sparse variant pays inside the goal radius `ρ` (docs/methods.md §7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SparseMode {
     /// `1 − d/ρ` inside the radius, 0 outside (FOCAL / IDAQ / the CSRO repo's class).
@@ -77,12 +77,12 @@ pub(crate) fn linspace(start: f64, stop: f64, n: usize) -> impl Iterator<Item = 
 }
 
 impl PointRobot {
-    /// The reference goal angles `θ_k = linspace(0, π, 40)[k] = kπ/39` (reference-csro.md §1.1).
+    /// The reference goal angles `θ_k = linspace(0, π, 40)[k] = kπ/39` (docs/families.md §1.1).
     fn reference_goals() -> Vec<[f64; 2]> {
         goals_at(linspace(0.0, PI, NUM_TASKS))
     }
 
-    /// `point-robot`: the dense reference family (reference-csro.md §1.1).
+    /// `point-robot`: the dense reference family (docs/families.md §1.1).
     pub fn dense() -> Self {
         Self {
             name: "point-robot".into(),
@@ -94,7 +94,7 @@ impl PointRobot {
     }
 
     /// `sparse-point-robot`: the reference goals and split with a sparse reward of radius 0.2
-    /// (baselines.md §7); `mode` picks the FOCAL/IDAQ linear payout or BOReL's binary one.
+    /// (docs/methods.md §7); `mode` picks the FOCAL/IDAQ linear payout or BOReL's binary one.
     pub fn sparse(mode: SparseMode) -> Self {
         let suffix = match mode {
             SparseMode::Linear => "",

@@ -1,4 +1,4 @@
-//! The record of one episode, as the offline datasets store it (reference-csro.md §2.4).
+//! The record of one episode, as the offline datasets store it (docs/dataset.md §2.4).
 
 /// One episode: per-step rows `(s, a, r, s')` plus the end flags the reference does not store.
 ///

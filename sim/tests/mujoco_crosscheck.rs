@@ -219,7 +219,7 @@ fn open_loop_gait_return_over_one_second() {
         // MuJoCo's on both profiles (measured hopper 18 vs 19 on both, walker 6 vs 6 reference,
         // 5 vs 6 fast); the cheetah runs all 20 steps.
         assert!(nr.abs_diff(nm) <= 1, "{name} {profile:?}: {nr} vs {nm} steps");
-        // Chaotic after ~0.3 s on both engines (physics.md §2.3): agree within 35 % of the larger
+        // Chaotic after ~0.3 s on both engines (docs/physics.md §2.3): agree within 35 % of the larger
         // magnitude, or 3 reward units, on both profiles. Measured ≤ 7 % on reference; ≤ 9.1 % on
         // fast except the walker (1.25 vs 2.13, 41 %: it falls one 16 ms step earlier, losing
         // one alive bonus), which the 3-unit floor (three steps of alive bonus) admits.

@@ -92,9 +92,9 @@ impl MlpFlops {
 }
 
 /// Matmul FLOPs of one [`MetaLearner::train_step`] of CSRO with `cfg` and `layout`
-/// (reference-csro.md §3.3), counting each network pass the step makes: an upper bound within a
-/// few percent (first-layer input gradients are counted).
-pub fn csro_step_flops(cfg: &MetaConfig, layout: &ContextLayout) -> f64 {
+/// (docs/backbone.md §3.3), with its CLUB network q_ψ when `use_club`, counting each network pass
+/// the step makes: an upper bound within a few percent (first-layer input gradients are counted).
+pub fn csro_step_flops(cfg: &MetaConfig, layout: &ContextLayout, use_club: bool) -> f64 {
     let (o, a, l) = (layout.obs_dim, layout.action_dim, cfg.latent_size);
     let (tn, tb) = (cfg.meta_batch * cfg.embedding_batch_size, cfg.meta_batch * cfg.batch_size);
     let widths = |input: usize, hidden: usize, out: usize| {
@@ -110,7 +110,7 @@ pub fn csro_step_flops(cfg: &MetaConfig, layout: &ContextLayout) -> f64 {
     let policy = MlpFlops::new(&widths(o + l, cfg.net_size, 2 * a), tb);
     let mut total = encoder.trained() + policy.trained() + 2.0 * q.trained() + v.forward + 2.0 * q.through();
     total += v.trained();
-    if cfg.csro.use_club {
+    if use_club {
         total += club.trained() + club.forward;
     }
     if cfg.brac.use_brac {
@@ -131,14 +131,12 @@ mod tests {
         cfg.hidden_layers = 1;
         (cfg.meta_batch, cfg.batch_size, cfg.embedding_batch_size) = (1, 1, 1);
         (cfg.latent_size, cfg.net_size, cfg.encoder_size) = (1, 1, 1);
-        cfg.csro.use_club = false;
         let layout = ContextLayout { obs_dim: 1, action_dim: 1, with_next_obs: false };
         // One row, width-1 hidden layers: encoder 3→1→1, Q 3→1→1, V 2→1→1, policy 2→1→2.
         let (enc, q, v, pi) = (2.0 * 4.0, 2.0 * 4.0, 2.0 * 3.0, 2.0 * 4.0);
         let expect = 3.0 * enc + 3.0 * pi + 2.0 * 3.0 * q + v + 2.0 * 2.0 * q + 3.0 * v;
-        assert_eq!(csro_step_flops(&cfg, &layout), expect);
-        cfg.csro.use_club = true;
+        assert_eq!(csro_step_flops(&cfg, &layout, false), expect);
         let club = 2.0 * (2.0 + 2.0);
-        assert_eq!(csro_step_flops(&cfg, &layout), expect + 4.0 * club);
+        assert_eq!(csro_step_flops(&cfg, &layout, true), expect + 4.0 * club);
     }
 }

@@ -1,5 +1,5 @@
-//! BRAC's KL dual estimate, the dual critic's penalty and α (reference-csro.md §3.3 steps 4, 5,
-//! 14, 15; `rlkit/torch/brac/divergences.py`, `brac/utils.py`; §6 items 11–13).
+//! BRAC's KL dual estimate, the dual critic's penalty and α (docs/backbone.md §3.3 steps 4, 5,
+//! 14, 15; `rlkit/torch/brac/divergences.py`, `brac/utils.py`; docs/paper-vs-code.md §6.11–6.13).
 
 use burn::tensor::Tensor;
 
@@ -7,20 +7,20 @@ use crate::nn::ops::{self, softplus};
 
 /// The per-sample KL dual estimate `D̂ = −softplus(c(s, a_b)) + log(softplus(c(s, a_p)) + 1e-8) + 1`
 /// from the dual critic's logits on behaviour actions `a_b` and policy actions `a_p`
-/// (§3.3 step 4, class `KL`).
+/// (docs/backbone.md §3.3 step 4, class `KL`).
 pub fn kl_dual_estimate(logit_behaviour: Tensor<2>, logit_policy: Tensor<2>) -> Tensor<2> {
     softplus(logit_behaviour).neg().add(ops::log(softplus(logit_policy).add_scalar(1e-8))).add_scalar(1.0)
 }
 
 /// The reference's "gradient penalty", which penalises the dual critic's *value* at the
-/// interpolated actions: `weight · mean(max(sqrt(1e-8 + c²) − 1, 0)²)` (§3.3 step 4, §6 item 11).
+/// interpolated actions: `weight · mean(max(sqrt(1e-8 + c²) − 1, 0)²)` (docs/backbone.md §3.3 step 4, docs/paper-vs-code.md §6.11).
 pub fn output_penalty(logit_interpolated: Tensor<2>, weight: f64) -> Tensor<1> {
     let slope = ops::sqrt(logit_interpolated.square().add_scalar(1e-8));
     slope.sub_scalar(1.0).clamp_min(0.0).square().mean().mul_scalar(weight)
 }
 
 /// α as read by the losses: the raw SGD variable clipped to `[0, alpha_max]` (`get_alpha`,
-/// `clip_v2`; the raw value itself is never clipped, §6 item 13).
+/// `clip_v2`; the raw value itself is never clipped, docs/paper-vs-code.md §6.13).
 pub fn read_alpha(raw: f64, alpha_max: f64) -> f64 {
     raw.clamp(0.0, alpha_max)
 }

@@ -1,10 +1,10 @@
 //! Per-task offline buffers and the meta-batch sampling of the offline meta-RL backbone
-//! (reference-csro.md §3.1, `MultiTaskReplayBuffer`, `sample_sac`, `sample_context`).
+//! (docs/backbone.md §3.1, `MultiTaskReplayBuffer`, `sample_sac`, `sample_context`).
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-/// Which features a context transition carries (reference-csro.md §3.1, §6 item 6).
+/// Which features a context transition carries (docs/backbone.md §3.1, docs/paper-vs-code.md §6.6).
 ///
 /// The reference uses `[s, a, r]` for point, cheetah, ant and humanoid and `[s, a, r, s']` for
 /// hopper and walker (`use_next_obs_in_context`); the paper's Figure 2 says `[s, a, r, s']`.
@@ -26,7 +26,7 @@ impl ContextLayout {
     }
 
     /// Appends one transition as a context row `[s, a, r(, s')]` (raw reward, agent-space action,
-    /// §3.1 "Rewards in context are raw").
+    /// docs/backbone.md §3.1 "Rewards in context are raw").
     pub fn push_row(&self, out: &mut Vec<f32>, obs: &[f32], action: &[f32], reward: f32, next_obs: &[f32]) {
         debug_assert_eq!(
             (obs.len(), action.len(), next_obs.len()),
@@ -41,14 +41,14 @@ impl ContextLayout {
     }
 }
 
-/// One task's offline transitions as the backbone trains on them (§3.1): row-major `f32`
+/// One task's offline transitions as the backbone trains on them (docs/backbone.md §3.1): row-major `f32`
 /// columns and a terminal flag per row.
 ///
 /// The reference marks `terminal = 1` on the last row of every stored trajectory, time-limit ends
-/// included (§2.5, §6 item 16); [`TaskBuffer::push`] takes the flag per row so the
+/// included (docs/dataset.md §2.5, docs/paper-vs-code.md §6.16); [`TaskBuffer::push`] takes the flag per row so the
 /// loader decides (`terminal_on_timeout`).
 ///
-/// Sparse families keep two rewards (baselines.md §7): the reported (sparse) one, which contexts
+/// Sparse families keep two rewards (docs/methods.md §7): the reported (sparse) one, which contexts
 /// see, and optionally a separate critic reward (the dense one, FOCAL's and IDAQ's default) that
 /// the SAC batches use instead, set by [`TaskBuffer::with_critic_rewards`].
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -65,8 +65,8 @@ pub struct TaskBuffer {
 }
 
 /// One stored trajectory of a [`TaskBuffer`]: its rows and the collection group it came from
-/// (the behaviour checkpoint), for methods that read contiguous sequences (BOReL, baselines.md
-/// §4.4).
+/// (the behaviour checkpoint), for methods that read contiguous sequences (BOReL,
+/// docs/methods.md §4.4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Episode {
     /// First row.
@@ -184,7 +184,7 @@ impl TaskBuffer {
         self.terminals[i]
     }
 
-    /// `n` row indices i.i.d. uniform with replacement (`random_batch`, §3.1).
+    /// `n` row indices i.i.d. uniform with replacement (`random_batch`, docs/backbone.md §3.1).
     ///
     /// # Panics
     /// If the buffer is empty.
@@ -195,7 +195,7 @@ impl TaskBuffer {
 
     /// `n` consecutive row indices from the start of a uniformly drawn trajectory, running on
     /// into the next trajectories (and from the last row back to the first): the contiguous
-    /// context a recurrent belief reads (BOReL's offline protocol, baselines.md §4.4).
+    /// context a recurrent belief reads (BOReL's offline protocol, docs/methods.md §4.4).
     ///
     /// # Panics
     /// If the buffer is empty.
@@ -214,7 +214,7 @@ impl TaskBuffer {
     }
 }
 
-/// SAC transitions of a meta-batch, task-major: rows `t·B .. (t+1)·B` belong to task `t` (§3.1
+/// SAC transitions of a meta-batch, task-major: rows `t·B .. (t+1)·B` belong to task `t` (docs/backbone.md §3.1
 /// `sample_sac`, shapes `(T, B, ·)` flattened to `(T·B, ·)`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SacBatch {
@@ -236,7 +236,7 @@ pub struct SacBatch {
     pub rows: Vec<usize>,
 }
 
-/// Draws `per_task` transitions with replacement from each of `buffers`, in order (§3.1).
+/// Draws `per_task` transitions with replacement from each of `buffers`, in order (docs/backbone.md §3.1).
 pub fn sample_sac(buffers: &[&TaskBuffer], per_task: usize, rng: &mut impl Rng) -> SacBatch {
     let first = buffers.first().expect("a meta-batch needs at least one task");
     let (o, a) = (first.obs_dim, first.action_dim);
@@ -264,7 +264,7 @@ pub fn sample_sac(buffers: &[&TaskBuffer], per_task: usize, rng: &mut impl Rng) 
     b
 }
 
-/// Context of `per_task` independent transitions from each of `buffers` (§3.1 `sample_context`:
+/// Context of `per_task` independent transitions from each of `buffers` (docs/backbone.md §3.1 `sample_context`:
 /// not a contiguous trajectory), as `[T·N, D]` rows in `layout`.
 pub fn sample_context(
     buffers: &[&TaskBuffer],

@@ -111,8 +111,15 @@ pub fn load_learner(
     let path = dir.join(STATE);
     let text = std::fs::read_to_string(&path).map_err(|e| CheckpointError::new(&path, e))?;
     let state: LearnerState = serde_json::from_str(&text).map_err(|e| CheckpointError::new(&path, e))?;
-    if state.method != spec.name || state.config.without_unread(spec.reads) != cfg.without_unread(spec.reads)
-    {
+    // Older checkpoints hold every method's section; only the method's own define the run.
+    let same = |a: &MetaConfig, b: &MetaConfig| match (
+        a.keep_sections(spec.sections),
+        b.keep_sections(spec.sections),
+    ) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if state.method != spec.name || !same(&state.config, cfg) {
         return Err(CheckpointError::new(&path, "was saved by a different method or meta-training config"));
     }
     // Any weights will do: every parameter (and its id) is replaced by the files'.

@@ -1,6 +1,6 @@
 //! The offline meta-RL learner on the common backbone: its networks and one training step,
-//! exactly in the order of reference-csro.md §3.3 (`CSROSoftActorCritic._take_step`), with the
-//! method's encoder and encoder losses plugged in through [`Method`] (baselines.md §0). Read
+//! exactly in the order of docs/backbone.md §3.3 (`CSROSoftActorCritic._take_step`), with the
+//! method's encoder and encoder losses plugged in through [`Method`] (docs/methods.md §0). Read
 //! [`MetaLearner::train_step`] top to bottom next to the spec; each block is labelled with its
 //! step number.
 
@@ -17,19 +17,19 @@ use super::method::{
     Encoded, EncoderLoss, Method, MethodSpec, PretrainProgress, PretrainStage, Representation, TaskInference,
 };
 use super::policy::{BeliefFilter, MetaPolicy};
-use super::{ContextLayout, MetaConfig, StepStats, Summary, TaskBuffer, sample_context, sample_sac};
+use super::{ContextLayout, Logged, MetaConfig, StepStats, Summary, TaskBuffer, sample_context, sample_sac};
 use crate::nn::{
     LogStdBound, Mlp, MlpConfig, MlpInit, TanhCorrection, TanhGaussian, f32_tensor, host, normal_noise,
     scalar, soft_update, target_copy, uniform_noise,
 };
 
-/// Adam's ε: PyTorch's default (burn's is 1e-5); betas are PyTorch's defaults (§3.4).
+/// Adam's ε: PyTorch's default (burn's is 1e-5); betas are PyTorch's defaults (docs/backbone.md §3.4).
 const ADAM_EPS: f32 = 1e-8;
 
-/// rlkit's policy-head init bound (`TanhGaussianPolicy`, `init_w = 1e-3`, §3.2).
+/// rlkit's policy-head init bound (`TanhGaussianPolicy`, `init_w = 1e-3`, docs/backbone.md §3.2).
 const POLICY_INIT: MlpInit = MlpInit::FanIn { last_layer_bound: 1e-3 };
 
-/// Twin Q networks on `[s, a, z]` (§3.2), one optimiser state per parameter.
+/// Twin Q networks on `[s, a, z]` (docs/backbone.md §3.2), one optimiser state per parameter.
 #[derive(Module, Debug)]
 pub struct Critics {
     /// Q1.
@@ -45,7 +45,7 @@ impl Critics {
     }
 }
 
-/// The backbone's trained networks (§3.2): twin Q, V, the policy and the BRAC dual critic. The
+/// The backbone's trained networks (docs/backbone.md §3.2): twin Q, V, the policy and the BRAC dual critic. The
 /// target V lives beside it in [`MetaLearner`]; the encoder belongs to the [`Method`].
 #[derive(Module, Debug)]
 pub struct BackboneModel {
@@ -60,7 +60,7 @@ pub struct BackboneModel {
 }
 
 impl BackboneModel {
-    /// Fresh networks with rlkit's init (§3.2), drawn from `rng` in field order.
+    /// Fresh networks with rlkit's init (docs/backbone.md §3.2), drawn from `rng` in field order.
     /// `z_width` is the width of the method's z ([`Method::z_width`]).
     pub fn new(
         cfg: &MetaConfig,
@@ -83,7 +83,7 @@ impl BackboneModel {
     }
 }
 
-/// A method on the backbone: networks, optimiser state, BRAC α and step counter (§3.2–§3.4).
+/// A method on the backbone: networks, optimiser state, BRAC α and step counter (docs/backbone.md §3.2–§3.4).
 ///
 /// One Adam state per parameter serves every network; each network steps with its own learning
 /// rate, which is what the reference's separate `torch.optim.Adam` objects do.
@@ -111,7 +111,7 @@ impl std::fmt::Debug for MetaLearner {
     }
 }
 
-/// Adam as the reference configures it (§3.4).
+/// Adam as the reference configures it (docs/backbone.md §3.4).
 pub(crate) fn adam() -> ModuleOptimizer {
     AdamConfig::new().with_epsilon(ADAM_EPS).init()
 }
@@ -121,13 +121,13 @@ fn cat(parts: Vec<Tensor<2>>) -> Tensor<2> {
     Tensor::cat(parts, 1)
 }
 
-/// `z` `[T, L]` repeated for each of the `b` rows of its task: `[T·B, L]`, task-major (§3.2).
+/// `z` `[T, L]` repeated for each of the `b` rows of its task: `[T·B, L]`, task-major (docs/backbone.md §3.2).
 fn broadcast_z(z: Tensor<2>, b: usize) -> Tensor<2> {
     let [t, l] = z.dims();
     z.unsqueeze_dim::<3>(1).repeat_dim(1, b).reshape([t * b, l])
 }
 
-/// The z of one training step's SAC rows (§3.3 step 2).
+/// The z of one training step's SAC rows (docs/backbone.md §3.3 step 2).
 struct StepZ {
     /// `[T·B, W]`, with gradient into a task-level encoder.
     z_b: Tensor<2>,
@@ -140,7 +140,7 @@ struct StepZ {
 }
 
 impl MetaLearner {
-    /// A fresh learner of `spec`'s method for data in `layout`; weights from `rng` (§3.2: the
+    /// A fresh learner of `spec`'s method for data in `layout`; weights from `rng` (docs/backbone.md §3.2: the
     /// method's encoder side first, then Q1, Q2, V, the policy and c), target V a copy of V.
     /// `cfg` is used as given (apply `spec.configure` first to get the method's reference config).
     ///
@@ -236,7 +236,7 @@ impl MetaLearner {
         &self.optim
     }
 
-    /// A policy on the plain device for the test protocols (§4).
+    /// A policy on the plain device for the test protocols (docs/protocols.md §4).
     pub fn eval_policy(&self) -> EvalPolicy {
         EvalPolicy {
             inference: self.method.inference(),
@@ -248,7 +248,7 @@ impl MetaLearner {
 
     /// Runs the method's pre-training (CORRO's CVAE and InfoNCE stages; nothing for the others)
     /// on the train tasks' buffers before the first training step, every draw from `rng`
-    /// (baselines.md §0 item 4, §8 item 5). Call it once on a fresh learner; its effect is part of
+    /// (docs/methods.md §0, §8). Call it once on a fresh learner; its effect is part of
     /// the method's saved networks, so a restored learner does not repeat it.
     pub fn pretrain(
         &mut self,
@@ -378,7 +378,7 @@ impl MetaLearner {
             kl_dual_estimate(c_b, c_p)
         });
 
-        // 6. V target V̄(s', z') without gradient (value penalty off in every config, §6 item 14);
+        // 6. V target V̄(s', z') without gradient (value penalty off in every config, docs/paper-vs-code.md §6.14);
         //    z' is the task's z, or the belief after the transition.
         let v_next = self.v_target.forward(cat(vec![next_obs, step_z.z_next.clone()]));
 
@@ -492,10 +492,15 @@ impl MetaLearner {
             z_mean_train,
             z_variance_train,
             task_idx: task_ids[0],
-            club_model_loss: enc.club_model_loss,
-            club_loss: enc.club_loss,
-            z_loss: enc.z_loss,
-            kl_loss: enc.kl_loss,
+            method_losses: Logged(
+                self.spec
+                    .logs
+                    .iter()
+                    .map(|l| {
+                        (l.key.to_owned(), enc.logged.iter().find(|(k, _)| *k == l.key).map(|(_, v)| *v))
+                    })
+                    .collect(),
+            ),
             qf_loss: qf_loss_value.expect("computed with the stats"),
             vf_loss,
             policy_loss,
@@ -511,7 +516,7 @@ impl MetaLearner {
     }
 }
 
-/// A trained agent for the test protocols (§3.2 `infer_posterior`, §4.1): the method's z
+/// A trained agent for the test protocols (docs/backbone.md §3.2 `infer_posterior`, docs/protocols.md §4.1): the method's z
 /// inference, prior z = 0, actions from the tanh-Gaussian policy on `[s, z]`.
 pub struct EvalPolicy {
     inference: Box<dyn TaskInference>,

@@ -1,4 +1,4 @@
-//! The backbone's actor-critic losses (reference-csro.md §3.3 steps 11, 13, 14), as pure tensor
+//! The backbone's actor-critic losses (docs/backbone.md §3.3 steps 11, 13, 14), as pure tensor
 //! functions so each can be checked against hand-computed values.
 
 use burn::tensor::Tensor;

@@ -10,9 +10,10 @@ use burn::tensor::{Device, Gradients, Tensor};
 use rand::RngCore;
 use serde::{Deserialize, Serialize};
 
-use super::{BeliefFilter, CheckpointError, ContextLayout, MetaConfig, Section, TaskBuffer};
+use super::{BeliefFilter, CheckpointError, ContextLayout, MetaConfig, SectionSpec, TaskBuffer};
+use crate::validate::InvalidValue;
 
-/// The training-time task representation of a meta-batch (§3.3 step 2).
+/// The training-time task representation of a meta-batch (docs/backbone.md §3.3 step 2).
 #[derive(Debug, Clone)]
 pub struct Encoded {
     /// Per-transition encoder outputs `[T·N, ·]` (with gradient); the first L columns are
@@ -25,22 +26,42 @@ pub struct Encoded {
     pub posterior: Option<(Tensor<2>, Tensor<2>)>,
 }
 
-/// A method's encoder loss for one step and the values it logs (§3.3 steps 7–10, §4.6).
+/// A method's encoder loss for one step and the values it logs (docs/backbone.md §3.3 steps
+/// 7–10, docs/protocols.md §4.6).
 #[derive(Debug, Default)]
 pub struct EncoderLoss {
     /// The loss whose gradient the encoder steps on, if any.
     pub loss: Option<Tensor<1>>,
-    /// `Club model Loss`, when the method has a CLUB network.
-    pub club_model_loss: Option<f64>,
-    /// `Club Loss` (λ·minMI).
-    pub club_loss: Option<f64>,
-    /// `Z Loss` (the DML term).
-    pub z_loss: Option<f64>,
-    /// `KL Loss` (kl_lambda·KL of the posterior to the prior).
-    pub kl_loss: Option<f64>,
+    /// The step's values by [`LoggedLoss::key`], when stats were asked for; a declared key
+    /// without a value is logged as absent (switched off).
+    pub logged: Vec<(&'static str, f64)>,
 }
 
-/// Test-time z inference (§3.2 `infer_posterior`, §4.1 `clear_z`), detached from training.
+impl EncoderLoss {
+    /// Adds `term` to the loss (after the terms added before it) and, when `want_stats`, logs its
+    /// value under `key`.
+    pub fn add_term(&mut self, key: &'static str, term: Tensor<1>, want_stats: bool) {
+        if want_stats {
+            self.logged.push((key, crate::nn::scalar(term.clone().inner())));
+        }
+        self.loss = Some(match self.loss.take() {
+            Some(l) => l.add(term),
+            None => term,
+        });
+    }
+}
+
+/// A quantity a method logs every evaluated iteration (docs/extending.md §A new method): its key
+/// in the records' JSON and its `progress.csv` column (the reference's name where it has one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LoggedLoss {
+    /// JSON key, e.g. `club_loss`.
+    pub key: &'static str,
+    /// `progress.csv` column, e.g. `Club Loss`.
+    pub column: &'static str,
+}
+
+/// Test-time z inference (docs/backbone.md §3.2 `infer_posterior`, docs/protocols.md §4.1 `clear_z`), detached from training.
 pub trait TaskInference: Send + Sync {
     /// The z used before any context (`clear_z`): zeros for deterministic encoders, a sample of
     /// the prior from `rng` for probabilistic ones.
@@ -136,7 +157,7 @@ pub trait Method: Send {
 
 /// A method's training-time task representation (docs/extending.md §A new method), borrowed from it.
 pub enum Representation<'a> {
-    /// One z per task, from a context of independent transitions (§3.3 step 2), broadcast to the
+    /// One z per task, from a context of independent transitions (docs/backbone.md §3.3 step 2), broadcast to the
     /// task's SAC rows; the encoder has its own losses and Adam step.
     Task(&'a mut dyn TaskEncoder),
     /// One z per SAC row and one per next state, from a frozen belief over the row's trajectory
@@ -145,13 +166,13 @@ pub enum Representation<'a> {
     Transition(&'a mut dyn TransitionBeliefs),
 }
 
-/// A task-level context encoder and its objective (§3.3 steps 2, 7–11).
+/// A task-level context encoder and its objective (docs/backbone.md §3.3 steps 2, 7–11).
 pub trait TaskEncoder: Send {
-    /// §3.3 step 2: the task representation of a context `[T·N, D]` of `tasks` tasks;
+    /// docs/backbone.md §3.3 step 2: the task representation of a context `[T·N, D]` of `tasks` tasks;
     /// probabilistic encoders draw their reparameterisation noise from `rng`.
     fn encode(&self, context: Tensor<2>, tasks: usize, rng: &mut dyn RngCore) -> Encoded;
 
-    /// §3.3 steps 7–10: trains the method's auxiliary networks (one optimiser state per
+    /// docs/backbone.md §3.3 steps 7–10: trains the method's auxiliary networks (one optimiser state per
     /// parameter in `optim`) and returns the encoder loss. `task_ids` are the meta-batch's task
     /// indices, `context` its rows.
     fn encoder_loss(
@@ -163,7 +184,7 @@ pub trait TaskEncoder: Send {
         want_stats: bool,
     ) -> EncoderLoss;
 
-    /// §3.3 step 11: the encoder's Adam step on the gradients of the joint backward.
+    /// docs/backbone.md §3.3 step 11: the encoder's Adam step on the gradients of the joint backward.
     fn step_encoder(&mut self, grads: &mut Gradients, optim: &mut ModuleOptimizer);
 }
 
@@ -192,13 +213,27 @@ pub struct MethodSpec {
     /// The protocol its paper evaluates it with (Np for CSRO, the online prior protocol for the
     /// baselines; every method runs under every protocol).
     pub default_protocol: Protocol,
-    /// The method-specific config sections it reads beyond the backbone's and CSRO's switches;
-    /// the others do not define its runs ([`MetaConfig::without_unread`]).
-    pub reads: &'static [Section],
-    /// Changes the reference config into this method's (so `run.json` shows what really ran).
+    /// The config sections it reads (its own hyperparameters, [`super::MethodConfig`]); a run of
+    /// it keeps only these ([`MethodSpec::configured`]).
+    pub sections: &'static [SectionSpec],
+    /// What it logs per step beyond the backbone's losses, in column order; each
+    /// [`EncoderLoss::logged`] key must be one of these.
+    pub logs: &'static [LoggedLoss],
+    /// Sets the method's switches on a config that has its sections (so `run.json` shows what
+    /// really ran).
     pub configure: fn(&mut MetaConfig),
     /// Builds the method's networks for `layout`, drawing weights from `rng`.
     pub build: fn(&MetaConfig, &ContextLayout, &mut dyn RngCore, &Device) -> Box<dyn Method>,
+}
+
+impl MethodSpec {
+    /// `cfg` as a run of this method: exactly its sections, completed and validated
+    /// ([`MetaConfig::keep_sections`]), then its switches ([`MethodSpec::configure`]).
+    pub fn configured(&self, cfg: &MetaConfig) -> Result<MetaConfig, InvalidValue> {
+        let mut c = cfg.keep_sections(self.sections)?;
+        (self.configure)(&mut c);
+        Ok(c)
+    }
 }
 
 impl std::fmt::Debug for MethodSpec {
@@ -213,10 +248,10 @@ impl std::fmt::Debug for MethodSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Protocol {
-    /// Context from the task's offline data (§4.4).
+    /// Context from the task's offline data (docs/protocols.md §4.4).
     Offline,
-    /// Context from the reported trajectories themselves (§4.2).
+    /// Context from the reported trajectories themselves (docs/protocols.md §4.2).
     Online,
-    /// Context from separate random-then-policy exploration episodes (§4.3).
+    /// Context from separate random-then-policy exploration episodes (docs/protocols.md §4.3).
     Np,
 }

@@ -1,6 +1,6 @@
-//! The common offline meta-RL backbone every method trains on (reference-csro.md §3): per-task
-//! offline buffers and meta-batch sampling (§3.1), the hyper-parameters (§3.4, §5), BRAC's
-//! pieces (§3.3 steps 4, 5, 14, 15), and [`MetaLearner`]: one training step in §3.3 order with a
+//! The common offline meta-RL backbone every method trains on (docs/backbone.md §3): per-task
+//! offline buffers and meta-batch sampling (§3.1), the hyper-parameters (§3.4, docs/configs.md §5), BRAC's
+//! pieces (docs/backbone.md §3.3 steps 4, 5, 14, 15), and [`MetaLearner`]: one training step in §3.3 order with a
 //! [`Method`] plugged in, with exact checkpoints. It also owns the interfaces the layers above
 //! implement: the method interface ([`Method`], [`MethodSpec`]) and the test-time policy
 //! ([`MetaPolicy`]), so methods and protocols depend on the backbone and never the reverse.
@@ -14,22 +14,21 @@ mod learner;
 pub mod losses;
 mod method;
 mod policy;
+mod sections;
 mod stats;
 
 pub use buffer::{ContextLayout, Episode, SacBatch, TaskBuffer, sample_context, sample_sac};
 pub use checkpoint::{CheckpointError, load_learner, load_module, save_learner, save_module};
-pub use config::{
-    BorelObjective, BracConfig, ClubVariance, CorroNegatives, CorroObjective, CriticReward, CsroObjective,
-    DmlAveraging, MetaConfig, PearlObjective, Section, merge_toml,
-};
+pub use config::{BracConfig, CriticReward, MetaConfig, Sections, merge_toml};
 pub(crate) use learner::adam;
 pub use learner::{BackboneModel, Critics, EvalPolicy, MetaLearner};
 pub use method::{
-    Encoded, EncoderLoss, Method, MethodSpec, PretrainProgress, PretrainStage, Protocol, Representation,
-    TaskEncoder, TaskInference, TransitionBeliefs,
+    Encoded, EncoderLoss, LoggedLoss, Method, MethodSpec, PretrainProgress, PretrainStage, Protocol,
+    Representation, TaskEncoder, TaskInference, TransitionBeliefs,
 };
 pub use policy::{BeliefFilter, MetaPolicy};
-pub use stats::{StepStats, Summary};
+pub use sections::{MethodConfig, SectionSpec};
+pub use stats::{Logged, StepStats, Summary};
 
 #[cfg(test)]
 mod tests;

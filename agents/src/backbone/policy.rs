@@ -1,5 +1,5 @@
 //! What a test-time protocol needs from a trained offline meta-RL agent
-//! (reference-csro.md §4.1: `clear_z`, `infer_posterior`, deterministic / stochastic actions).
+//! (docs/protocols.md §4.1: `clear_z`, `infer_posterior`, deterministic / stochastic actions).
 
 use rand::RngCore;
 
@@ -14,20 +14,20 @@ pub trait MetaPolicy: Sync {
     /// Width of the task representation z.
     fn latent_dim(&self) -> usize;
 
-    /// The prior z used before any posterior update (§4.1 `clear_z`: zeros for CSRO; a sample
-    /// of N(0, I) for probabilistic encoders, drawn from `rng`, baselines.md §1.2).
+    /// The prior z used before any posterior update (docs/protocols.md §4.1 `clear_z`: zeros for CSRO; a sample
+    /// of N(0, I) for probabilistic encoders, drawn from `rng`, docs/methods.md §1.2).
     fn prior(&self, rng: &mut dyn RngCore) -> Vec<f32> {
         let _ = rng;
         vec![0.0; self.latent_dim()]
     }
 
     /// The posterior z from `context`, row-major `[n, D]` with `D = context_layout().width()`,
-    /// `n ≥ 1` (§3.2 `infer_posterior`: the mean of the per-transition embeddings for CSRO; a
+    /// `n ≥ 1` (docs/backbone.md §3.2 `infer_posterior`: the mean of the per-transition embeddings for CSRO; a
     /// sample of the posterior, from `rng`, for probabilistic encoders).
     fn infer(&self, context: &[f32], rng: &mut dyn RngCore) -> Vec<f32>;
 
     /// The action for observation `obs` under task representation `z`: `tanh(μ)` when
-    /// `deterministic`, else a sample of the tanh-Gaussian with noise from `rng` (§3.2).
+    /// `deterministic`, else a sample of the tanh-Gaussian with noise from `rng` (docs/backbone.md §3.2).
     fn act(&self, obs: &[f64], z: &[f32], deterministic: bool, rng: &mut dyn RngCore) -> Vec<f64>;
 
     /// Whether z is a random draw that the reference's sampler redraws after every trajectory
@@ -39,14 +39,14 @@ pub trait MetaPolicy: Sync {
     }
 
     /// The recurrent belief whose z follows every transition, for agents that have one (BOReL,
-    /// baselines.md §4.4); `None` (the default) for agents whose z changes only when a collector
+    /// docs/methods.md §4.4); `None` (the default) for agents whose z changes only when a collector
     /// re-infers it.
     fn belief_filter(&self) -> Option<&dyn BeliefFilter> {
         None
     }
 }
 
-/// A belief updated one transition at a time (BOReL's GRU, baselines.md §4.1, §4.4): the
+/// A belief updated one transition at a time (BOReL's GRU, docs/methods.md §4.1, §4.4): the
 /// collectors carry its state across the run's context and, within a trajectory, act on the
 /// belief after each step (BAMDP semantics). [`MetaPolicy::infer`] of a context equals the z of
 /// the state after feeding its rows in order from [`BeliefFilter::initial`], and

@@ -1,9 +1,11 @@
 //! Cross-module checks of the learner with CSRO plugged in: determinism, exact resume, thread
-//! independence and that each switch of §3.3 does what it says.
+//! independence and that each switch of docs/backbone.md §3.3 does what it says.
 #![allow(clippy::disallowed_methods)] // hand-computed references and inputs, compared within a tolerance
 
 use super::*;
-use crate::methods::csro;
+use crate::methods::borel::BorelConfig;
+use crate::methods::corro::CorroConfig;
+use crate::methods::csro::{self, CsroConfig};
 use crate::nn::host;
 use crate::protocol::MetaPolicy;
 use omrl_sim::seeding::stream;
@@ -76,7 +78,7 @@ fn training_is_deterministic_and_finite() {
         assert_eq!(fingerprint(&a), fingerprint(&b));
         for s in &sa {
             assert!(s.qf_loss.is_finite() && s.vf_loss.is_finite() && s.policy_loss.is_finite(), "{s:?}");
-            assert_eq!(s.club_loss.is_some(), cfg.csro.use_club);
+            assert_eq!(s.method_losses.get("club_loss").is_some(), cfg.section::<CsroConfig>().use_club);
             assert_eq!(s.dual_critic_loss.is_some(), cfg.brac.use_brac, "{family}");
             assert_eq!(s.div_estimate.is_some(), cfg.brac.use_brac);
         }
@@ -131,8 +133,7 @@ fn results_do_not_depend_on_the_thread_count() {
 #[test]
 fn the_encoder_learns_only_from_its_switches() {
     let mut cfg = tiny("point-robot");
-    cfg.csro.use_club = false;
-    cfg.csro.use_dml = false;
+    cfg.edit(|c: &mut CsroConfig| (c.use_club, c.use_dml) = (false, false));
     let encoder_weights = |l: &MetaLearner| {
         let policy = l.eval_policy();
         policy.infer(&[0.1, -0.2, 0.3, 0.4, 0.5, 0.2, -0.1, 0.9, 0.3, -0.4], &mut stream(0, &["z"]))
@@ -154,13 +155,11 @@ fn every_registered_method_trains_saves_and_resumes() {
     use crate::methods::REGISTRY;
     for spec in REGISTRY {
         let mut cfg = tiny("cheetah-vel");
-        cfg.corro.encoder_steps = 3;
-        cfg.corro.cvae_steps = 3;
-        cfg.corro.queries = 4;
-        cfg.corro.cvae_batch = 8;
-        cfg.borel.epochs = 2;
-        cfg.borel.gru_hidden = 8;
-        (spec.configure)(&mut cfg);
+        cfg.edit(|c: &mut CorroConfig| {
+            (c.encoder_steps, c.cvae_steps, c.queries, c.cvae_batch) = (3, 3, 4, 8)
+        });
+        cfg.edit(|c: &mut BorelConfig| (c.epochs, c.gru_hidden) = (2, 8));
+        let cfg = spec.configured(&cfg).unwrap();
         let l = layout(&cfg);
         let buffers = data(&l);
         let fresh = || {
@@ -192,9 +191,13 @@ fn every_registered_method_trains_saves_and_resumes() {
         assert!(load_learner(dir.path(), another, &cfg).is_err(), "{} loaded as {}", spec.name, another.name);
         // Another method's section does not define this method's run; its own does.
         let mut other = cfg.clone();
-        other.borel.kl_weight *= 2.0;
-        other.corro.temperature *= 2.0;
-        let reads_them = spec.reads.contains(&Section::Borel) || spec.reads.contains(&Section::Corro);
+        other.edit(|c: &mut BorelConfig| c.kl_weight *= 2.0);
+        other.edit(|c: &mut CorroConfig| c.temperature *= 2.0);
+        let reads_them = spec.sections.iter().any(|s| s.name == "borel" || s.name == "corro");
         assert_eq!(load_learner(dir.path(), spec, &other).is_err(), reads_them, "{}", spec.name);
+        // Its stats carry exactly the losses it declares.
+        let stats = straight.train_step(&buffers, &mut stream(1, &["stats"]), true).unwrap();
+        let keys: Vec<&str> = stats.method_losses.0.iter().map(|(k, _)| k.as_str()).collect();
+        assert_eq!(keys, spec.logs.iter().map(|l| l.key).collect::<Vec<_>>(), "{}", spec.name);
     }
 }

@@ -1,46 +1,27 @@
-//! The method seam (baselines.md §0): what an offline meta-RL method changes on the common
+//! The method seam (docs/methods.md §0): what an offline meta-RL method changes on the common
 //! backbone — its context encoder, the encoder's losses and auxiliary networks, whether the
 //! Bellman error reaches the encoder, and how z is inferred at test time — and the registry.
 //!
 //! # Adding a method
-//! Write one file here with a [`Method`] implementation (or reuse one with a config change, as
-//! FOCAL does) and a `pub const SPEC: MethodSpec`, then add one line to [`REGISTRY`]. The
-//! backbone ([`crate::backbone::MetaLearner`]), the data, the protocols and the CLI need nothing
-//! else. A minimal method whose encoder is trained by the Bellman error alone:
+//! Write one file here and add one line to the [`registry!`] invocation (docs/extending.md §A
+//! new method). The file holds a `pub const SPEC: MethodSpec`, the method's hyperparameters as a
+//! [`MethodConfig`] section, and its [`Method`] implementation (or a config change of one, as
+//! FOCAL's is of CSRO's); the losses it logs are named in `SPEC.logs`. The backbone, the data,
+//! the protocols, the records, the reports and the CLI need nothing else: [`focal_pull`] is the
+//! worked example, and `tests/tests/extension_seam.rs` fails if it ever needs more.
 //!
-//! ```text
-//! // agents/src/methods/bellman_only.rs
-//! pub const SPEC: MethodSpec = MethodSpec {
-//!     name: "bellman-only",
-//!     paper_name: "bellman-only",
-//!     description: "CSRO's encoder trained by the TD error only",
-//!     section: "baselines.md §0 item 3",
-//!     default_protocol: Protocol::Online,
-//!     reads: &[],
-//!     configure: |cfg| encoder_switches(cfg, false, false, true),
-//!     build: csro::build,
-//! };
-//! // and in REGISTRY: bellman_only::SPEC,
-//! ```
 //! A method with its own encoder implements [`Method`] on its own networks instead of reusing
 //! `csro::build`: a task-level encoder also implements [`TaskEncoder`] and returns
 //! [`Representation::Task`] (CSRO, OffPearl, CORRO); a per-transition belief implements
 //! [`TransitionBeliefs`] and returns [`Representation::Transition`], and its test-time
 //! [`TaskInference`] offers a [`BeliefFilter`] (BOReL).
 
-pub mod borel;
-pub mod corro;
-pub mod csro;
-pub mod focal;
-pub mod offpearl;
-
 pub use burn::tensor::Gradients;
 use burn::tensor::{Device, Tensor};
 
-use crate::backbone::MetaConfig;
 pub use crate::backbone::{
-    Encoded, EncoderLoss, Method, MethodSpec, PretrainProgress, PretrainStage, Representation, TaskEncoder,
-    TaskInference, TransitionBeliefs,
+    Encoded, EncoderLoss, Method, MethodConfig, MethodSpec, PretrainProgress, PretrainStage, Representation,
+    SectionSpec, TaskEncoder, TaskInference, TransitionBeliefs,
 };
 
 /// A test-time context `[n, D]` (row-major, `n ≥ 1`) as a tensor on the plain device, for
@@ -54,25 +35,36 @@ pub fn context_rows(encoder: &crate::nn::Mlp, context: &[f32]) -> Tensor<2> {
     crate::nn::f32_tensor(context.to_vec(), [context.len() / width, width], &Device::flex())
 }
 
-/// Sets the switches of the CSRO-family encoder objective (reference-csro.md §3.6): the CLUB
-/// (minMI) term, the DML term, and the Bellman gradient into the encoder.
-pub fn encoder_switches(cfg: &mut MetaConfig, use_club: bool, use_dml: bool, allow_backward_z: bool) {
-    cfg.csro.use_club = use_club;
-    cfg.csro.use_dml = use_dml;
-    cfg.allow_backward_z = allow_backward_z;
+/// Declares each method's module and lists its specs in [`REGISTRY`], so that registering a
+/// method is one line of [`registry!`]'s invocation below.
+macro_rules! registry {
+    ($($module:ident: $($spec:ident),+;)+) => {
+        $(pub mod $module;)+
+        /// Every method omrl provides, in `omrl methods` order.
+        pub const REGISTRY: &[MethodSpec] = &[$($($module::$spec),+),+];
+    };
 }
 
-/// Every method omrl provides, in `omrl methods` order.
-pub const REGISTRY: &[MethodSpec] = &[
-    csro::SPEC,
-    csro::NO_MINMI,
-    focal::SPEC,
-    offpearl::SPEC,
-    offpearl::DETERMINISTIC,
-    corro::SPEC,
-    corro::REWARD_RANDOMIZE,
-    borel::SPEC,
-];
+registry! {
+    csro: SPEC, NO_MINMI;
+    focal: SPEC;
+    offpearl: SPEC, DETERMINISTIC;
+    corro: SPEC, REWARD_RANDOMIZE;
+    borel: SPEC;
+    focal_pull: SPEC;
+}
+
+/// Every config section a registered method reads, each once, in registry order: what a
+/// profile's `[train.*.NAME]` tables may name ([`crate::backbone::MetaConfig::validate_sections`]).
+pub fn sections() -> Vec<SectionSpec> {
+    let mut out: Vec<SectionSpec> = Vec::new();
+    for s in REGISTRY.iter().flat_map(|m| m.sections) {
+        if !out.iter().any(|o| o.name == s.name) {
+            out.push(*s);
+        }
+    }
+    out
+}
 
 /// An unknown method name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -107,18 +99,31 @@ mod tests {
     }
 
     #[test]
-    fn configure_sets_each_methods_switches() {
+    fn configure_sets_each_methods_switches_and_keeps_its_sections() {
+        use crate::backbone::MetaConfig;
+        use csro::CsroConfig;
         let cfg = |name: &str| {
-            let mut c = MetaConfig::reference("cheetah-vel").unwrap();
-            (method_by_name(name).unwrap().configure)(&mut c);
-            c
+            let c = MetaConfig::reference("point-robot").unwrap();
+            method_by_name(name).unwrap().configured(&c).unwrap()
         };
-        let csro = cfg("csro");
-        assert!(csro.csro.use_club && csro.csro.use_dml && !csro.allow_backward_z);
-        let focal = cfg("focal");
-        assert!(!focal.csro.use_club && focal.csro.use_dml && !focal.allow_backward_z);
-        let pearl = cfg("offpearl-det");
-        assert!(!pearl.csro.use_club && !pearl.csro.use_dml && pearl.allow_backward_z);
-        assert_eq!(cfg("csro-no-minmi").csro, focal.csro);
+        let (csro, focal, pearl) = (cfg("csro"), cfg("focal"), cfg("offpearl-det"));
+        let s = csro.section::<CsroConfig>();
+        assert!(s.use_club && s.use_dml && !csro.allow_backward_z && s.club_loss_weight == 25.0);
+        let s = focal.section::<CsroConfig>();
+        assert!(!s.use_club && s.use_dml && !focal.allow_backward_z);
+        let s = pearl.section::<CsroConfig>();
+        assert!(!s.use_club && !s.use_dml && pearl.allow_backward_z);
+        assert_eq!(cfg("csro-no-minmi"), focal);
+        let names = |c: &MetaConfig| c.sections.keys().cloned().collect::<Vec<_>>();
+        assert_eq!(names(&csro), ["csro"], "point-robot's borel value is not a csro run's");
+        assert_eq!(names(&cfg("borel")), ["borel"]);
+        assert_eq!(names(&cfg("offpearl")), ["pearl"]);
+        let known: Vec<&str> = sections().iter().map(|s| s.name).collect();
+        assert_eq!(&known[..4], ["csro", "pearl", "corro", "borel"], "each once, in registry order");
+        let mut unique = known.clone();
+        unique.sort_unstable();
+        unique.dedup();
+        assert_eq!(unique.len(), known.len());
+        assert!(REGISTRY.iter().flat_map(|m| m.sections).all(|s| known.contains(&s.name)));
     }
 }

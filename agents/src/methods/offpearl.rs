@@ -1,10 +1,10 @@
-//! Offline PEARL on the CSRO backbone (baselines.md §1.2): the encoder outputs a Gaussian factor
+//! Offline PEARL on the CSRO backbone (docs/methods.md §1.2): the encoder outputs a Gaussian factor
 //! `(μ_n, σ²_n)` per transition, the task posterior is their product, z is a reparameterised
 //! sample of it, and the encoder is trained by the Bellman error (Q1/Q2 see the un-detached z,
 //! the encoder steps after Q) plus `kl_lambda·KL(q(z|c) ‖ N(0, prior_std²))`. At test time z₀ is
-//! a prior sample and every posterior is sampled (baselines.md §1.2 "Test").
+//! a prior sample and every posterior is sampled (docs/methods.md §1.2 "Test").
 //!
-//! The deterministic form (`offpearl-det`, ERTRL's OfflinePearl, baselines.md §0) reuses CSRO's
+//! The deterministic form (`offpearl-det`, ERTRL's OfflinePearl, docs/methods.md §0) reuses CSRO's
 //! tanh-mean encoder trained by the Bellman error alone, with no KL.
 
 use std::path::Path;
@@ -16,23 +16,26 @@ use rand::RngCore;
 
 use super::{
     Encoded, EncoderLoss, Gradients, Method, MethodSpec, Representation, TaskEncoder, TaskInference,
-    context_rows, csro, encoder_switches,
+    context_rows, csro,
 };
-use crate::backbone::Protocol;
-use crate::backbone::Section;
-use crate::backbone::{CheckpointError, ContextLayout, MetaConfig, PearlObjective, load_module, save_module};
+use crate::backbone::{CheckpointError, ContextLayout, MetaConfig, MethodConfig, load_module, save_module};
+use crate::backbone::{LoggedLoss, Protocol, SectionSpec};
+use crate::validate::{InvalidValue, Rules};
+use serde::{Deserialize, Serialize};
 use crate::nn::ops::{self, softplus};
-use crate::nn::{Mlp, MlpConfig, MlpInit, host, normal, normal_noise, scalar};
+use crate::nn::{Mlp, MlpConfig, MlpInit, host, normal, normal_noise};
 
 /// Offline PEARL, probabilistic encoder (the paper's OffPearl).
 pub const SPEC: MethodSpec = MethodSpec {
     name: "offpearl",
     paper_name: "offpearl",
     description: "Offline PEARL: product-of-Gaussians encoder, KL to the prior + Bellman gradient; online prior protocol",
-    section: "baselines.md §1.2",
+    section: "docs/methods.md §1.2",
     default_protocol: Protocol::Online,
-    reads: &[Section::Pearl],
-    configure: |cfg| encoder_switches(cfg, false, false, true),
+    sections: &[SectionSpec::of::<PearlConfig>()],
+    logs: &[LoggedLoss { key: "kl_loss", column: "KL Loss" }],
+    // The Bellman error reaches the encoder; PEARL's only encoder term is the KL.
+    configure: |cfg| cfg.allow_backward_z = true,
     build,
 };
 
@@ -41,12 +44,41 @@ pub const DETERMINISTIC: MethodSpec = MethodSpec {
     name: "offpearl-det",
     paper_name: "offpearl-det",
     description: "Offline PEARL, deterministic form (ERTRL): mean tanh encoder trained by the Bellman error; online prior protocol",
-    section: "baselines.md §0, §1.2 (pearl_deterministic)",
+    section: "docs/methods.md §0, §1.2 (pearl_deterministic)",
     default_protocol: Protocol::Online,
-    reads: &[],
-    configure: |cfg| encoder_switches(cfg, false, false, true),
+    sections: csro::SECTIONS,
+    logs: csro::LOGS,
+    configure: |cfg| csro::encoder_switches(cfg, false, false, true),
     build: csro::build,
 };
+
+/// Offline PEARL's encoder objective (docs/methods.md §1.2): the KL of the product-of-Gaussians
+/// posterior to the prior, added to the encoder loss.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PearlConfig {
+    /// Weight of the KL term (`kl_lambda`, 0.1), summed over tasks and latent dims as PEARL does.
+    pub kl_lambda: f64,
+    /// Standard deviation of the Gaussian prior: 1 (PEARL); FOCAL/CSRO/IDAQ's unused
+    /// `compute_kl_div` has 0.05.
+    pub prior_std: f64,
+}
+
+impl Default for PearlConfig {
+    fn default() -> Self {
+        Self { kl_lambda: 0.1, prior_std: 1.0 }
+    }
+}
+
+impl MethodConfig for PearlConfig {
+    const SECTION: &'static str = "pearl";
+
+    fn validate(&self) -> Result<(), InvalidValue> {
+        let r = Rules::new("pearl");
+        r.non_negative("kl_lambda", self.kl_lambda)?;
+        r.positive("prior_std", self.prior_std)
+    }
+}
 
 /// PEARL's variance floor (`torch.clamp(sigma_squared, min=1e-7)`).
 const MIN_VARIANCE: f64 = 1e-7;
@@ -63,7 +95,7 @@ pub fn build(
         MlpConfig::new(layout.width(), &hidden, 2 * cfg.latent_size).init(MlpInit::RLKIT, &mut rng, device);
     Box::new(Pearl {
         encoder,
-        objective: cfg.pearl.clone(),
+        objective: cfg.section::<PearlConfig>(),
         latent: cfg.latent_size,
         context_lr: cfg.context_lr,
     })
@@ -73,7 +105,7 @@ pub fn build(
 #[derive(Debug)]
 pub struct Pearl {
     encoder: Mlp,
-    objective: PearlObjective,
+    objective: PearlConfig,
     latent: usize,
     context_lr: f64,
 }
@@ -120,8 +152,9 @@ impl TaskEncoder for Pearl {
     ) -> EncoderLoss {
         let (mean, var) = encoded.posterior.clone().expect("the PEARL encoder returns its posterior");
         let kl = kl_to_prior(mean, var, self.objective.prior_std).mul_scalar(self.objective.kl_lambda);
-        let kl_loss = want_stats.then(|| scalar(kl.clone().inner()));
-        EncoderLoss { loss: Some(kl), kl_loss, ..EncoderLoss::default() }
+        let mut out = EncoderLoss::default();
+        out.add_term("kl_loss", kl, want_stats);
+        out
     }
 
     fn step_encoder(&mut self, grads: &mut Gradients, optim: &mut ModuleOptimizer) {
@@ -184,6 +217,13 @@ mod tests {
 
     fn vals<const D: usize>(x: Tensor<D>) -> Vec<f64> {
         x.into_data().convert::<f64>().try_into_vec::<f64>().unwrap()
+    }
+
+    #[test]
+    fn every_number_of_the_pearl_section_has_a_rule() {
+        crate::validate::tests::every_number_has_a_rule(&PearlConfig::default(), 2);
+        let e = PearlConfig { prior_std: 0.0, ..PearlConfig::default() }.validate().unwrap_err();
+        assert_eq!(e.key, "pearl.prior_std");
     }
 
     #[test]

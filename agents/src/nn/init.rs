@@ -35,7 +35,7 @@ pub fn uniform(n: usize, bound: f64, rng: &mut impl Rng) -> Vec<f32> {
 }
 
 /// rlkit's `fanin_init` for an `nn.Linear(in_features, out_features)` weight
-/// (reference-csro.md §3.2 and §6 item 32): `U(±1/√fan)` where rlkit takes `fan = size(0)`,
+/// (docs/backbone.md §3.2 and docs/paper-vs-code.md §6.32): `U(±1/√fan)` where rlkit takes `fan = size(0)`,
 /// which for a PyTorch linear weight is **out_features**, not in_features. Returned in the
 /// `[in, out]` layout.
 pub fn fanin_weight(in_features: usize, out_features: usize, rng: &mut impl Rng) -> Vec<f32> {
@@ -43,7 +43,7 @@ pub fn fanin_weight(in_features: usize, out_features: usize, rng: &mut impl Rng)
 }
 
 /// A (semi-)orthogonal weight with gain 1, as PyTorch's `nn.init.orthogonal_` builds it for the
-/// pytorch_sac `weight_init` (reference-csro.md §2.2): draw a Gaussian matrix of shape
+/// pytorch_sac `weight_init` (docs/dataset.md §2.2): draw a Gaussian matrix of shape
 /// `[max(out, in), min(out, in)]`, take the Q factor of its QR decomposition with the signs
 /// fixed so that R has a positive diagonal, and lay it out so that the shorter dimension's
 /// vectors are orthonormal. Returned in the `[in, out]` layout.

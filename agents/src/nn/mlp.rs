@@ -1,5 +1,5 @@
 //! A fully connected network with runtime sizes, the building block of every network in omrl
-//! (reference-csro.md §2.2 for the SAC behaviour learner, §3.2 for the CSRO backbone).
+//! (docs/dataset.md §2.2 for the SAC behaviour learner, docs/backbone.md §3.2 for the CSRO backbone).
 
 use burn::module::Module;
 use burn::nn::Linear;
@@ -15,9 +15,9 @@ use super::{init, ops};
 pub enum Activation {
     /// No nonlinearity (a linear output layer).
     Identity,
-    /// `max(x, 0)`: every hidden layer in the reference (§2.2, §3.2).
+    /// `max(x, 0)`: every hidden layer in the reference (docs/dataset.md §2.2, docs/backbone.md §3.2).
     Relu,
-    /// `tanh(x)`: the CSRO context-encoder and CLUB outputs (§3.2).
+    /// `tanh(x)`: the CSRO context-encoder and CLUB outputs (docs/backbone.md §3.2).
     Tanh,
 }
 
@@ -36,10 +36,10 @@ impl Activation {
 /// [`MlpConfig::init`], never from burn's RNG.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum MlpInit {
-    /// pytorch_sac's `weight_init` (reference-csro.md §2.2): orthogonal weights
+    /// pytorch_sac's `weight_init` (docs/dataset.md §2.2): orthogonal weights
     /// ([`init::orthogonal_weight`], gain 1) and zero biases on every layer.
     Orthogonal,
-    /// rlkit's `Mlp` init (reference-csro.md §3.2, §6 item 32): hidden weights by `fanin_init`
+    /// rlkit's `Mlp` init (docs/backbone.md §3.2, docs/paper-vs-code.md §6.32): hidden weights by `fanin_init`
     /// (`U(±1/√out_features)`, [`init::fanin_weight`]), hidden biases 0.1, and the last layer's
     /// weight and bias `U(±last_layer_bound)` (3e-3; the policy heads use 1e-3).
     FanIn {
@@ -47,12 +47,12 @@ pub enum MlpInit {
         last_layer_bound: f64,
     },
     /// PyTorch's `nn.Linear` default on every layer: weight and bias `U(±1/√in_features)`
-    /// (VariBAD's and BOReL's embeddings, heads and decoders, baselines.md §4.1–§4.2).
+    /// (VariBAD's and BOReL's embeddings, heads and decoders, docs/methods.md §4.1–§4.2).
     Torch,
 }
 
 impl MlpInit {
-    /// rlkit's init with its default last-layer bound `init_w = 3e-3` (reference-csro.md §3.2).
+    /// rlkit's init with its default last-layer bound `init_w = 3e-3` (docs/backbone.md §3.2).
     pub const RLKIT: Self = Self::FanIn { last_layer_bound: 3e-3 };
 
     /// Weight (`[in, out]`) and bias of an `inp → out` layer; `last` marks the output layer.
@@ -88,7 +88,7 @@ pub struct MlpConfig {
 }
 
 impl MlpConfig {
-    /// ReLU hidden layers and a linear output, the reference's default (§2.2, §3.2).
+    /// ReLU hidden layers and a linear output, the reference's default (docs/dataset.md §2.2, docs/backbone.md §3.2).
     pub fn new(input: usize, hidden: &[usize], output: usize) -> Self {
         Self {
             input,
@@ -130,8 +130,8 @@ impl MlpConfig {
     }
 }
 
-/// A multilayer perceptron `x → act(x·W₁ + b₁) → … → out_act(h·Wₙ + bₙ)` (reference-csro.md
-/// §2.2 `utils.mlp`, §3.2 rlkit `Mlp`). Build it with [`MlpConfig::init`].
+/// A multilayer perceptron `x → act(x·W₁ + b₁) → … → out_act(h·Wₙ + bₙ)` (
+/// docs/dataset.md §2.2 `utils.mlp`, docs/backbone.md §3.2 rlkit `Mlp`). Build it with [`MlpConfig::init`].
 #[derive(Module, Debug)]
 pub struct Mlp {
     layers: Vec<Linear>,

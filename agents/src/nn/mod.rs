@@ -1,9 +1,9 @@
 //! Network pieces shared by every agent, on burn's flex (CPU) backend.
 //!
 //! - [`Mlp`] / [`MlpConfig`] / [`MlpInit`]: fully connected networks with the reference's two
-//!   init schemes (pytorch_sac orthogonal, §2.2; rlkit fan-in, §3.2).
-//! - [`TanhGaussian`]: the tanh-squashed Gaussian policy head (§2.2, §3.2).
-//! - [`soft_update`] / [`target_copy`]: target networks (§2.2, §3.3).
+//!   init schemes (pytorch_sac orthogonal, docs/dataset.md §2.2; rlkit fan-in, docs/backbone.md §3.2).
+//! - [`TanhGaussian`]: the tanh-squashed Gaussian policy head (docs/dataset.md §2.2, docs/backbone.md §3.2).
+//! - [`soft_update`] / [`target_copy`]: target networks (docs/dataset.md §2.2, docs/backbone.md §3.3).
 //! - [`save_weights`] / [`load_weights`]: SafeTensors weight files.
 //! - [`f32_tensor`] / [`host`] / [`normal_noise`]: host ↔ tensor moves and seeded noise.
 //! - [`init`]: the weight initialisers, all from explicit RNG streams.

@@ -1,6 +1,6 @@
 //! Saving and loading module weights as SafeTensors files (burn-store's `SafetensorsStore`),
 //! for the behaviour-policy weights the reference dumps at every checkpoint
-//! (reference-csro.md §2.3 (c)) and for any trained omrl network.
+//! (docs/dataset.md §2.3 (c)) and for any trained omrl network.
 
 use std::path::Path;
 

@@ -1,5 +1,5 @@
-//! The tanh-squashed diagonal Gaussian policy head (reference-csro.md §2.2 for SAC's
-//! `DiagGaussianActor` + `SquashedNormal`, §3.2 for CSRO's `TanhGaussianPolicy`).
+//! The tanh-squashed diagonal Gaussian policy head (docs/dataset.md §2.2 for SAC's
+//! `DiagGaussianActor` + `SquashedNormal`, docs/backbone.md §3.2 for CSRO's `TanhGaussianPolicy`).
 
 use std::f64::consts::{LN_2, PI};
 
@@ -15,14 +15,14 @@ use super::tensor::{host, normal};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum LogStdBound {
-    /// pytorch_sac (§2.2): `log σ = lo + ½·(hi − lo)·(tanh(raw) + 1)`, smooth, SAC uses [−5, 2].
+    /// pytorch_sac (docs/dataset.md §2.2): `log σ = lo + ½·(hi − lo)·(tanh(raw) + 1)`, smooth, SAC uses [−5, 2].
     TanhAffine {
         /// Lower end of the range.
         lo: f64,
         /// Upper end of the range.
         hi: f64,
     },
-    /// rlkit / CSRO (§3.2): `log σ = clamp(raw, lo, hi)`, CSRO uses [−20, 0].
+    /// rlkit / CSRO (docs/backbone.md §3.2): `log σ = clamp(raw, lo, hi)`, CSRO uses [−20, 0].
     Clamp {
         /// Lower end of the range.
         lo: f64,
@@ -32,9 +32,9 @@ pub enum LogStdBound {
 }
 
 impl LogStdBound {
-    /// pytorch_sac's `log_std_bounds: [-5, 2]` (§2.2).
+    /// pytorch_sac's `log_std_bounds: [-5, 2]` (docs/dataset.md §2.2).
     pub const SAC: Self = Self::TanhAffine { lo: -5.0, hi: 2.0 };
-    /// CSRO's `LOG_SIG_MIN = -20`, `LOG_SIG_MAX = 0` (§3.2, §6 item 32).
+    /// CSRO's `LOG_SIG_MIN = -20`, `LOG_SIG_MAX = 0` (docs/backbone.md §3.2, docs/paper-vs-code.md §6.32).
     pub const CSRO: Self = Self::Clamp { lo: -20.0, hi: 0.0 };
 
     fn apply(self, raw: Tensor<2>) -> Tensor<2> {
@@ -76,7 +76,7 @@ impl TanhGaussian {
         Self { mean: output.narrow(1, 0, a), log_std }
     }
 
-    /// The deterministic action `tanh(μ)` (the evaluation action, §2.3 and §3.2).
+    /// The deterministic action `tanh(μ)` (the evaluation action, docs/dataset.md §2.3 and docs/backbone.md §3.2).
     pub fn deterministic(&self) -> Tensor<2> {
         ops::tanh(self.mean.clone())
     }
@@ -123,14 +123,14 @@ impl TanhGaussian {
 /// How [`TanhGaussian::rsample_with`] computes the `log|d tanh(u)/du|` term of `log π`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum TanhCorrection {
-    /// The exact, finite-everywhere form (pytorch_sac's `TanhTransform`, §2.2).
+    /// The exact, finite-everywhere form (pytorch_sac's `TanhTransform`, docs/dataset.md §2.2).
     Exact,
-    /// rlkit's `TanhNormal.log_prob`: `log(1 − tanh²(u) + ε)` with ε = 1e-6 in CSRO (§3.2).
+    /// rlkit's `TanhNormal.log_prob`: `log(1 − tanh²(u) + ε)` with ε = 1e-6 in CSRO (docs/backbone.md §3.2).
     Epsilon(f64),
 }
 
 impl TanhCorrection {
-    /// CSRO's rlkit policy (reference-csro.md §3.2).
+    /// CSRO's rlkit policy (docs/backbone.md §3.2).
     pub const RLKIT: Self = Self::Epsilon(1e-6);
 }
 

@@ -1,5 +1,5 @@
 //! Target networks: Polyak averaging of a module's parameters into a copy of it
-//! (reference-csro.md §2.2, `utils.soft_update_params`; §3.3 for CSRO's target V).
+//! (docs/dataset.md §2.2, `utils.soft_update_params`; docs/backbone.md §3.3 for CSRO's target V).
 
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
 use burn::tensor::Tensor;

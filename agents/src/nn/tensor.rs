@@ -38,7 +38,7 @@ pub fn uniform_noise(rows: usize, cols: usize, rng: &mut impl Rng, device: &Devi
 }
 
 /// `x / max(‖x‖₂, 1e-12)` row-wise (PyTorch's `F.normalize`; CORRO's unit-norm embeddings,
-/// baselines.md §3.1).
+/// docs/methods.md §3.1).
 pub fn l2_normalise(x: Tensor<2>) -> Tensor<2> {
     let norm = super::ops::sqrt(x.clone().square().sum_dim(1)).clamp_min(1e-12);
     x.div(norm)

@@ -1,4 +1,4 @@
-//! The collectors with a step-by-step belief (BOReL, baselines.md §4.4): z follows every
+//! The collectors with a step-by-step belief (BOReL, docs/methods.md §4.4): z follows every
 //! transition that joins the context and, within a trajectory, every transition so far; a
 //! trajectory kept out of the context leaves the belief as it was; the offline protocol feeds
 //! contiguous offline rows.

@@ -13,7 +13,7 @@ use crate::backbone::{BeliefFilter, MetaPolicy};
 use crate::backbone::{ContextLayout, Protocol, TaskBuffer};
 
 /// How a meta-test protocol gathers its context and when it re-infers z: the seam between the
-/// test loop and each method's context strategy (reference-csro.md §4.2–§4.4; IDAQ's collector
+/// test loop and each method's context strategy (docs/protocols.md §4.2–§4.4; IDAQ's collector
 /// plugs in here too).
 ///
 /// One call of [`ContextCollector::run`] is one evaluation run on one task: it starts from the
@@ -37,9 +37,9 @@ pub trait ContextCollector: Sync {
     ) -> Result<EpisodeLog, ProtocolError>;
 }
 
-/// The context and the z of one run (§4.1): starts empty with the prior. For a policy with a
+/// The context and the z of one run (docs/protocols.md §4.1): starts empty with the prior. For a policy with a
 /// [`BeliefFilter`] the filter's state follows the context row by row and z is always the belief
-/// over the whole context (no posterior threshold, baselines.md §4.4).
+/// over the whole context (no posterior threshold, docs/methods.md §4.4).
 struct RunState<'p> {
     policy: &'p dyn MetaPolicy,
     layout: ContextLayout,
@@ -77,7 +77,7 @@ impl<'p> RunState<'p> {
         self.context.extend_from_slice(rows);
     }
 
-    /// `infer_posterior` on the whole accumulated context (§4.1); the filter's z for a belief.
+    /// `infer_posterior` on the whole accumulated context (docs/protocols.md §4.1); the filter's z for a belief.
     fn reinfer(&mut self, rng: &mut dyn RngCore) {
         self.z = match (self.policy.belief_filter(), &self.belief) {
             (Some(filter), Some(state)) => filter.z(state),
@@ -86,7 +86,7 @@ impl<'p> RunState<'p> {
         self.z_context = Some(self.rows());
     }
 
-    /// The §4.1 posterior update after a reported trajectory: z is re-inferred once the
+    /// The docs/protocols.md §4.1 posterior update after a reported trajectory: z is re-inferred once the
     /// `reported` transitions so far reach `num_exp_traj_eval · max_path_length`, and otherwise
     /// redrawn ([`Self::redraw`]); a belief is always current.
     fn update_after(&mut self, cfg: &ProtocolConfig, reported: usize, rng: &mut dyn RngCore) {
@@ -126,7 +126,7 @@ impl<'p> RunState<'p> {
         }
     }
 
-    /// One reported trajectory of the deterministic policy under the current z (§4.1), its
+    /// One reported trajectory of the deterministic policy under the current z (docs/protocols.md §4.1), its
     /// transitions joining the context when `accumulate`, recorded with the `exploration` before it.
     fn reported_trajectory(
         &mut self,
@@ -165,8 +165,8 @@ impl<'p> RunState<'p> {
     }
 }
 
-/// The z one trajectory acts on (§4.1): fixed, or with a [`BeliefFilter`] the belief after each
-/// of the trajectory's transitions (BAMDP semantics, baselines.md §4.4).
+/// The z one trajectory acts on (docs/protocols.md §4.1): fixed, or with a [`BeliefFilter`] the belief after each
+/// of the trajectory's transitions (BAMDP semantics, docs/methods.md §4.4).
 pub(super) struct StepZ<'p> {
     z: Vec<f32>,
     filter: Option<(&'p dyn BeliefFilter, Vec<f32>)>,
@@ -187,7 +187,7 @@ impl StepZ<'_> {
     }
 }
 
-/// Checks `cfg` and that `env` fits the policy's context layout (§4.1), and returns the layout.
+/// Checks `cfg` and that `env` fits the policy's context layout (docs/protocols.md §4.1), and returns the layout.
 pub(super) fn check_run(
     policy: &dyn MetaPolicy,
     env: &dyn Env,
@@ -201,7 +201,7 @@ pub(super) fn check_run(
 }
 
 /// Calls `trajectory(reported transitions so far)` while the reported transitions are fewer than
-/// `num_steps_per_eval` (§4.1 budget) and logs what it returns.
+/// `num_steps_per_eval` (docs/protocols.md §4.1 budget) and logs what it returns.
 pub(super) fn report_until_budget(
     cfg: &ProtocolConfig,
     mut trajectory: impl FnMut(usize) -> TrajectoryRecord,
@@ -227,7 +227,7 @@ pub(super) struct Rollout {
     pub(super) len: usize,
 }
 
-/// One trajectory (§4.1): `env.reset()`, then steps until `terminated || truncated` or
+/// One trajectory (docs/protocols.md §4.1): `env.reset()`, then steps until `terminated || truncated` or
 /// `max_len` steps, with actions from `act(t, obs, z, rng)`. Every transition becomes a context
 /// row `[s, a, r(, s')]` in `layout` (raw reward, agent-space action), appended to `sink` if
 /// given and fed to `z` (which changes only for a belief filter).
@@ -271,7 +271,7 @@ pub(super) fn rollout(
     out
 }
 
-/// The baselines' online protocol (reference-csro.md §4.2, `collect_online_paths`): every
+/// The baselines' online protocol (docs/protocols.md §4.2, `collect_online_paths`): every
 /// reported trajectory runs the deterministic policy under the current z and all its transitions
 /// join the context; after a trajectory, once the cumulative count reaches
 /// `num_exp_traj_eval · max_path_length`, z is re-inferred from the whole context (before that,
@@ -301,7 +301,7 @@ impl ContextCollector for OnlineCollector {
     }
 }
 
-/// CSRO's online protocol with the non-prior strategy (reference-csro.md §4.3,
+/// CSRO's online protocol with the non-prior strategy (docs/protocols.md §4.3,
 /// `collect_np_online_paths`). Each iteration: an exploration phase of whole trajectories until
 /// at least `max_path_length` transitions, all appended to the context, whose step `t` takes a
 /// uniform `[−1, 1]^A` action while `(evaluation transitions so far) + t < t_r` and the
@@ -363,7 +363,7 @@ impl ContextCollector for NpCollector {
     }
 }
 
-/// The offline-context protocol (reference-csro.md §4.4, `collect_offline_paths`): before each
+/// The offline-context protocol (docs/protocols.md §4.4, `collect_offline_paths`): before each
 /// reported trajectory, `max_path_length` transitions drawn i.i.d. with replacement from the
 /// task's offline buffer join the context and z is inferred from all of it; the deterministic
 /// trajectory itself is not added.
@@ -401,8 +401,8 @@ impl ContextCollector for OfflineCollector {
     }
 }
 
-/// `n` rows of an offline buffer as a context: i.i.d. with replacement (§4.4), or for a policy
-/// with a [`BeliefFilter`] consecutive rows from a trajectory start (baselines.md §4.4: i.i.d.
+/// `n` rows of an offline buffer as a context: i.i.d. with replacement (docs/protocols.md §4.4), or for a policy
+/// with a [`BeliefFilter`] consecutive rows from a trajectory start (docs/methods.md §4.4: i.i.d.
 /// rows are meaningless for a recurrent belief).
 pub(super) fn offline_indices(
     policy: &dyn MetaPolicy,
@@ -418,7 +418,7 @@ pub(super) fn offline_indices(
 }
 
 impl Protocol {
-    /// All three, in the reference's evaluation order (§4.1: online, offline, Np).
+    /// All three, in the reference's evaluation order (docs/protocols.md §4.1: online, offline, Np).
     pub const ALL: [Protocol; 3] = [Protocol::Online, Protocol::Offline, Protocol::Np];
 
     /// The collector that implements it.

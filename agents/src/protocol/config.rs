@@ -1,4 +1,4 @@
-//! Settings of the meta-test protocols and their errors (reference-csro.md §4.1, §5.2).
+//! Settings of the meta-test protocols and their errors (docs/protocols.md §4.1, docs/configs.md §5.2).
 
 use serde::{Deserialize, Serialize};
 
@@ -6,7 +6,7 @@ use crate::backbone::MetaConfig;
 use crate::validate::{InvalidValue, MAX_BATCH, MAX_REPEATS, MAX_STEPS, Rules};
 
 /// Budget, posterior-update threshold, horizon, repeats and random-exploration steps of one
-/// meta-test protocol run (reference-csro.md §4.1–§4.4, values per family in §5.2).
+/// meta-test protocol run (docs/protocols.md §4.1–§4.4, values per family in docs/configs.md §5.2).
 ///
 /// Read from TOML or JSON: unknown keys are rejected; `num_evals` defaults to the reference's 2 and
 /// `random_steps` to the reference's `0.5 · num_steps_per_eval` threshold.
@@ -14,18 +14,18 @@ use crate::validate::{InvalidValue, MAX_BATCH, MAX_REPEATS, MAX_STEPS, Rules};
 #[serde(deny_unknown_fields)]
 pub struct ProtocolConfig {
     /// Budget: reported trajectories are collected while their cumulative transition count is
-    /// below this (§4.1; 400 point, 600 most locomotion, 800 ant).
+    /// below this (docs/protocols.md §4.1; 400 point, 600 most locomotion, 800 ant).
     pub num_steps_per_eval: usize,
     /// z is (re-)inferred after a reported trajectory once the cumulative reported transitions
-    /// reach `num_exp_traj_eval · max_path_length` (§4.1; 1 point, 2 locomotion).
+    /// reach `num_exp_traj_eval · max_path_length` (docs/protocols.md §4.1; 1 point, 2 locomotion).
     pub num_exp_traj_eval: usize,
-    /// Step limit of every trajectory and transitions drawn per offline trajectory (§4.1, §4.4).
+    /// Step limit of every trajectory and transitions drawn per offline trajectory (docs/protocols.md §4.1, §4.4).
     pub max_path_length: usize,
-    /// Repeats per task, each from a fresh env and its own RNG stream (§4.1 `num_evals`).
+    /// Repeats per task, each from a fresh env and its own RNG stream (docs/protocols.md §4.1 `num_evals`).
     #[serde(default = "default_num_evals")]
     pub num_evals: usize,
     /// Np's random-step threshold t_r: an exploration step is uniformly random while
-    /// `(evaluation transitions so far) + t < t_r` (§4.3). `None` means the reference's
+    /// `(evaluation transitions so far) + t < t_r` (docs/protocols.md §4.3). `None` means the reference's
     /// `0.5 · num_steps_per_eval`.
     #[serde(default)]
     pub random_steps: Option<usize>,
@@ -43,7 +43,7 @@ fn default_num_evals() -> usize {
 
 impl ProtocolConfig {
     /// The reference values for the family registered as `family`: the budget the family states
-    /// ([`omrl_sim::FamilyReference::eval`]; §5.2: Point-Robot variants 400 / 1 / 20, the
+    /// ([`omrl_sim::FamilyReference::eval`]; docs/configs.md §5.2: Point-Robot variants 400 / 1 / 20, the
     /// 200-step locomotion families 600 / 2 / 200 as `num_steps_per_eval` / `num_exp_traj_eval` /
     /// `max_path_length`), two repeats, the reference's random-step threshold and IDAQ's pool
     /// context of the family's reference `embedding_batch_size`.
@@ -61,14 +61,14 @@ impl ProtocolConfig {
         })
     }
 
-    /// The Np random-step threshold t_r (§4.3): `random_steps` if set, else the reference's
+    /// The Np random-step threshold t_r (docs/protocols.md §4.3): `random_steps` if set, else the reference's
     /// `0.5 · num_steps_per_eval`. An integer step count `n` satisfies `n < 0.5·B` exactly when
     /// `n < ⌈B / 2⌉`, so the rounding up reproduces the reference for odd budgets too.
     pub fn random_step_threshold(&self) -> usize {
         self.random_steps.unwrap_or(self.num_steps_per_eval.div_ceil(2))
     }
 
-    /// The cumulative transition count from which z is re-inferred after a trajectory (§4.1:
+    /// The cumulative transition count from which z is re-inferred after a trajectory (docs/protocols.md §4.1:
     /// `num_exp_traj_eval · max_path_length`).
     pub fn posterior_threshold(&self) -> usize {
         self.num_exp_traj_eval.saturating_mul(self.max_path_length)
@@ -100,7 +100,7 @@ impl ProtocolConfig {
     }
 }
 
-/// Why a protocol could not run (reference-csro.md §4): a bad config, a name nobody knows, data
+/// Why a protocol could not run (docs/protocols.md §4): a bad config, a name nobody knows, data
 /// that does not fit the policy, or a task the family does not have.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ProtocolError {
@@ -121,10 +121,10 @@ pub enum ProtocolError {
     /// A protocol name other than `offline`, `online`, `np`.
     #[error("unknown protocol `{0}` (known: offline, online, np)")]
     UnknownProtocol(String),
-    /// The offline protocol was given no offline buffer for the task (§4.4).
+    /// The offline protocol was given no offline buffer for the task (docs/protocols.md §4.4).
     #[error("the offline protocol needs the task's offline buffer, and none was given")]
     MissingOffline,
-    /// The offline protocol was given an empty buffer, which it cannot sample from (§4.4).
+    /// The offline protocol was given an empty buffer, which it cannot sample from (docs/protocols.md §4.4).
     #[error("the task's offline buffer is empty")]
     EmptyOffline,
     /// The env or the offline buffer has other dimensions than the policy's context layout.

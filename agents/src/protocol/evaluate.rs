@@ -1,4 +1,4 @@
-//! Running a protocol on a family's tasks and aggregating the runs (reference-csro.md §4.1,
+//! Running a protocol on a family's tasks and aggregating the runs (docs/protocols.md §4.1,
 //! §4.5).
 
 use omrl_sim::TaskFamily;
@@ -13,18 +13,18 @@ use crate::backbone::MetaPolicy;
 use crate::backbone::TaskBuffer;
 
 /// The offline buffer of a task, by task index (`None` where there is none); only collectors
-/// that read offline data (§4.4) call it.
+/// that read offline data (docs/protocols.md §4.4) call it.
 pub type OfflineLookup<'a> = dyn Fn(usize) -> Option<&'a TaskBuffer> + Sync + 'a;
 
-/// One task's runs and their aggregates (reference-csro.md §4.5).
+/// One task's runs and their aggregates (docs/protocols.md §4.5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TaskResult {
     /// The task index in its family.
     pub task: usize,
-    /// Mean over the repeats of the last reported trajectory's return (§4.5 `final_return`).
+    /// Mean over the repeats of the last reported trajectory's return (docs/protocols.md §4.5 `final_return`).
     pub final_return: f64,
     /// `all_returns[k]`: mean over the repeats of the k-th reported trajectory's return, over the
-    /// trajectories every repeat has (§4.5: truncated to the shortest repeat).
+    /// trajectories every repeat has (docs/protocols.md §4.5: truncated to the shortest repeat).
     pub all_returns: Vec<f64>,
     /// Every repeat's log, in repeat order.
     pub runs: Vec<EpisodeLog>,
@@ -44,7 +44,7 @@ impl TaskResult {
     }
 }
 
-/// A protocol's results on a list of tasks (reference-csro.md §4.5), ready to write as JSON.
+/// A protocol's results on a list of tasks (docs/protocols.md §4.5), ready to write as JSON.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ProtocolResult {
     /// The collector's name (`offline`, `online`, `np`, …).
@@ -56,15 +56,15 @@ pub struct ProtocolResult {
     /// Per task, in the order asked for.
     pub tasks: Vec<TaskResult>,
     /// Mean of `final_return` over the tasks: the reference's
-    /// `Average_{Online,Offline,NpOnline}Return_all_test_tasks` (§4.5).
+    /// `Average_{Online,Offline,NpOnline}Return_all_test_tasks` (docs/protocols.md §4.5).
     pub average_return: f64,
-    /// Mean over the tasks of `all_returns`, truncated to the shortest task's curve (§4.5
+    /// Mean over the tasks of `all_returns`, truncated to the shortest task's curve (docs/protocols.md §4.5
     /// `avg_test_*_all_return`; the reference stacks curves of equal length only).
     pub average_curve: Vec<f64>,
 }
 
 /// Runs `collector` on each of `tasks` of `family`, `cfg.num_evals` times each, and aggregates
-/// (reference-csro.md §4.1, §4.5).
+/// (docs/protocols.md §4.1, §4.5).
 ///
 /// Every run gets a fresh env (`family.make_env(task)`) and its own RNG stream
 /// `stream(seed, &["eval", collector.name(), task, repeat])` (task and repeat in decimal), so the
@@ -111,7 +111,7 @@ pub fn evaluate(
     Ok(aggregate(collector.name(), seed, cfg, results))
 }
 
-/// The averages over tasks (§4.5).
+/// The averages over tasks (docs/protocols.md §4.5).
 pub(super) fn aggregate(
     protocol: &str,
     seed: u64,

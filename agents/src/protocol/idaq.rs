@@ -1,4 +1,4 @@
-//! IDAQ's return-based test-time context collector (baselines.md §5.2, `is_onlineadapt_max`), on
+//! IDAQ's return-based test-time context collector (docs/methods.md §5.2, `is_onlineadapt_max`), on
 //! the CSRO backbone's budget (§5.3).
 
 use omrl_sim::Env;
@@ -13,11 +13,11 @@ use super::record::{EpisodeLog, TrajectoryRecord, ZSource};
 use crate::backbone::MetaPolicy;
 use crate::backbone::{ContextLayout, TaskBuffer};
 
-/// IDAQ's `num_exp_traj_eval` for point and cheetah (baselines.md §5.1 run scripts), the default
+/// IDAQ's `num_exp_traj_eval` for point and cheetah (docs/methods.md §5.1 run scripts), the default
 /// of [`IdaqCollector::new`]; a family's own value is in its `FamilyReference::idaq`.
 const IDAQ_EXPLORATION: usize = 10;
 
-/// IDAQ's test-time procedure with the return-based criterion (baselines.md §5.2
+/// IDAQ's test-time procedure with the return-based criterion (docs/methods.md §5.2
 /// `OMRLOnlineAdaptAlgorithm.collect_paths` with `is_onlineadapt_max`, `PEARLAgent`'s
 /// `update_onlineadapt_max`; §5.3 for the CSRO backbone).
 ///
@@ -81,7 +81,7 @@ pub struct IdaqCollector {
 }
 
 impl IdaqCollector {
-    /// The candidate pool from the train tasks' offline buffers (§5.2 `sample_trained_zs`, §5.3:
+    /// The candidate pool from the train tasks' offline buffers (docs/methods.md §5.2 `sample_trained_zs`, §5.3:
     /// N = CSRO's `embedding_batch_size`), with K = `candidates_k` and IDAQ's own 10 exploration
     /// trajectories (§5.1; see [`Self::with_exploration_trajectories`] and [`Self::reference`]).
     /// Draws come from `stream(seed, &["eval", "idaq", "pool"])`, the buffers in order.
@@ -111,7 +111,7 @@ impl IdaqCollector {
         Self::from_pool(pool, candidates_k)
     }
 
-    /// A collector on a given candidate pool Z_train (§5.2), one z per train task, with K =
+    /// A collector on a given candidate pool Z_train (docs/methods.md §5.2), one z per train task, with K =
     /// `candidates_k` and IDAQ's 10 exploration trajectories. Errors: an empty pool, z's of
     /// different widths, `candidates_k` 0.
     pub fn from_pool(pool: Vec<Vec<f32>>, candidates_k: usize) -> Result<Self, ProtocolError> {
@@ -134,7 +134,7 @@ impl IdaqCollector {
     }
 
     /// [`Self::new`] with the IDAQ values the family registered as `family` states
-    /// ([`omrl_sim::FamilyReference::idaq`], §5.3: K = 20 and 10 exploration trajectories on
+    /// ([`omrl_sim::FamilyReference::idaq`], docs/methods.md §5.3: K = 20 and 10 exploration trajectories on
     /// Point-Robot's 400-step budget, 5 and 2 on the 600-step locomotion budget).
     pub fn reference(
         policy: &dyn MetaPolicy,
@@ -151,24 +151,24 @@ impl IdaqCollector {
         Ok(collector.with_exploration_trajectories(idaq.exploration_trajectories))
     }
 
-    /// Sets the number of exploration trajectories (§5.2 `num_exp_traj_eval`); a run rejects 0,
+    /// Sets the number of exploration trajectories (docs/methods.md §5.2 `num_exp_traj_eval`); a run rejects 0,
     /// as the posterior phase starts from the best exploration trajectory.
     pub fn with_exploration_trajectories(mut self, n: usize) -> Self {
         self.exploration_trajectories = n;
         self
     }
 
-    /// The candidate pool Z_train, one z per train task in train-list order (§5.2).
+    /// The candidate pool Z_train, one z per train task in train-list order (docs/methods.md §5.2).
     pub fn pool(&self) -> &[Vec<f32>] {
         &self.pool
     }
 
-    /// K, the train tasks drawn per exploration trajectory (§5.2 step 1).
+    /// K, the train tasks drawn per exploration trajectory (docs/methods.md §5.2 step 1).
     pub fn candidates_k(&self) -> usize {
         self.candidates_k
     }
 
-    /// The exploration trajectories of a run (§5.2 step 1, §5.3).
+    /// The exploration trajectories of a run (docs/methods.md §5.2 step 1, §5.3).
     pub fn exploration_trajectories(&self) -> usize {
         self.exploration_trajectories
     }
@@ -185,14 +185,14 @@ fn check_train_buffer(i: usize, buffer: &TaskBuffer, layout: &ContextLayout) -> 
     Ok(())
 }
 
-/// The mean over dimensions of the squared difference (§5.2 step 1).
+/// The mean over dimensions of the squared difference (docs/methods.md §5.2 step 1).
 fn mean_squared_distance(a: &[f32], b: &[f32]) -> f64 {
     let sum: f64 =
         a.iter().zip(b).map(|(&x, &y)| (f64::from(x) - f64::from(y)) * (f64::from(x) - f64::from(y))).sum();
     sum / a.len().max(1) as f64
 }
 
-/// §5.2 steps 1 and 2 (`adapt_draw_one_task_from_prior`, `adapt_draw_z_from_updated_belief`):
+/// docs/methods.md §5.2 steps 1 and 2 (`adapt_draw_one_task_from_prior`, `adapt_draw_z_from_updated_belief`):
 /// the position of the candidate z that maximises the smallest [`mean_squared_distance`] to the
 /// z's in `used`; the first wins ties, so the first candidate wins while `used` is empty.
 /// `candidates` is not empty (K ≥ 1 is checked at construction).
@@ -223,7 +223,7 @@ impl Latent {
     }
 }
 
-/// The best trajectory so far (§5.2 step 5, the agent's `is_onlineadapt_max_*`).
+/// The best trajectory so far (docs/methods.md §5.2 step 5, the agent's `is_onlineadapt_max_*`).
 struct Best {
     /// S\*.
     score: f64,
@@ -239,7 +239,7 @@ struct Best {
     updated_context: Vec<f32>,
 }
 
-/// The state of one run (§5.2).
+/// The state of one run (docs/methods.md §5.2).
 struct IdaqRun<'a> {
     collector: &'a IdaqCollector,
     policy: &'a dyn MetaPolicy,
@@ -247,7 +247,7 @@ struct IdaqRun<'a> {
     context: Vec<f32>,
     /// The belief's mean (`z_means`); its source is never [`ZSource::Best`].
     belief: Latent,
-    /// U, the z's used so far (§5.2 steps 1 and 2).
+    /// U, the z's used so far (docs/methods.md §5.2 steps 1 and 2).
     used: Vec<Vec<f32>>,
     best: Option<Best>,
 }
@@ -261,7 +261,7 @@ impl IdaqRun<'_> {
         }
     }
 
-    /// §5.2 step 2's draw: of K samples of the belief, the one farthest from U. The belief
+    /// docs/methods.md §5.2 step 2's draw: of K samples of the belief, the one farthest from U. The belief
     /// itself when the policy does not sample z or the belief is a pool z.
     fn posterior_draw(&self, rng: &mut dyn RngCore) -> Latent {
         if !self.policy.samples_z() || self.belief.context.is_empty() {
@@ -273,7 +273,7 @@ impl IdaqRun<'_> {
         Latent { z: samples[pick].clone(), ..self.belief.clone() }
     }
 
-    /// One pass k (§5.2 steps 1–5) after `reported` transitions.
+    /// One pass k (docs/methods.md §5.2 steps 1–5) after `reported` transitions.
     fn pass(
         &mut self,
         env: &mut dyn Env,
@@ -356,7 +356,7 @@ impl ContextCollector for IdaqCollector {
         "idaq"
     }
 
-    /// One §5.2 run (see [`IdaqCollector`]); `offline` is not read. Errors: an invalid `cfg`, an
+    /// One docs/methods.md §5.2 run (see [`IdaqCollector`]); `offline` is not read. Errors: an invalid `cfg`, an
     /// env or a pool that does not fit the policy, 0 exploration trajectories.
     fn run(
         &self,

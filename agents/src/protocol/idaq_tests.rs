@@ -1,4 +1,4 @@
-//! IDAQ's worked schedules (baselines.md §5.2, §5.3), its farthest-point rule, determinism through
+//! IDAQ's worked schedules (docs/methods.md §5.2, §5.3), its farthest-point rule, determinism through
 //! [`evaluate`] and its errors.
 
 use omrl_sim::point_robot::PointRobot;
@@ -108,7 +108,7 @@ fn pool() -> Vec<Vec<f32>> {
     (0..10).map(|i| vec![i as f32, 0.1 * ((i * 7) % 10) as f32 - 0.45]).collect()
 }
 
-/// A collector on [`pool`] with `family`'s §5.3 K and exploration count.
+/// A collector on [`pool`] with `family`'s docs/methods.md §5.3 K and exploration count.
 fn reference_collector(family: &str) -> IdaqCollector {
     let idaq = omrl_sim::family_by_name(family).unwrap().reference().idaq;
     let c = IdaqCollector::from_pool(pool(), idaq.candidates).unwrap();
@@ -128,7 +128,7 @@ fn sources(log: &EpisodeLog) -> Vec<ZSource> {
     log.trajectories.iter().map(|t| t.z_source.unwrap()).collect()
 }
 
-/// The train task of each exploration trajectory, as §5.2 step 1 picks it from the candidates
+/// The train task of each exploration trajectory, as docs/methods.md §5.2 step 1 picks it from the candidates
 /// the run stream draws (the only draws of these runs).
 fn expected_exploration(pool: &[Vec<f32>], k: usize, n: usize) -> Vec<usize> {
     let mut rng = stream(0, &["idaq-test"]);

@@ -1,4 +1,4 @@
-//! Meta-test protocols (reference-csro.md §4).
+//! Meta-test protocols (docs/protocols.md §4).
 //!
 //! A trained agent is seen through [`MetaPolicy`]; a [`ContextCollector`] decides how one
 //! evaluation run on one task gathers its context and when it re-infers z; [`evaluate`] runs a
@@ -7,7 +7,7 @@
 //!
 //! The reference's three protocols are [`Protocol::Online`] ([`OnlineCollector`], §4.2),
 //! [`Protocol::Np`] ([`NpCollector`], §4.3) and [`Protocol::Offline`] ([`OfflineCollector`],
-//! §4.4). IDAQ's return-based procedure (baselines.md §5.2–§5.3) is [`IdaqCollector`], built per
+//! §4.4). IDAQ's return-based procedure (docs/methods.md §5.2–§5.3) is [`IdaqCollector`], built per
 //! evaluation from the train tasks' buffers:
 //!
 //! ```text

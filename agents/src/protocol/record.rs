@@ -8,24 +8,24 @@ use serde::{Deserialize, Serialize};
 /// (docs/protocols.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrajectoryRecord {
-    /// Undiscounted sum of the env's rewards (§4.1).
+    /// Undiscounted sum of the env's rewards (docs/protocols.md §4.1).
     #[serde(rename = "return")]
     pub ret: f64,
     /// Transitions.
     pub len: usize,
     /// Rows in the context when the trajectory started.
     pub context_len: usize,
-    /// Rows of the run's context z was inferred from; `None` while z is still the prior (§4.1
+    /// Rows of the run's context z was inferred from; `None` while z is still the prior (docs/protocols.md §4.1
     /// `clear_z`) or when it is not inferred from the run's context (IDAQ's train-task z's,
-    /// docs/protocols.md §The protocols).
+    /// docs/protocols.md §4.7).
     pub z_context: Option<usize>,
-    /// The z it was conditioned on (§4.1), for the context-shift analysis and the t-SNE figure
+    /// The z it was conditioned on (docs/protocols.md §4.1), for the context-shift analysis and the t-SNE figure
     /// (issue 4). Empty only in result files written before it was recorded.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub z: Vec<f32>,
-    /// The exploration episodes collected before it (Np only, §4.3; empty otherwise).
+    /// The exploration episodes collected before it (Np only, docs/protocols.md §4.3; empty otherwise).
     pub exploration: Vec<ExplorationRecord>,
-    /// Where z came from (IDAQ only, docs/protocols.md §The protocols; absent otherwise).
+    /// Where z came from (IDAQ only, docs/protocols.md §4.7; absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub z_source: Option<ZSource>,
 }
@@ -55,24 +55,24 @@ pub struct EpisodeLog {
     pub trajectories: Vec<TrajectoryRecord>,
 }
 
-/// Where the z of one IDAQ trajectory came from (docs/protocols.md §The protocols).
+/// Where the z of one IDAQ trajectory came from (docs/protocols.md §4.7).
 ///
 /// It names the value's origin, not the phase: a posterior-phase trajectory after a
-/// non-improving one runs the best trajectory's belief again (§5.2 step 5), which is a train
+/// non-improving one runs the best trajectory's belief again (docs/methods.md §5.2 step 5), which is a train
 /// task's z when the best trajectory was an exploration one. The phase is the trajectory's index
 /// against `IdaqCollector::exploration_trajectories`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ZSource {
-    /// The candidate-pool z of the train task at `index` in the train list (§5.2 step 1).
+    /// The candidate-pool z of the train task at `index` in the train list (docs/methods.md §5.2 step 1).
     TrainTask {
         /// Position in the train list the pool was built from.
         index: usize,
     },
-    /// The posterior mean from the run's context (§5.2 step 2); `z_context` gives its rows.
+    /// The posterior mean from the run's context (docs/methods.md §5.2 step 2); `z_context` gives its rows.
     Posterior,
     /// z\*, the z of the 0-based logged trajectory `trajectory`, which holds the highest return
-    /// so far (§5.2 step 3).
+    /// so far (docs/methods.md §5.2 step 3).
     Best {
         /// Index in [`EpisodeLog::trajectories`] of the best trajectory.
         trajectory: usize,

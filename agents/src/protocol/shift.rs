@@ -1,6 +1,6 @@
 //! Context shift, measured (issue 4; the CSRO paper argues it but reports no number): how far the
 //! task representations a test protocol ends with lie from the ones the encoder infers from the
-//! task's *offline* data, the contexts it was trained on (reference-csro.md §3.1, §4.4).
+//! task's *offline* data, the contexts it was trained on (docs/backbone.md §3.1, docs/protocols.md §4.4).
 //!
 //! For each test task t, [`offline_reference`] draws independent offline contexts (rows i.i.d.
 //! with replacement from the task's offline buffer, as the offline protocol does, §4.4; for a
@@ -51,7 +51,7 @@ pub struct ShiftConfig {
 
 impl ShiftConfig {
     /// 16 fit and 16 held-out contexts per task of `cfg.num_steps_per_eval` rows: the size of
-    /// the offline protocol's last context (§4.4), so the offline protocol measures no shift up to
+    /// the offline protocol's last context (docs/protocols.md §4.4), so the offline protocol measures no shift up to
     /// the spread between contexts.
     pub fn for_protocol(cfg: &ProtocolConfig) -> Self {
         Self { fit_per_task: 16, held_out_per_task: 16, context_rows: cfg.num_steps_per_eval }
@@ -119,7 +119,7 @@ pub fn offline_reference(
 }
 
 /// Per task of `result`, the z each repeat ended with: the z of its last reported trajectory,
-/// the one whose return is the reported `final_return` (§4.5). Errors: a result written before
+/// the one whose return is the reported `final_return` (docs/protocols.md §4.5). Errors: a result written before
 /// trajectories recorded their z.
 pub fn final_latents(result: &ProtocolResult) -> Result<Vec<TaskLatents>, ProtocolError> {
     result

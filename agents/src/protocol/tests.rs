@@ -1,4 +1,4 @@
-//! Schedules of the three protocols (reference-csro.md §4.2–§4.4, "Resulting schedule"),
+//! Schedules of the three protocols (docs/protocols.md §4.2–§4.4, "Resulting schedule"),
 //! determinism of [`evaluate`] and the aggregation of §4.5.
 
 use std::collections::BTreeMap;
@@ -19,14 +19,22 @@ fn run(
     offline: Option<&TaskBuffer>,
     family: &str,
 ) -> EpisodeLog {
-    // `ant-goal` (no env yet) stands for its 800-step budget on the locomotion horizon.
-    let cfg = match family {
-        "ant-goal" => {
-            ProtocolConfig { num_steps_per_eval: 800, ..ProtocolConfig::reference("cheetah-vel").unwrap() }
-        }
-        _ => ProtocolConfig::reference(family).unwrap(),
-    };
-    c.run(p, env, offline, &cfg, &mut stream(0, &["test"])).unwrap()
+    run_with(c, p, env, offline, &ProtocolConfig::reference(family).unwrap())
+}
+
+fn run_with(
+    c: &dyn ContextCollector,
+    p: &CountingPolicy,
+    env: &mut dyn Env,
+    offline: Option<&TaskBuffer>,
+    cfg: &ProtocolConfig,
+) -> EpisodeLog {
+    c.run(p, env, offline, cfg, &mut stream(0, &["test"])).unwrap()
+}
+
+/// An 800-step budget on the locomotion horizon (Ant-Goal's, docs/protocols.md §4.1).
+fn long_budget() -> ProtocolConfig {
+    ProtocolConfig { num_steps_per_eval: 800, ..ProtocolConfig::reference("cheetah-vel").unwrap() }
 }
 
 fn point_env() -> Box<dyn Env> {
@@ -96,7 +104,7 @@ fn np_600_step_schedule() {
 #[test]
 fn np_800_step_schedule() {
     let p = CountingPolicy::new(1, 1);
-    let log = run(&NpCollector, &p, &mut LineEnv::new(None), None, "ant-goal");
+    let log = run_with(&NpCollector, &p, &mut LineEnv::new(None), None, &long_budget());
     assert_eq!(z_contexts(&log), vec![None, None, Some(400), Some(600)]);
     let expected = vec![
         vec![(200, 200, None)],
@@ -134,7 +142,8 @@ fn online_schedules() {
 
     let log = run(&OnlineCollector, &CountingPolicy::new(1, 1), &mut LineEnv::new(None), None, "cheetah-vel");
     assert_eq!(z_contexts(&log), vec![None, None, Some(400)]);
-    let log = run(&OnlineCollector, &CountingPolicy::new(1, 1), &mut LineEnv::new(None), None, "ant-goal");
+    let log =
+        run_with(&OnlineCollector, &CountingPolicy::new(1, 1), &mut LineEnv::new(None), None, &long_budget());
     assert_eq!(z_contexts(&log), vec![None, None, Some(400), Some(600)]);
     assert_eq!(context_lens(&log), vec![0, 200, 400, 600]);
 }

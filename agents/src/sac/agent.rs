@@ -1,5 +1,5 @@
 //! The SAC agent: actor, twin critics with targets, learned temperature, and one update exactly
-//! as pytorch_sac's `SACAgent.update` (reference-csro.md §2.2).
+//! as pytorch_sac's `SACAgent.update` (docs/dataset.md §2.2).
 
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
@@ -11,7 +11,7 @@ use super::buffer::{Batch, ReplayBuffer};
 use super::config::{ADAM_EPS, SacConfig};
 use crate::nn::{Mlp, MlpConfig, MlpInit, TanhGaussian, f32_tensor, normal_noise, soft_update, target_copy};
 
-/// Twin Q networks on `[s, a]` (pytorch_sac's `DoubleQCritic`, §2.2).
+/// Twin Q networks on `[s, a]` (pytorch_sac's `DoubleQCritic`, docs/dataset.md §2.2).
 #[derive(Module, Debug)]
 pub struct DoubleQ {
     /// First Q network.
@@ -67,7 +67,7 @@ impl ScalarAdam {
     }
 }
 
-/// A SAC learner on burn's flex backend (reference-csro.md §2.2).
+/// A SAC learner on burn's flex backend (docs/dataset.md §2.2).
 ///
 /// Networks: actor `O → H ×depth → 2A` (tanh-Gaussian head, `log σ` tanh-affine into
 /// `log_std_bounds`), twin critics `O + A → H ×depth → 1` with target copies, all orthogonally
@@ -188,7 +188,7 @@ impl SacAgent {
         dist.host_actions(deterministic, rng)
     }
 
-    /// One SAC update on a minibatch of `batch_size` transitions from `buffer` (§2.2): critic
+    /// One SAC update on a minibatch of `batch_size` transitions from `buffer` (docs/dataset.md §2.2): critic
     /// step, then (every `actor_update_frequency` updates) actor and temperature steps, then
     /// (every `critic_target_update_frequency` updates, counting from the first) the soft target
     /// update. `rng` gives the minibatch indices, then the target action noise, then the actor

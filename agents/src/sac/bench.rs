@@ -1,5 +1,5 @@
 //! Timing of SAC updates, for `omrl bench` and for comparing against the reference's 164 ms per
-//! update (measured-anchors.md).
+//! update (docs/anchors.md §PyTorch CSRO).
 
 use std::time::{Duration, Instant};
 

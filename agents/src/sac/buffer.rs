@@ -1,4 +1,4 @@
-//! The SAC replay buffer (reference-csro.md §2.3: capacity = `num_train_steps`; pytorch_sac's
+//! The SAC replay buffer (docs/dataset.md §2.3: capacity = `num_train_steps`; pytorch_sac's
 //! `ReplayBuffer`, uniform sampling with replacement).
 
 use rand::Rng;
@@ -33,7 +33,7 @@ pub struct Batch {
     /// `[B, obs_dim]`.
     pub next_obs: Vec<f32>,
     /// `[B]`: 0 where the episode terminated by its own rule, 1 elsewhere (time-limit ends
-    /// bootstrap, §2.2 `not_done_no_max`).
+    /// bootstrap, docs/dataset.md §2.2 `not_done_no_max`).
     pub not_done_no_max: Vec<f32>,
 }
 

@@ -1,4 +1,4 @@
-//! SAC hyper-parameters (reference-csro.md §2.2, pytorch_sac's `config/agent/sac.yaml`).
+//! SAC hyper-parameters (docs/dataset.md §2.2, pytorch_sac's `config/agent/sac.yaml`).
 
 use serde::{Deserialize, Serialize};
 
@@ -42,7 +42,7 @@ pub struct SacConfig {
 pub(crate) const ADAM_EPS: f64 = 1e-8;
 
 impl SacConfig {
-    /// The reference values (reference-csro.md §2.2).
+    /// The reference values (docs/dataset.md §2.2).
     pub fn paper() -> Self {
         Self {
             hidden_dim: 1024,

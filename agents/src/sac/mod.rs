@@ -1,4 +1,4 @@
-//! The SAC behaviour learner and its data schedule (reference-csro.md §2.2, §2.3).
+//! The SAC behaviour learner and its data schedule (docs/dataset.md §2.2, §2.3).
 //!
 //! - [`SacConfig`] / [`SacAgent`]: pytorch_sac's agent (twin 1024×2 critics with targets, a
 //!   tanh-Gaussian actor, learned temperature), one update per call.

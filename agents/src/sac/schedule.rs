@@ -1,5 +1,5 @@
 //! The behaviour-data schedule: one SAC run on one task, with checkpoint trajectories
-//! (reference-csro.md §2.3, pytorch_sac's `train.py` `Workspace.run` as CSRO modified it).
+//! (docs/dataset.md §2.3, pytorch_sac's `train.py` `Workspace.run` as CSRO modified it).
 
 use omrl_sim::seeding::stream;
 use omrl_sim::{Env, FamilyGroup, Step, TaskFamily, Trajectory};
@@ -11,7 +11,7 @@ use super::buffer::ReplayBuffer;
 use super::config::SacConfig;
 use crate::validate::{InvalidValue, MAX_STEPS, Rules, f32_bytes, fits_in_memory};
 
-/// The schedule of one behaviour run (§2.3 table). Read from TOML profiles: every field must be
+/// The schedule of one behaviour run (docs/dataset.md §2.3 table). Read from TOML profiles: every field must be
 /// given and unknown keys are rejected.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -29,7 +29,7 @@ pub struct ScheduleConfig {
 }
 
 impl ScheduleConfig {
-    /// `config/train_point.yaml` (§2.3).
+    /// `config/train_point.yaml` (docs/dataset.md §2.3).
     pub fn paper_point() -> Self {
         Self {
             num_train_steps: 5_000,
@@ -40,7 +40,7 @@ impl ScheduleConfig {
         }
     }
 
-    /// `config/train.yaml`, used for every MuJoCo family (§2.3).
+    /// `config/train.yaml`, used for every MuJoCo family (docs/dataset.md §2.3).
     pub fn paper_mujoco() -> Self {
         Self {
             num_train_steps: 1_000_000,
@@ -102,7 +102,7 @@ impl BehaviourConfig {
     }
 }
 
-/// The checkpoint rule of §2.3, checked only at episode boundaries: fires when
+/// The checkpoint rule of docs/dataset.md §2.3, checked only at episode boundaries: fires when
 /// `step > num_seed_steps` and `step / eval_frequency > eval_times`, then sets
 /// `eval_times = step / eval_frequency` and labels the checkpoint `eval_times · eval_frequency`.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -132,7 +132,7 @@ impl CheckpointTrigger {
     }
 }
 
-/// The episodes dumped at one checkpoint (§2.3 (a), (b)).
+/// The episodes dumped at one checkpoint (docs/dataset.md §2.3 (a), (b)).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Checkpoint {
     /// The label `N` the reference names its files by (`trj_evalsample{e}_step{N}.npy`).
@@ -182,7 +182,7 @@ pub struct BehaviourProgress {
 }
 
 /// Trains SAC on `task` of `family` for `cfg.schedule.num_train_steps` env steps and returns the
-/// checkpoint trajectories (reference-csro.md §2.3), as a pure function of its arguments.
+/// checkpoint trajectories (docs/dataset.md §2.3), as a pure function of its arguments.
 ///
 /// Per env step: choose the action (uniform in `[−1, 1]^A` during the first `num_seed_steps`
 /// steps, else a stochastic policy sample clamped to `[−1, 1]`), then one [`SacAgent::update`]
@@ -191,7 +191,7 @@ pub struct BehaviourProgress {
 /// of the same task.
 ///
 /// For sparse families SAC trains on the dense reward (`Step::dense_reward`), as FOCAL/IDAQ's
-/// data collection does (baselines.md §7); trajectories record both rewards.
+/// data collection does (docs/methods.md §7); trajectories record both rewards.
 ///
 /// Random streams, all under `seed` and labelled `behaviour/<family>/<task>/…`: `init`
 /// (weights), `explore` (seed-phase actions, training-action noise), `update` (minibatches,

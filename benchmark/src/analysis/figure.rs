@@ -3,7 +3,7 @@
 //! colours by task from red to purple.
 //!
 //! What is sampled: per test task, [`FigureProfile::tsne_contexts_per_task`] independent runs of
-//! the Np protocol (reference-csro.md §4.3; the result `omrl eval RUN --protocol np --repeats C`
+//! the Np protocol (docs/protocols.md §4.3; the result `omrl eval RUN --protocol np --repeats C`
 //! writes, `eval/np-test-bref-tref-rC.json`, reused when present), and from each run the z its
 //! last reported trajectory ran: the z inferred from that run's whole Np context, the one the
 //! reported return and the context-shift measure use. The z's are embedded by [`tsne`] from the

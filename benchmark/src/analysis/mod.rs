@@ -84,7 +84,7 @@ impl LoadedRun {
     /// evaluated with the seed `omrl eval` uses ([`eval_command_seed`]) and saved there. A file
     /// written before trajectories recorded their z is evaluated again (the same seed and
     /// checkpoint give the same returns) and replaced. Since
-    /// every repeat has its own stream (§4.1), the first repeats of a result with more repeats
+    /// every repeat has its own stream (docs/protocols.md §4.1), the first repeats of a result with more repeats
     /// are the runs of the one with fewer.
     pub fn test_result(
         &mut self,

@@ -95,7 +95,7 @@ pub struct EnvSpeedRow {
     pub steps: usize,
     /// Env steps per second, resets included.
     pub steps_per_sec: f64,
-    /// The gymnasium MuJoCo figure for this family on this machine kind (measured-anchors.md).
+    /// The gymnasium MuJoCo figure for this family on this machine kind (docs/anchors.md §MuJoCo).
     pub gymnasium_mujoco: Option<f64>,
     /// `steps_per_sec / gymnasium_mujoco`.
     pub ratio_to_gymnasium: Option<f64>,
@@ -163,7 +163,9 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
             let mut rows = Vec::new();
             for name in &families {
                 let family = omrl_sim::family_by_name(name)?;
-                let cfg = p.meta_config(name)?;
+                let csro = &omrl_agents::methods::csro::SPEC;
+                let cfg = csro.configured(&p.meta_config(name)?)?;
+                let use_club = cfg.section::<omrl_agents::methods::csro::CsroConfig>().use_club;
                 let layout = omrl_agents::backbone::ContextLayout {
                     obs_dim: family.obs_dim(),
                     action_dim: family.action_dim(),
@@ -171,15 +173,8 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
                 };
                 let train = omrl_agents::backbone::bench::synthetic_buffers(&layout, 30, 20_000, 0);
                 reset_peak_rss();
-                let flops = omrl_agents::backbone::bench::csro_step_flops(&cfg, &layout);
-                let b = omrl_agents::backbone::bench::bench_steps(
-                    &omrl_agents::methods::csro::SPEC,
-                    &cfg,
-                    layout,
-                    &train,
-                    2,
-                    steps,
-                );
+                let flops = omrl_agents::backbone::bench::csro_step_flops(&cfg, &layout, use_club);
+                let b = omrl_agents::backbone::bench::bench_steps(csro, &cfg, layout, &train, 2, steps);
                 rows.push(CsroSpeed {
                     family: name.clone(),
                     profile: profile.clone(),

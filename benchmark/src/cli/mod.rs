@@ -55,12 +55,22 @@ pub fn show_profile(name: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `omrl methods`: a Markdown table of every registered method.
+/// `omrl methods`: a Markdown table of every registered method, with the config sections it
+/// reads and the losses it logs (docs/extending.md §A new method).
 pub fn list_methods() -> anyhow::Result<()> {
-    println!("| method | default test protocol | what it is | spec |");
-    println!("|---|---|---|---|");
+    println!("| method | default test protocol | what it is | config sections | logged losses | spec |");
+    println!("|---|---|---|---|---|---|");
+    let or_dash = |v: Vec<&str>| if v.is_empty() { "—".to_owned() } else { v.join(", ") };
     for m in omrl_agents::methods::REGISTRY {
-        println!("| {} | {} | {} | {} |", m.name, m.default_protocol, m.description, m.section);
+        println!(
+            "| {} | {} | {} | {} | {} | {} |",
+            m.name,
+            m.default_protocol,
+            m.description,
+            or_dash(m.sections.iter().map(|s| s.name).collect()),
+            or_dash(m.logs.iter().map(|l| l.column).collect()),
+            m.section
+        );
     }
     Ok(())
 }

@@ -78,7 +78,7 @@ pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
 /// Which tasks `omrl eval` scores.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum TaskSet {
-    /// The family's test tasks (the reported metric, §4.1; `omrl envs` gives each split).
+    /// The family's test tasks (the reported metric, docs/protocols.md §4.1; `omrl envs` gives each split).
     Test,
     /// The family's train tasks.
     Train,
@@ -89,9 +89,9 @@ pub enum TaskSet {
 pub struct EvalArgs {
     /// Run directory written by `omrl train`.
     pub run: PathBuf,
-    /// Test protocol: offline (context from the task's offline data, §4.4), online (prior z and
+    /// Test protocol: offline (context from the task's offline data, docs/protocols.md §4.4), online (prior z and
     /// the agent's own trajectories, §4.2), np (CSRO's non-prior collection, §4.3) or idaq
-    /// (IDAQ's return-based selection among train-task representations, baselines.md §5.2).
+    /// (IDAQ's return-based selection among train-task representations, docs/methods.md §5.2).
     #[arg(long)]
     pub protocol: TestProtocol,
     /// Tasks to evaluate.

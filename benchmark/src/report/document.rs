@@ -10,7 +10,7 @@ use super::plot::Series;
 use super::table::{Row, markdown};
 
 /// Version of the `report.json` layout.
-pub const REPORT_SCHEMA_VERSION: u32 = 2;
+pub const REPORT_SCHEMA_VERSION: u32 = 3;
 
 /// Where one run came from and how far it got.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -39,6 +39,9 @@ pub struct RunProvenance {
     pub eval_time_s: f64,
     /// The `omrl eval` result files present, relative to the run directory.
     pub eval_files: Vec<String>,
+    /// The last record's training losses by `progress.csv` column: the backbone's, then the ones
+    /// the run's method logs (`MethodSpec::logs`), whatever their names.
+    pub final_losses: Vec<(String, f64)>,
 }
 
 impl RunProvenance {
@@ -58,8 +61,52 @@ impl RunProvenance {
             train_time_s: run.records.iter().map(|r| r.train_time_s).sum(),
             eval_time_s: run.records.iter().map(|r| r.eval_time_s).sum(),
             eval_files: run.evals.iter().map(|e| e.name.clone()).collect(),
+            final_losses: final_losses(run),
         }
     }
+}
+
+/// The last record's losses of `run` (see [`RunProvenance::final_losses`]).
+fn final_losses(run: &RunData) -> Vec<(String, f64)> {
+    let Some(last) = run.records.last() else { return Vec::new() };
+    let s = &last.stats;
+    let mut out = vec![
+        ("QF Loss".to_owned(), s.qf_loss),
+        ("VF Loss".to_owned(), s.vf_loss),
+        ("Policy Loss".to_owned(), s.policy_loss),
+    ];
+    let logs = omrl_agents::methods::method_by_name(&run.spec.method).map_or(&[][..], |m| m.logs);
+    out.extend(logs.iter().filter_map(|l| Some((l.column.to_owned(), s.method_losses.get(l.key)?))));
+    out
+}
+
+/// The runs' final losses as a Markdown table, one column per loss any run logs.
+fn losses_markdown(runs: &[RunProvenance]) -> String {
+    let mut columns: Vec<&str> = Vec::new();
+    for (name, _) in runs.iter().flat_map(|r| &r.final_losses) {
+        if !columns.contains(&name.as_str()) {
+            columns.push(name);
+        }
+    }
+    if columns.is_empty() {
+        return String::new();
+    }
+    let mut md = format!(
+        "\n## Training losses\n\nAt each run's last iteration.\n\n| run | {} |\n|---|{}\n",
+        columns.join(" | "),
+        "---|".repeat(columns.len())
+    );
+    for r in runs {
+        let value = |c: &str| {
+            r.final_losses.iter().find(|(n, _)| n == c).map_or("—".to_owned(), |(_, v)| format!("{v:.4}"))
+        };
+        md.push_str(&format!(
+            "| `{}` | {} |\n",
+            r.dir,
+            columns.iter().map(|c| value(c)).collect::<Vec<_>>().join(" | ")
+        ));
+    }
+    md
 }
 
 /// The CPU model and logical core count from `/proc/cpuinfo` text (`None` if it names no model).
@@ -150,6 +197,7 @@ pub fn render_markdown(r: &Report) -> String {
     if !r.adaptation_curves.is_empty() {
         md.push_str("\n![adaptation curves: return of the k-th reported trajectory](adaptation.svg)\n");
     }
+    md.push_str(&losses_markdown(&r.runs));
     md.push_str(
         "\n## Provenance\n\n| run | seed | git revision | omrl | profile | data checksum | data profile | \
          iterations done / planned | train + eval time |\n|---|---|---|---|---|---|---|---|---|\n",

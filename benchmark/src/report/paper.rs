@@ -1,7 +1,8 @@
-//! The CSRO paper's published numbers (NeurIPS 2023, `shared/paper/csro-neurips2023.tex`), printed
-//! beside ours as reference data. They are never an output of omrl.
+//! The CSRO paper's published numbers (Gao et al., "Context Shift Reduction for Offline
+//! Meta-Reinforcement Learning", NeurIPS 2023), printed beside ours as reference data. They are
+//! never an output of omrl.
 //!
-//! Mapping of the paper's columns to our protocols: Table 2's "w/ Np" is `np` (§4.3) and
+//! Mapping of the paper's columns to our protocols: Table 2's "w/ Np" is `np` (docs/protocols.md §4.3) and
 //! "w/o Np" is `online` (§4.2); Table 1's "context A" (the behaviour policy's offline data as
 //! context, no context shift) is `offline` (§4.4) and its "context B" repeats Table 2's w/o Np.
 
@@ -32,7 +33,7 @@ const SPARSE: &str = "CSRO paper appendix, Sparse-Point-Robot table";
 const SETTINGS: &str = "CSRO paper appendix, IDAQ settings table";
 
 /// Every published number: (method, family, protocol, mean, std, source). IDAQ's rows are the
-/// `focal` runs (IDAQ trains as FOCAL, baselines.md §5) under IDAQ's collection; FOCAL and
+/// `focal` runs (IDAQ trains as FOCAL, docs/methods.md §5) under IDAQ's collection; FOCAL and
 /// OffPearl on Sparse-Point-Robot are read as their standard online protocol, CSRO's as Np
 /// (the appendix says CSRO collects with Np).
 const PUBLISHED: &[(&str, &str, TestProtocol, f64, f64, &str)] = &[

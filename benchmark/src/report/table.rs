@@ -137,7 +137,7 @@ pub fn markdown(rows: &[Row], method: &str) -> String {
         ));
     }
     out.push_str(
-        "\nOurs: average return over the tasks (the last reported trajectory, §4.5), then mean ± \
+        "\nOurs: average return over the tasks (the last reported trajectory, docs/protocols.md §4.5), then mean ± \
          **sample** standard deviation (n − 1) over the n runs (seeds); one run shows no ±. Paper: \
          mean ± std as published.\n",
     );

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use omrl_agents::backbone::MetaConfig;
-use omrl_agents::backbone::{StepStats, Summary};
+use omrl_agents::backbone::{Logged, StepStats, Summary};
 use omrl_agents::protocol::{Protocol, ProtocolConfig, ProtocolResult, TaskResult};
 
 use super::document::machine_from_cpuinfo;
@@ -53,10 +53,7 @@ fn record(epoch: usize, eval: Option<[f64; 3]>) -> IterationRecord {
         z_mean_train: vec![0.1, -0.2],
         z_variance_train: 0.3,
         task_idx: 4,
-        club_model_loss: Some(1.0),
-        club_loss: Some(0.1),
-        z_loss: Some(2.0),
-        kl_loss: None,
+        method_losses: Logged(vec![("club_model_loss".into(), Some(1.0)), ("z_loss".into(), Some(2.0))]),
         qf_loss: 3.0,
         vf_loss: 4.0,
         policy_loss: -1.0,
@@ -302,7 +299,7 @@ fn seeds_aggregate_up_to_the_config_sections_their_method_does_not_read() {
     // A CSRO run whose BOReL section differs (CSRO does not read it) is another seed of the
     // same experiment...
     let mut later = spec("point-robot", 7);
-    later.config.borel.tasks_per_batch += 1;
+    later.config.edit(|b: &mut omrl_agents::methods::borel::BorelConfig| b.tasks_per_batch += 1);
     let dir = tmp.path().join("later");
     write_run(&dir, &later, &[record(0, Some([-6.0, -9.0, -4.0]))]);
     write_report(&[runs[0].clone(), dir], Some(&tmp.path().join("ok"))).unwrap();

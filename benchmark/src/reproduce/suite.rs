@@ -4,7 +4,7 @@
 //! the Figure 6 ablations and the IDAQ settings table); any other family name gives its Table 1
 //! and Table 2 rows.
 //!
-//! Rows reuse runs where the training is the same: IDAQ trains as FOCAL (baselines.md §5), so
+//! Rows reuse runs where the training is the same: IDAQ trains as FOCAL (docs/methods.md §5), so
 //! its rows are the `focal` runs under IDAQ's collection, and CSRO without minMI trains exactly
 //! as FOCAL (`csro-no-minmi` and `focal` have equal `ci` snapshots), so the ablation's
 //! "w/o minMI" rows are the `focal` runs under Np and online.

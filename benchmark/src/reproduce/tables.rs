@@ -109,7 +109,7 @@ pub(super) fn write_outputs(
     let _ = writeln!(
         md,
         "Final return on the test tasks (last reported trajectory, mean over repeats and tasks, \
-         reference-csro.md §4.5). Ours: mean ± sample std over the finished seeds of 0..{} (n = how \
+         docs/protocols.md §4.5). Ours: mean ± sample std over the finished seeds of 0..{} (n = how \
          many); paper: the CSRO paper's number. Context shift of each row (measured, see below): \
          normalised distance of the protocol's z's from the offline z's (0 none, 1 = another task's) \
          and linear-probe task accuracy. \"in ± 2σ\": whether our mean lies inside the paper's mean ± 2 \

@@ -1,5 +1,5 @@
 //! One task's offline data: the per-transition columns and their safetensors encoding
-//! (issue 2 format; the reference's per-episode `.npy` rows of reference-csro.md §2.4 plus the
+//! (issue 2 format; the reference's per-episode `.npy` rows of docs/dataset.md §2.4 plus the
 //! flags it does not store).
 
 use std::collections::{BTreeMap, HashMap};
@@ -50,7 +50,7 @@ pub struct TaskData {
     pub truncated: Vec<bool>,
     /// `[N]` episode index within this task (0, 1, …).
     pub episode: Vec<u32>,
-    /// `[N]` checkpoint label of the behaviour policy (reference-csro.md §2.3).
+    /// `[N]` checkpoint label of the behaviour policy (docs/dataset.md §2.3).
     pub checkpoint: Vec<u32>,
     /// `[N]` true for the deterministic-policy episodes, false for the stochastic ones.
     pub deterministic: Vec<bool>,

@@ -1,5 +1,5 @@
 //! From a dataset store to the backbone's per-task buffers, selecting data as the reference's
-//! `init_buffer` does (reference-csro.md §2.5): the stochastic episodes of the checkpoints in
+//! `init_buffer` does (docs/dataset.md §2.5): the stochastic episodes of the checkpoints in
 //! `range(start, stop, step)`, the first `n_trj` of each, and a terminal flag per row.
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -19,7 +19,7 @@ pub struct MetaData {
     pub train: Vec<TaskBuffer>,
     /// Test task indices.
     pub test_tasks: Vec<usize>,
-    /// Buffers of the test tasks (the offline protocol's context source, §4.4).
+    /// Buffers of the test tasks (the offline protocol's context source, docs/protocols.md §4.4).
     pub test: BTreeMap<usize, TaskBuffer>,
     /// What was selected, for the run record.
     pub summary: DataSummary,
@@ -37,7 +37,7 @@ pub struct DataSummary {
 }
 
 /// One task's selected rows as a [`TaskBuffer`] (on a sparse family with the dense rewards as
-/// critic rewards unless `cfg.critic_reward` says sparse, baselines.md §7); returns it with the
+/// critic rewards unless `cfg.critic_reward` says sparse, docs/methods.md §7); returns it with the
 /// per-checkpoint episode counts.
 fn select(data: &TaskData, labels: &BTreeSet<u32>, cfg: &MetaConfig) -> (TaskBuffer, BTreeMap<u32, usize>) {
     let (o, a) = (data.obs_dim, data.action_dim);

@@ -1,5 +1,5 @@
-//! Offline meta-training runs: the dataset selection (§2.5), the outer loop with per-iteration
-//! evaluation and checkpoints (§3.5), and what a run directory holds (§4.6).
+//! Offline meta-training runs: the dataset selection (docs/dataset.md §2.5), the outer loop with per-iteration
+//! evaluation and checkpoints (docs/backbone.md §3.5), and what a run directory holds (docs/protocols.md §4.6).
 //!
 //! A run directory `RUN/` holds `run.json` ([`RunSpec`]), `progress.csv` / `progress.jsonl`
 //! (one [`IterationRecord`] per iteration), `checkpoint/` (the latest learner and trainer

@@ -1,17 +1,17 @@
-//! What a training run writes per iteration (reference-csro.md §4.6): the records kept in the
+//! What a training run writes per iteration (docs/protocols.md §4.6): the records kept in the
 //! checkpoint, and their rendering as the reference's `progress.csv` columns and as JSON lines.
 
-use omrl_agents::backbone::{StepStats, Summary};
+use omrl_agents::backbone::{LoggedLoss, StepStats, Summary};
 use serde::{Deserialize, Serialize};
 
-/// The evaluation of one iteration: per protocol, the §4.5 averages and curves.
+/// The evaluation of one iteration: per protocol, the docs/protocols.md §4.5 averages and curves.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IterationEval {
-    /// `Average_OnlineReturn_all_test_tasks` (§4.2 protocol).
+    /// `Average_OnlineReturn_all_test_tasks` (docs/protocols.md §4.2 protocol).
     pub online: ProtocolSummary,
-    /// `Average_OfflineReturn_all_test_tasks` (§4.4).
+    /// `Average_OfflineReturn_all_test_tasks` (docs/protocols.md §4.4).
     pub offline: ProtocolSummary,
-    /// `Average_NpOnlineReturn_all_test_tasks` (§4.3).
+    /// `Average_NpOnlineReturn_all_test_tasks` (docs/protocols.md §4.3).
     pub np: ProtocolSummary,
 }
 
@@ -36,7 +36,7 @@ impl From<&omrl_agents::protocol::ProtocolResult> for ProtocolSummary {
     }
 }
 
-/// One outer-loop iteration (§3.5): the first training step's diagnostics, the evaluation, and
+/// One outer-loop iteration (docs/backbone.md §3.5): the first training step's diagnostics, the evaluation, and
 /// wall times. Everything but the times is a pure function of (config, seed).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IterationRecord {
@@ -55,12 +55,13 @@ pub struct IterationRecord {
 }
 
 /// The `progress.csv` header and row values of `records`, in the reference's column order
-/// (§4.6). Columns the config does not produce (no CLUB, no BRAC) are left out, as the reference
-/// does; the `Z mean eval` block and the always-zero env-step counters are not written.
-pub fn progress_csv(records: &[IterationRecord]) -> String {
+/// (docs/protocols.md §4.6), the method's own losses under the columns its `logs` name. Columns
+/// the config does not produce (no CLUB, no BRAC) are left out, as the reference does; the
+/// `Z mean eval` block and the always-zero env-step counters are not written.
+pub fn progress_csv(records: &[IterationRecord], logs: &[LoggedLoss]) -> String {
     let mut out = String::new();
     for (i, r) in records.iter().enumerate() {
-        let cols = columns(r);
+        let cols = columns(r, logs);
         if i == 0 {
             out.push_str(&cols.iter().map(|(k, _)| k.as_str()).collect::<Vec<_>>().join(","));
             out.push('\n');
@@ -72,7 +73,7 @@ pub fn progress_csv(records: &[IterationRecord]) -> String {
 }
 
 /// One record's (column, value) pairs.
-fn columns(r: &IterationRecord) -> Vec<(String, String)> {
+fn columns(r: &IterationRecord, logs: &[LoggedLoss]) -> Vec<(String, String)> {
     let s = &r.stats;
     let mut c: Vec<(String, String)> = Vec::new();
     let mut put = |k: &str, v: String| c.push((k.to_owned(), v));
@@ -81,15 +82,9 @@ fn columns(r: &IterationRecord) -> Vec<(String, String)> {
     }
     put("Z variance train", s.z_variance_train.to_string());
     put("task idx", s.task_idx.to_string());
-    let encoder_losses = [
-        ("Club model Loss", s.club_model_loss),
-        ("Club Loss", s.club_loss),
-        ("Z Loss", s.z_loss),
-        ("KL Loss", s.kl_loss),
-    ];
-    for (k, v) in encoder_losses {
-        if let Some(v) = v {
-            put(k, v.to_string());
+    for l in logs {
+        if let Some(v) = s.method_losses.get(l.key) {
+            put(l.column, v.to_string());
         }
     }
     put("QF Loss", s.qf_loss.to_string());

@@ -1,5 +1,5 @@
-//! The outer loop of offline meta-training (reference-csro.md §3.5): iterations of training
-//! steps, an evaluation under the three protocols every `eval_every` iterations (§4.1), and a
+//! The outer loop of offline meta-training (docs/backbone.md §3.5): iterations of training
+//! steps, an evaluation under the three protocols every `eval_every` iterations (docs/protocols.md §4.1), and a
 //! checkpoint after every iteration, from which `--resume` continues with the same bits.
 //!
 //! Random streams, all under the run seed and the same for every method: `train/init` (weights),
@@ -183,7 +183,7 @@ fn save_checkpoint(run: &Path, learner: &MetaLearner, records: &[IterationRecord
     if old.exists() {
         fs::remove_dir_all(&old).with_context(|| format!("removing {}", old.display()))?;
     }
-    write_atomic(&run.join(PROGRESS_CSV), progress_csv(records).as_bytes())
+    write_atomic(&run.join(PROGRESS_CSV), progress_csv(records, learner.spec().logs).as_bytes())
         .with_context(|| format!("writing {}", run.join(PROGRESS_CSV).display()))?;
     write_atomic(&run.join(PROGRESS_JSONL), progress_jsonl(records).as_bytes())
         .with_context(|| format!("writing {}", run.join(PROGRESS_JSONL).display()))?;
@@ -198,13 +198,13 @@ fn sync_dir(dir: &Path) -> std::io::Result<()> {
     Ok(())
 }
 
-/// A test protocol `omrl eval` can run: the reference's three (§4.2–§4.4) or IDAQ's
-/// return-based collection (baselines.md §5.2), whose candidate pool comes from the train tasks.
+/// A test protocol `omrl eval` can run: the reference's three (docs/protocols.md §4.2–§4.4) or IDAQ's
+/// return-based collection (docs/methods.md §5.2), whose candidate pool comes from the train tasks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TestProtocol {
     /// One of the reference's protocols.
     Reference(Protocol),
-    /// IDAQ's collector with the §5.3 values for the family.
+    /// IDAQ's collector with the docs/methods.md §5.3 values for the family.
     Idaq,
 }
 
@@ -274,7 +274,7 @@ pub fn save_eval(run: &Path, file_name: &str, result: &ProtocolResult) -> anyhow
 }
 
 /// The evaluation of one iteration: the three protocols on the test tasks, in the reference's
-/// order (§4.1).
+/// order (docs/protocols.md §4.1).
 fn evaluate_iteration(
     learner: &MetaLearner,
     inputs: &RunInputs,
@@ -312,8 +312,9 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
         bail!("--env {f}, but dataset {} holds `{}`", opts.data.display(), m.family);
     }
     let profile = Profile::load(&opts.profile)?;
-    let mut config = profile.meta_config(&m.family)?;
-    (method.configure)(&mut config);
+    let config = method
+        .configured(&profile.meta_config(&m.family)?)
+        .map_err(|e| anyhow::anyhow!("train config of {} for {}: {e}", m.family, method.name))?;
     let inputs = open_inputs(&store, &config)?;
     let spec = RunSpec {
         schema_version: RUN_SCHEMA_VERSION,
@@ -430,7 +431,7 @@ fn lock_run(run: &Path, resume: bool) -> anyhow::Result<DirLock> {
 
 /// A new learner (weights from `train/init`) after the method's pre-training on the train tasks
 /// (stream `train/pretrain`; nothing for most methods), whose stage summaries and wall time go to
-/// `pretrain.json` in the run directory (baselines.md §8 item 5: reported apart from
+/// `pretrain.json` in the run directory (docs/methods.md §8: reported apart from
 /// meta-training).
 fn fresh_learner(
     method: &'static MethodSpec,

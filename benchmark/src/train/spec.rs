@@ -52,7 +52,7 @@ pub struct RunSpec {
 impl RunSpec {
     /// The fields that must agree for a run to be resumed: everything but provenance, the
     /// data path (the data itself is pinned by its checksum) and the config sections of other
-    /// methods (`MethodSpec::reads`).
+    /// methods (`MethodSpec::sections`).
     pub fn same_run(&self, other: &RunSpec) -> bool {
         let strip = |s: &RunSpec| RunSpec {
             omrl_version: String::new(),
@@ -64,15 +64,15 @@ impl RunSpec {
         strip(self) == strip(other)
     }
 
-    /// The resolved config up to what the run's method reads: other methods' sections are reset
-    /// to their defaults ([`MetaConfig::without_unread`] with the method's `reads`), so a section
-    /// added or changed for another method does not make two runs of this one differ. An unknown
-    /// method keeps the whole config.
+    /// The resolved config up to what the run's method reads: exactly its sections
+    /// ([`MetaConfig::keep_sections`]; older `run.json`s hold every method's), so a section of
+    /// another method does not make two runs of this one differ. An unknown method, or a section
+    /// that does not validate, keeps the whole config.
     pub fn method_config(&self) -> MetaConfig {
-        match method_by_name(&self.method) {
-            Ok(m) => self.config.without_unread(m.reads),
-            Err(_) => self.config.clone(),
-        }
+        method_by_name(&self.method)
+            .ok()
+            .and_then(|m| self.config.keep_sections(m.sections).ok())
+            .unwrap_or_else(|| self.config.clone())
     }
 
     /// Reads `RUN/run.json`.
@@ -89,6 +89,7 @@ impl RunSpec {
         );
         let invalid = |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: {e}", path.display());
         spec.config.validate().map_err(|e| invalid(&e))?;
+        spec.config.validate_sections(&omrl_agents::methods::sections()).map_err(|e| invalid(&e))?;
         spec.protocol.validate().map_err(|e| invalid(&e))?;
         omrl_agents::validate::Rules::new("trainer")
             .count("eval_every", spec.trainer.eval_every, omrl_agents::validate::MAX_STEPS)

@@ -1,4 +1,4 @@
-//! `cheetah-vel` (reference-csro.md §1.2): the half-cheetah tracks a per-task target velocity.
+//! `cheetah-vel` (docs/families.md §1.2): the half-cheetah tracks a per-task target velocity.
 //!
 //! obs (20) = `qpos[1:]` (8), `qvel` (9), torso frame position `xpos` (3);
 //! reward `−|v − v*| − 0.05·‖a‖²` with `v = Δqpos[0] / dt`, dt = 0.01 × 5 = 0.05;
@@ -166,7 +166,7 @@ mod tests {
         assert_eq!((f.obs_dim(), f.action_dim(), f.horizon(), f.num_tasks()), (20, 6, 200, 40));
         assert_eq!(f.target_velocity(0), 1.0);
         assert_eq!(f.target_velocity(39), 3.0);
-        // reference-csro.md §1.2: the eval velocities.
+        // docs/families.md §1.2: the eval velocities.
         let eval: Vec<f64> = f.split().test.iter().map(|&k| f.target_velocity(k)).collect();
         let expect = [1.1026, 1.3077, 1.5128, 1.7179, 1.9231, 2.1282, 2.3333, 2.5385, 2.7436, 2.9487];
         for (v, e) in eval.iter().zip(expect) {

@@ -1,5 +1,5 @@
 //! The one [`Env`] all locomotion families share: a [`Physics`] backend plus a task's rules for
-//! reset, observation, reward and termination (reference-csro.md §1.0, §1.2, §1.5, §1.6).
+//! reset, observation, reward and termination (docs/families.md §1.0, §1.2, §1.5, §1.6).
 
 use std::fmt::Debug;
 use std::sync::Arc;

@@ -1,4 +1,4 @@
-//! MuJoCo-family locomotion tasks on rapier3d (reference-csro.md §1.2, §1.5–§1.7; issue 5).
+//! MuJoCo-family locomotion tasks on rapier3d (docs/families.md §1.2, §1.5–§1.7; issue 5).
 //!
 //! - [`cheetah_vel`]: `cheetah-vel`, target velocities `linspace(1, 3, 40)`.
 //! - [`rand_params`]: `hopper-rand-params` and `walker-rand-params`, one machinery for both.
@@ -18,7 +18,7 @@ pub use rand_params::RandParams;
 
 use crate::model::{ModelDesc, PhysParams, Physics, RapierSim, SimConfig};
 
-/// Which rapier configuration a family's envs run (physics.md §2.3, Table A).
+/// Which rapier configuration a family's envs run (docs/physics.md §2.3, Table A).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Profile {
     /// rapier dt = the reference timestep, one solver iteration per rapier step

@@ -1,4 +1,4 @@
-//! `hopper-rand-params` and `walker-rand-params` (reference-csro.md §1.5–§1.7): the dynamics vary.
+//! `hopper-rand-params` and `walker-rand-params` (docs/families.md §1.5–§1.7): the dynamics vary.
 //!
 //! One machinery for both robots. Each of the 40 tasks multiplies the model arrays element-wise by
 //! log-uniform factors drawn from numpy's legacy MT19937 after `np.random.seed(1234)`, in this
@@ -86,7 +86,7 @@ impl Robot {
         }
     }
 
-    /// Whether the reference keeps the episode going in this state (§1.5, §1.6).
+    /// Whether the reference keeps the episode going in this state (docs/families.md §1.5, §1.6).
     pub fn healthy(self, qpos: &[f64], qvel: &[f64]) -> bool {
         let (height, angle) = (qpos[1], qpos[2]);
         match self {

@@ -99,7 +99,7 @@ pub struct EnvSpeed {
 }
 
 /// Env steps/s of `family` task `task` on one thread: `steps` uniform random actions, resetting
-/// on termination or truncation (the gymnasium benchmark's protocol, physics.md §1.3).
+/// on termination or truncation (the gymnasium benchmark's protocol, docs/physics.md §1.3).
 pub fn measure_env_speed(
     label: &str,
     family: &dyn TaskFamily,
@@ -157,7 +157,7 @@ fn available_mujoco() -> Option<Backend> {
 }
 
 /// The MuJoCo 4.0.1 gymnasium env steps/s per core measured on this machine kind
-/// (measured-anchors.md; physics.md §1.3), by family.
+/// (docs/anchors.md §MuJoCo), by family.
 pub fn mujoco_anchor(family: &str) -> Option<f64> {
     match family {
         "cheetah-vel" => Some(26_847.0),

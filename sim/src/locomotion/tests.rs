@@ -53,7 +53,7 @@ fn assert_stable(name: &str, envs: &mut [LocoEnv], max_speed: f64) {
     assert!(fastest < max_speed, "{name}: |qvel| reached {fastest}");
 }
 
-// Bounds: physics.md §2.3 saw max |qvel| 9.5–85 in 10k flailing steps without health resets
+// Bounds: docs/physics.md §2.3 saw max |qvel| 9.5–85 in 10k flailing steps without health resets
 // (MuJoCo's nominal walker: 65). The walker's joints have armature 0.01 (hopper: 1), so a foot
 // whose mass and inertia drew ×0.3 spins past 100 rad/s for an instant under its gear-100 motor
 // before the joint limit stops it (seen: 108–117); 200 still catches any blow-up.

@@ -1,5 +1,5 @@
 //! The project-native robot description: MuJoCo's model vocabulary (bodies, joints, geoms,
-//! motors, options) in plain Rust data, engine-independent (physics.md §1.4, §2.4).
+//! motors, options) in plain Rust data, engine-independent (docs/physics.md §1.4, §2.4).
 //!
 //! Conventions follow MJCF with `coordinate="local"` and `angle="radian"`: every body's `pos`/`quat`
 //! is relative to its parent, joint and geom poses are relative to their body, quaternions are
@@ -38,7 +38,7 @@ pub struct ModelDesc {
     pub total_mass: Option<f64>,
     /// MuJoCo's integrator and constraint softness in the reference model. Only the MuJoCo
     /// backend reads them; rapier's contacts and limits are set by its own integration
-    /// parameters (physics.md §2.2, §5).
+    /// parameters (docs/physics.md §2.2, §5).
     pub mujoco: MjOptions,
 }
 

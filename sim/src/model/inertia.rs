@@ -1,5 +1,5 @@
 //! Body mass and inertia derived from geoms, as MuJoCo's compiler does with `inertiafromgeom`
-//! (physics.md §1.4, §2.2 "Mass, inertia, damping, friction per task").
+//! (docs/physics.md §1.4, §2.2 "Mass, inertia, damping, friction per task").
 //!
 //! Per geom: capsule and sphere mass and principal inertia from the density. Per body: a single
 //! geom's frame is the inertial frame; several geoms are combined into one tensor about the joint

@@ -1,4 +1,4 @@
-//! Robot descriptions and the engines that run them (physics.md §2, issue 5).
+//! Robot descriptions and the engines that run them (docs/physics.md §2, issue 5).
 //!
 //! - [`desc`]: the project-native description format (MuJoCo vocabulary, plain data).
 //! - [`robots`]: half-cheetah, hopper and walker2d written from the reference XMLs.

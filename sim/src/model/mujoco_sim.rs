@@ -1,5 +1,5 @@
 //! The MuJoCo backend (cargo feature `mujoco`): the description's MJCF compiled and stepped by
-//! PyPI `mujoco` inside an embedded Python (physics.md §3).
+//! PyPI `mujoco` inside an embedded Python (docs/physics.md §3).
 //!
 //! The venv is found from `OMRL_MUJOCO_VENV`, else `VIRTUAL_ENV`, else `.venv-mujoco` at the
 //! repository root (what `scripts/setup-mujoco.sh` creates); its site-packages are added to the

@@ -1,4 +1,4 @@
-//! The physical parameters a task may change, in MuJoCo's array layout (reference-csro.md §1.7).
+//! The physical parameters a task may change, in MuJoCo's array layout (docs/families.md §1.7).
 //!
 //! These are exactly the model arrays `rand_param_envs` multiplies: `body_mass` (nbody),
 //! `body_inertia` (nbody × 3 principal moments), `dof_damping` (nv) and `geom_friction` (ngeom × 3,
@@ -18,7 +18,7 @@ pub struct PhysParams {
     /// Viscous damping per DOF.
     pub dof_damping: Vec<f64>,
     /// `(sliding, torsional, rolling)` friction per geom, id 0 = floor. Only the sliding
-    /// coefficient has a rapier analogue (physics.md §2.2); the others are carried for the
+    /// coefficient has a rapier analogue (docs/physics.md §2.2); the others are carried for the
     /// MuJoCo backend and for recording.
     pub geom_friction: Vec<Vec3>,
 }

@@ -11,7 +11,7 @@ pub trait Physics: Send {
     /// The description being simulated.
     fn model(&self) -> &ModelDesc;
     /// Sets the generalized state; limited joints are clamped into their range first
-    /// (physics.md §2.3: the engines would otherwise start from different postures).
+    /// (docs/physics.md §2.3: the engines would otherwise start from different postures).
     fn set_state(&mut self, qpos: &[f64], qvel: &[f64]);
     /// Holds `ctrl` (one entry per motor, clipped to its control range) for one env step of
     /// `frame_skip · timestep` seconds.

@@ -1,5 +1,5 @@
 //! The generic description → rapier3d builder on multibody (reduced-coordinate) joints, and the
-//! [`Physics`] backend stepping it (physics.md §2.2, §2.4).
+//! [`Physics`] backend stepping it (docs/physics.md §2.2, §2.4).
 //!
 //! - Planar root: a fixed, colliderless anchor at the origin; anchor → torso is a generic joint
 //!   with only `LIN_X`, `LIN_Z`, `ANG_Y` free, which is exactly MuJoCo's rootx/rootz/rooty.
@@ -22,7 +22,7 @@ use super::inertia::compile_inertials;
 use super::params::PhysParams;
 use super::physics::{Physics, clamp_to_limits};
 
-/// How an env step is split into rapier steps and solver iterations (physics.md §2.3 Table A).
+/// How an env step is split into rapier steps and solver iterations (docs/physics.md §2.3 Table A).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SimConfig {
     /// rapier steps per env step (each of `env dt / substeps` seconds).

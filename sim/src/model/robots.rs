@@ -1,5 +1,5 @@
 //! The three planar robots of the reference, written from the MuJoCo models the CSRO runs used
-//! (shared/reference-models/README.md; reference-csro.md §1.2, §1.5, §1.6; physics.md §1.4).
+//! (the models as docs/physics.md §1.2 lists them; docs/families.md §1.2, §1.5, §1.6; docs/physics.md §1.4).
 //!
 //! Hopper and walker come from rand_param_envs' XMLs, which use `coordinate="global"`; here they
 //! are converted to local coordinates. Global coordinates leave body frame origins free, so each is
@@ -290,7 +290,7 @@ mod tests {
 
     #[test]
     fn sizes_match_the_reference_models() {
-        // reference-csro.md §1.2, §1.5, §1.6: nbody / ngeom / nv.
+        // docs/families.md §1.2, §1.5, §1.6: nbody / ngeom / nv.
         for (m, nbody, ngeom, nv, nu) in
             [(half_cheetah(), 8, 9, 9, 6), (hopper(), 5, 5, 6, 3), (walker2d(), 8, 8, 9, 6)]
         {

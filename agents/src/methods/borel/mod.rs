@@ -1,12 +1,12 @@
 //! BOReL (Dorfman et al., NeurIPS 2021; VariBAD offline) without reward relabelling, on the CSRO
-//! backbone (baselines.md §4.4): a recurrent VAE belief over `(a, s', r)` is pre-trained on
+//! backbone (docs/methods.md §4.4): a recurrent VAE belief over `(a, s', r)` is pre-trained on
 //! contiguous sequences of the train tasks and frozen; meta-training then runs the backbone on
 //! hyper-states `s⁺_t = [s_t, μ_t, log σ²_t]` and `s'⁺_t = [s_{t+1}, μ_{t+1}, log σ²_{t+1}]`, one
 //! belief per transition, with no encoder loss and no gradient into the VAE. At test time the
 //! belief starts from the learned prior head and follows every transition of the run
 //! ([`BeliefFilter`]); no posterior threshold applies.
 //!
-//! Choices (baselines.md §4.4, each flagged):
+//! Choices (docs/methods.md §4.4, each flagged):
 //! - Sequences are two consecutive same-checkpoint trajectories of a task with the GRU state
 //!   carried across the join (`borel.sequence_episodes = 2`, closest to BOReL's two episodes of
 //!   one behaviour policy), or single trajectories (`= 1`). A leftover trajectory forms its own.
@@ -18,6 +18,7 @@
 //! - The offline protocol feeds contiguous offline trajectories through the GRU; i.i.d. rows are
 //!   meaningless for a recurrent belief. IDAQ's collector holds each trajectory's z fixed.
 
+pub mod config;
 pub mod vae;
 
 use std::path::Path;
@@ -31,12 +32,11 @@ use rand::seq::SliceRandom;
 use self::vae::{BeliefEncoder, BeliefVae, SequenceBatch};
 use super::{
     Method, MethodSpec, PretrainProgress, PretrainStage, Representation, TaskInference, TransitionBeliefs,
-    encoder_switches,
 };
-use crate::backbone::Section;
+pub use self::config::BorelConfig;
 use crate::backbone::{BeliefFilter, Protocol};
 use crate::backbone::{
-    BorelObjective, CheckpointError, ContextLayout, MetaConfig, TaskBuffer, adam, load_module, save_module,
+    CheckpointError, ContextLayout, MetaConfig, SectionSpec, TaskBuffer, adam, load_module, save_module,
 };
 use crate::nn::{f32_tensor, host, scalar};
 
@@ -45,17 +45,18 @@ pub const SPEC: MethodSpec = MethodSpec {
     name: "borel",
     paper_name: "borel",
     description: "BOReL (no reward relabelling): GRU belief VAE pre-trained on contiguous sequences, frozen; per-step belief; online protocol",
-    section: "baselines.md §4.4",
+    section: "docs/methods.md §4.4",
     default_protocol: Protocol::Online,
-    reads: &[Section::Borel],
+    sections: &[SectionSpec::of::<BorelConfig>()],
+    logs: &[],
     configure,
     build,
 };
 
-/// BOReL's switches: no CSRO encoder terms, no Bellman gradient into the encoder, and context
-/// rows `[s, a, r, s']` (its belief reads `(a, s', r)`, baselines.md §8 item 2).
+/// BOReL's switches: no Bellman gradient into the encoder, and context rows `[s, a, r, s']` (its
+/// belief reads `(a, s', r)`, docs/methods.md §8).
 fn configure(cfg: &mut MetaConfig) {
-    encoder_switches(cfg, false, false, false);
+    cfg.allow_backward_z = false;
     cfg.use_next_obs_in_context = true;
 }
 
@@ -67,10 +68,11 @@ pub fn build(
     device: &Device,
 ) -> Box<dyn Method> {
     assert!(layout.with_next_obs, "BOReL's contexts carry s'");
-    let vae = BeliefVae::new(layout.obs_dim, layout.action_dim, &cfg.borel, &mut rng, device);
+    let objective = cfg.section::<BorelConfig>();
+    let vae = BeliefVae::new(layout.obs_dim, layout.action_dim, &objective, &mut rng, device);
     Box::new(Borel {
         vae,
-        objective: cfg.borel.clone(),
+        objective,
         layout: *layout,
         device: device.clone(),
         cache: None,
@@ -81,7 +83,7 @@ pub fn build(
 #[derive(Debug)]
 pub struct Borel {
     vae: BeliefVae,
-    objective: BorelObjective,
+    objective: BorelConfig,
     layout: ContextLayout,
     device: Device,
     cache: Option<Vec<RowBeliefs>>,
@@ -97,7 +99,7 @@ struct RowBeliefs {
 const VAE_FILE: &str = "borel-vae.bpk";
 
 /// The training sequences of one task: runs of `per_sequence` consecutive trajectories of the
-/// same collection group, each as its row indices (baselines.md §4.4).
+/// same collection group, each as its row indices (docs/methods.md §4.4).
 pub fn sequences(buffer: &TaskBuffer, per_sequence: usize) -> Vec<Vec<usize>> {
     let episodes = buffer.episodes();
     let mut out = Vec::new();
@@ -144,7 +146,7 @@ fn batch(train: &[TaskBuffer], seqs: &[(usize, &[usize])]) -> SequenceBatch {
 }
 
 impl Borel {
-    /// The epochs of §4.2's schedule: each epoch shuffles every task's sequences and the task
+    /// The epochs of docs/methods.md §4.2's schedule: each epoch shuffles every task's sequences and the task
     /// order, then takes one Adam step per (chunk of `sequences_per_batch` sequences per task,
     /// group of `tasks_per_batch` tasks). Returns the per-step ELBO losses.
     fn train_vae(
@@ -259,7 +261,7 @@ impl Method for Borel {
     }
 
     fn z_width(&self, cfg: &MetaConfig) -> usize {
-        2 * cfg.borel.latent
+        2 * cfg.section::<BorelConfig>().latent
     }
 
     fn inference(&self) -> Box<dyn TaskInference> {
@@ -276,7 +278,7 @@ impl Method for Borel {
     }
 }
 
-/// The test-time belief (baselines.md §4.4): the GRU state over the run's `[s, a, r, s']` rows;
+/// The test-time belief (docs/methods.md §4.4): the GRU state over the run's `[s, a, r, s']` rows;
 /// z = `[μ, log σ²]` of the state, the prior head's at the zero state.
 #[derive(Debug, Clone)]
 pub struct BeliefInference {

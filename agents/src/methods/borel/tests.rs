@@ -39,17 +39,15 @@ fn two_tasks() -> Vec<TaskBuffer> {
 }
 
 fn config() -> MetaConfig {
-    let mut c = MetaConfig::reference("point-robot").unwrap();
-    (SPEC.configure)(&mut c);
+    let mut c = SPEC.configured(&MetaConfig::reference("point-robot").unwrap()).unwrap();
     c.meta_batch = 2;
     c.batch_size = 8;
     c.net_size = 16;
     c.hidden_layers = 2;
-    c.borel.gru_hidden = 16;
-    c.borel.epochs = 100;
-    c.borel.lr = 3e-3;
-    c.borel.sequences_per_batch = 4;
-    c.borel.tasks_per_batch = 2;
+    c.edit(|b: &mut BorelConfig| {
+        (b.gru_hidden, b.epochs, b.lr) = (16, 100, 3e-3);
+        (b.sequences_per_batch, b.tasks_per_batch) = (4, 2);
+    });
     c
 }
 
@@ -180,7 +178,7 @@ fn meta_training_leaves_the_vae_frozen_and_sees_ten_wide_hyper_states() {
     let mut rng = stream(4, &["train"]);
     for _ in 0..3 {
         let stats = learner.train_step(&train, &mut rng, true).expect("stats");
-        assert!(stats.qf_loss.is_finite() && stats.z_loss.is_none());
+        assert!(stats.qf_loss.is_finite() && stats.method_losses.0.is_empty());
         assert_eq!(stats.z_mean_train.len(), 10);
     }
     let after = learner.eval_policy().infer(&[0.1, 0.2, 0.3, 0.4, 1.0, 0.1, 0.2], &mut stream(0, &["i"]));

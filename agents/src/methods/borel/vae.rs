@@ -1,4 +1,4 @@
-//! BOReL's belief VAE (baselines.md §4.1–§4.2, VariBAD's `RNNEncoder` and decoders): per-part
+//! BOReL's belief VAE (docs/methods.md §4.1–§4.2, VariBAD's `RNNEncoder` and decoders): per-part
 //! ReLU embeddings of `(a, s', r)`, a one-layer GRU, linear `μ` / `log σ²` heads, and
 //! deterministic decoders that reconstruct every transition of a sequence from the belief at
 //! every time step, trained by the ELBO with a KL between consecutive beliefs.
@@ -9,7 +9,7 @@ use burn::tensor::activation::relu;
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use rand::Rng;
 
-use crate::backbone::BorelObjective;
+use super::config::BorelConfig;
 use crate::nn::{Activation, Mlp, MlpConfig, MlpInit, f32_tensor, init, normal_noise, ops};
 
 /// A linear layer `inp → out` with PyTorch's default init (`U(±1/√fan_in)`, where `fan_in` may
@@ -75,7 +75,7 @@ impl GruCell {
     }
 }
 
-/// The recurrent belief encoder q(z | a_{≤t}, s'_{≤t}, r_{≤t}) (§4.1).
+/// The recurrent belief encoder q(z | a_{≤t}, s'_{≤t}, r_{≤t}) (docs/methods.md §4.1).
 #[derive(Module, Debug)]
 pub struct BeliefEncoder {
     /// a → 16.
@@ -94,7 +94,7 @@ pub struct BeliefEncoder {
 
 impl BeliefEncoder {
     /// Fresh weights from `rng` in field order.
-    pub fn new(obs: usize, act: usize, o: &BorelObjective, rng: &mut impl Rng, device: &Device) -> Self {
+    pub fn new(obs: usize, act: usize, o: &BorelConfig, rng: &mut impl Rng, device: &Device) -> Self {
         let action = embedding(act, o.action_embed, rng, device);
         let state = embedding(obs, o.state_embed, rng, device);
         let reward = embedding(1, o.reward_embed, rng, device);
@@ -146,7 +146,7 @@ impl BeliefEncoder {
     }
 }
 
-/// Which transition parts a decoder reads next to z (§4.2, §4.4).
+/// Which transition parts a decoder reads next to z (docs/methods.md §4.2, §4.4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DecoderTarget {
     /// r from `[z, emb(s'), emb(a), emb(s)]` (`input_action = input_prev_state = True`).
@@ -181,7 +181,7 @@ impl Decoder {
         target: DecoderTarget,
         obs: usize,
         act: usize,
-        o: &BorelObjective,
+        o: &BorelConfig,
         rng: &mut impl Rng,
         device: &Device,
     ) -> Self {
@@ -239,7 +239,7 @@ pub struct BeliefVae {
 
 impl BeliefVae {
     /// Fresh weights from `rng`: encoder, reward decoder, state decoder.
-    pub fn new(obs: usize, act: usize, o: &BorelObjective, rng: &mut impl Rng, device: &Device) -> Self {
+    pub fn new(obs: usize, act: usize, o: &BorelConfig, rng: &mut impl Rng, device: &Device) -> Self {
         let encoder = BeliefEncoder::new(obs, act, o, rng, device);
         let reward = Decoder::new(DecoderTarget::Reward, obs, act, o, rng, device);
         let state = o.decode_state.then(|| Decoder::new(DecoderTarget::State, obs, act, o, rng, device));
@@ -322,7 +322,7 @@ fn reconstruction(
 }
 
 impl BeliefVae {
-    /// The ELBO of `batch` (§4.2): latents for t = 0…T (prior included), each decoding all the
+    /// The ELBO of `batch` (docs/methods.md §4.2): latents for t = 0…T (prior included), each decoding all the
     /// sequence's transitions, KL(q_t ‖ q_{t−1}) with q_{−1} = N(0, I); latents beyond a
     /// sequence's length and padded transitions are masked. With `subsample_elbos = Some(k)`, k
     /// latent indices drawn with replacement from `rng` (shared by the batch) decode instead of
@@ -330,7 +330,7 @@ impl BeliefVae {
     pub fn elbo(
         &self,
         batch: &SequenceBatch,
-        o: &BorelObjective,
+        o: &BorelConfig,
         rng: &mut impl Rng,
         device: &Device,
     ) -> Elbo {

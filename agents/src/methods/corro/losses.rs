@@ -1,11 +1,11 @@
-//! CORRO's pre-training losses (baselines.md §3.2, §3.3): the transition-level InfoNCE and the
+//! CORRO's pre-training losses (docs/methods.md §3.2, §3.3): the transition-level InfoNCE and the
 //! negative generator's CVAE loss.
 
 use burn::tensor::Tensor;
 
 use crate::nn::ops;
 
-/// InfoNCE with target index 0 (`contrastive_loss`, §3.2): for query `q_i`, key `k_i` and its
+/// InfoNCE with target index 0 (`contrastive_loss`, docs/methods.md §3.2): for query `q_i`, key `k_i` and its
 /// negatives `n_i1 … n_iK`, the cross-entropy of `[q·k, q·n_1, …, q·n_K] / τ` at the key,
 /// averaged over queries. `queries` and `keys` are `[Q, L]`, `negatives` `[Q·K, L]` query-major.
 pub fn info_nce(queries: Tensor<2>, keys: Tensor<2>, negatives: Tensor<2>, temperature: f64) -> Tensor<1> {
@@ -24,7 +24,7 @@ pub fn info_nce(queries: Tensor<2>, keys: Tensor<2>, negatives: Tensor<2>, tempe
     log_sum_exp.sub(positive).mean()
 }
 
-/// The CVAE's loss (§3.3): `β·mean_rows Σ_dims KL(N(μ, e^logvar) ‖ N(0, I)) + MSE(ŝ', s') +
+/// The CVAE's loss (docs/methods.md §3.3): `β·mean_rows Σ_dims KL(N(μ, e^logvar) ‖ N(0, I)) + MSE(ŝ', s') +
 /// MSE(r̂, r)`, each MSE a mean over its elements as `F.mse_loss` takes it.
 pub fn cvae_loss(
     mean: Tensor<2>,

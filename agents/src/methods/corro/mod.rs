@@ -1,4 +1,4 @@
-//! CORRO (Yuan & Lu, ICML 2022) on the CSRO backbone (baselines.md §3.5): a transition encoder
+//! CORRO (Yuan & Lu, ICML 2022) on the CSRO backbone (docs/methods.md §3.5): a transition encoder
 //! over `(s, a, r, s')` with unit-length output, pre-trained by InfoNCE against negatives that
 //! share the query's `(s, a)` and take `(r, s')` from a CVAE trained on the train tasks (or from
 //! reward noise), then frozen for BRAC meta-training, where z is the mean of the unit
@@ -16,6 +16,7 @@
 //! one-InfoNCE-step-per-BRAC-step variant (docs/corro.md).
 
 pub mod attention;
+pub mod config;
 pub mod losses;
 
 use std::path::Path;
@@ -30,13 +31,11 @@ use self::losses::{cvae_loss, info_nce};
 use super::csro::{MeanEncoder, task_means};
 use super::{
     Encoded, EncoderLoss, Gradients, Method, MethodSpec, PretrainProgress, PretrainStage, Representation,
-    TaskEncoder, TaskInference, encoder_switches,
+    TaskEncoder, TaskInference,
 };
-use crate::backbone::Protocol;
-use crate::backbone::Section;
+pub use self::config::{CorroConfig, CorroNegatives};
 use crate::backbone::{
-    CheckpointError, ContextLayout, CorroNegatives, CorroObjective, MetaConfig, TaskBuffer, adam,
-    load_module, save_module,
+    CheckpointError, ContextLayout, MetaConfig, Protocol, SectionSpec, TaskBuffer, adam, load_module, save_module,
 };
 use crate::nn::{Mlp, MlpConfig, MlpInit, f32_tensor, host, l2_normalise, normal, normal_noise, ops, scalar};
 
@@ -45,9 +44,10 @@ pub const SPEC: MethodSpec = MethodSpec {
     name: "corro",
     paper_name: "corro",
     description: "CORRO: (s,a,r,s') encoder pre-trained by InfoNCE against CVAE negatives, then frozen; online prior protocol",
-    section: "baselines.md §3.5",
+    section: "docs/methods.md §3.5",
     default_protocol: Protocol::Online,
-    reads: &[Section::Corro],
+    sections: &[SectionSpec::of::<CorroConfig>()],
+    logs: &[],
     configure: |cfg| configure(cfg, CorroNegatives::Generative),
     build,
 };
@@ -57,20 +57,21 @@ pub const REWARD_RANDOMIZE: MethodSpec = MethodSpec {
     name: "corro-rr",
     paper_name: "corro",
     description: "CORRO with reward-randomisation negatives r + N(0, 0.5²) instead of the CVAE; online prior protocol",
-    section: "baselines.md §3.2, §3.5",
+    section: "docs/methods.md §3.2, §3.5",
     default_protocol: Protocol::Online,
-    reads: &[Section::Corro],
+    sections: &[SectionSpec::of::<CorroConfig>()],
+    logs: &[],
     configure: |cfg| configure(cfg, CorroNegatives::RewardRandomize),
     build,
 };
 
-/// CORRO's switches: no CSRO encoder terms, no Bellman gradient, `(s, a, r, s')` contexts for
-/// every family (its negatives differ in s', baselines.md §8 item 2).
+/// CORRO's switches: its negative source, no Bellman gradient, `(s, a, r, s')` contexts for
+/// every family (its negatives differ in s', docs/methods.md §8).
 fn configure(cfg: &mut MetaConfig, negatives: CorroNegatives) {
+    cfg.edit(|c: &mut CorroConfig| c.negatives = negatives);
     // With attention pooling the Bellman gradient reaches z, hence the score layer only.
-    encoder_switches(cfg, false, false, cfg.corro.attention);
+    cfg.allow_backward_z = cfg.section::<CorroConfig>().attention;
     cfg.use_next_obs_in_context = true;
-    cfg.corro.negatives = negatives;
 }
 
 /// Builds CORRO's networks, weights from `rng` in order: the encoder, then (generative negatives
@@ -85,7 +86,7 @@ pub fn build(
     let hidden = vec![cfg.encoder_size; cfg.hidden_layers];
     let encoder =
         MlpConfig::new(layout.width(), &hidden, cfg.latent_size).init(MlpInit::RLKIT, &mut rng, device);
-    let o = &cfg.corro;
+    let o = &cfg.section::<CorroConfig>();
     let (sa, u) = (layout.obs_dim + layout.action_dim, o.cvae_latent);
     let cvae = (o.negatives == CorroNegatives::Generative).then(|| Cvae {
         encoder: MlpConfig::new(layout.width(), &[o.cvae_hidden], 2 * u).init(
@@ -112,7 +113,7 @@ pub fn build(
     })
 }
 
-/// The negative generator (§3.3): `[s, a, r, s']` → `(μ, log σ²)` of u, and `[s, a, u]` →
+/// The negative generator (docs/methods.md §3.3): `[s, a, r, s']` → `(μ, log σ²)` of u, and `[s, a, u]` →
 /// `[s', r]`, one ReLU hidden layer each.
 #[derive(Module, Debug)]
 pub struct Cvae {
@@ -129,7 +130,7 @@ pub struct Corro {
     cvae: Option<Cvae>,
     /// The attention pooling's score layer `L → 1`, when `corro.attention` is on.
     attention: Option<Mlp>,
-    objective: CorroObjective,
+    objective: CorroConfig,
     layout: ContextLayout,
     latent: usize,
     device: Device,

@@ -26,8 +26,8 @@ fn two_tasks(layout: &ContextLayout) -> Vec<TaskBuffer> {
 }
 
 fn config(negatives: CorroNegatives) -> MetaConfig {
-    let mut c = MetaConfig::reference("point-robot").unwrap();
-    (if negatives == CorroNegatives::Generative { SPEC } else { REWARD_RANDOMIZE }.configure)(&mut c);
+    let spec = if negatives == CorroNegatives::Generative { SPEC } else { REWARD_RANDOMIZE };
+    let mut c = spec.configured(&MetaConfig::reference("point-robot").unwrap()).unwrap();
     c.meta_batch = 2;
     c.batch_size = 8;
     c.embedding_batch_size = 32;
@@ -35,13 +35,10 @@ fn config(negatives: CorroNegatives) -> MetaConfig {
     c.net_size = 16;
     c.encoder_size = 32;
     c.hidden_layers = 2;
-    c.corro.encoder_steps = 300;
-    c.corro.queries = 16;
-    c.corro.negatives_per_query = 4;
-    c.corro.cvae_steps = 300;
-    c.corro.cvae_batch = 32;
-    c.corro.cvae_hidden = 16;
-    c.corro.cvae_latent = 2;
+    c.edit(|o: &mut CorroConfig| {
+        (o.encoder_steps, o.queries, o.negatives_per_query) = (300, 16, 4);
+        (o.cvae_steps, o.cvae_batch, o.cvae_hidden, o.cvae_latent) = (300, 32, 16, 2);
+    });
     c
 }
 
@@ -61,9 +58,9 @@ fn pretrained(negatives: CorroNegatives, seed: u64) -> (MetaLearner, Vec<Pretrai
 }
 
 fn pretrained_with(cfg: MetaConfig, seed: u64) -> (MetaLearner, Vec<PretrainStage>) {
-    let spec = if cfg.corro.negatives == CorroNegatives::Generative { &SPEC } else { &REWARD_RANDOMIZE };
-    let mut cfg = cfg;
-    (spec.configure)(&mut cfg);
+    let negatives = cfg.section::<CorroConfig>().negatives;
+    let spec = if negatives == CorroNegatives::Generative { &SPEC } else { &REWARD_RANDOMIZE };
+    let cfg = spec.configured(&cfg).unwrap();
     let mut learner = MetaLearner::new(spec, &cfg, layout(), &mut stream(seed, &["init"]));
     let mut calls = 0;
     let stages =
@@ -146,7 +143,7 @@ fn meta_training_keeps_the_encoder_frozen() {
     let before = learner.eval_policy().infer(&ctx, &mut stream(0, &["z"]));
     for s in 0..3u64 {
         let stats = learner.train_step(&data, &mut stream(1, &["step", &s.to_string()]), true).unwrap();
-        assert!(stats.qf_loss.is_finite() && stats.z_loss.is_none() && stats.club_loss.is_none());
+        assert!(stats.qf_loss.is_finite() && stats.method_losses.0.is_empty());
     }
     assert_eq!(learner.eval_policy().infer(&ctx, &mut stream(0, &["z"])), before);
 }
@@ -154,7 +151,7 @@ fn meta_training_keeps_the_encoder_frozen() {
 #[test]
 fn attention_pooling_trains_its_score_layer_by_the_critic_loss_only() {
     let mut cfg = config(CorroNegatives::RewardRandomize);
-    cfg.corro.attention = true;
+    cfg.edit(|o: &mut CorroConfig| o.attention = true);
     let (mut learner, _) = pretrained_with(cfg, 1);
     let (plain, _) = pretrained(CorroNegatives::RewardRandomize, 1);
     let data = two_tasks(&layout());

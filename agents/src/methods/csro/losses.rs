@@ -1,13 +1,13 @@
-//! CSRO's encoder losses (reference-csro.md §3.3 steps 7, 9, 10): q_ψ's NLL, the minMI (CLUB)
+//! CSRO's encoder losses (docs/backbone.md §3.3 steps 7, 9, 10): q_ψ's NLL, the minMI (CLUB)
 //! term in O(T·N·L), and the FOCAL distance-metric term (DML).
 
 use burn::tensor::{Tensor, TensorData};
 
-use crate::backbone::{ClubVariance, DmlAveraging};
+use super::config::{ClubVariance, DmlAveraging};
 use crate::nn::ops::{self, softplus};
 
 /// q_ψ's Gaussian `(mean, variance)`, each `[T·N, L]`, from its raw `[T·N, 2L]` output
-/// (§3.3 step 7, §6 item 7).
+/// (docs/backbone.md §3.3 step 7, docs/paper-vs-code.md §6.7).
 pub fn club_moments(raw: Tensor<2>, variance: ClubVariance) -> (Tensor<2>, Tensor<2>) {
     let [_, width] = raw.dims();
     let l = width / 2;
@@ -21,19 +21,19 @@ pub fn club_moments(raw: Tensor<2>, variance: ClubVariance) -> (Tensor<2>, Tenso
 }
 
 /// q_ψ's loss `mean_{t,n,l}[(e − m)²/(2v) + ½·log v]`, the Gaussian NLL of the (detached)
-/// embeddings without its constant (§3.3 step 7; the caller applies `club_model_loss_weight`).
+/// embeddings without its constant (docs/backbone.md §3.3 step 7; the caller applies `club_model_loss_weight`).
 pub fn club_nll(embeddings: Tensor<2>, mean: Tensor<2>, var: Tensor<2>) -> Tensor<1> {
     let fit = embeddings.sub(mean).square().div(var.clone().mul_scalar(2.0));
     fit.add(ops::log(var).mul_scalar(0.5)).mean()
 }
 
-/// The minMI term `positive − negative` of §3.3 step 9 (the caller applies λ), for
+/// The minMI term `positive − negative` of docs/backbone.md §3.3 step 9 (the caller applies λ), for
 /// `tasks` tasks of `N` rows each (`[T·N, L]`, task-major):
 /// - `positive = −mean_{t,i,l} (e_ti − m_ti)² / v_ti`,
 /// - `negative = −mean_{t,i,j,l} (e_tj − m_ti)² / v_ti` over all N² ordered pairs of a task.
 ///
 /// The negative term uses `mean_j (e_tj − m)² = mean_j e_tj² − 2m·mean_j e_tj + m²`, so it costs
-/// O(T·N·L) instead of the reference's (T, N², L) tensor (§6 item 31); [`min_mi_naive`] is the
+/// O(T·N·L) instead of the reference's (T, N², L) tensor (docs/paper-vs-code.md §6.31); [`min_mi_naive`] is the
 /// literal formula it is tested against.
 pub fn min_mi(embeddings: Tensor<2>, mean: Tensor<2>, var: Tensor<2>, tasks: usize) -> Tensor<1> {
     let [rows, l] = embeddings.dims();
@@ -64,7 +64,7 @@ pub fn min_mi_naive(embeddings: Tensor<2>, mean: Tensor<2>, var: Tensor<2>, task
 }
 
 /// FOCAL's distance-metric loss on the per-task means `z` (`[T, L]`) of a meta-batch whose
-/// tasks are `task_ids` (§3.3 step 10, §6 item 9): over unordered pairs t < u with
+/// tasks are `task_ids` (docs/backbone.md §3.3 step 10, docs/paper-vs-code.md §6.9): over unordered pairs t < u with
 /// `d = mean_l (z_t − z_u)²`, same-task pairs add `sqrt(d + 1e-3)` and different-task pairs add
 /// `1/(d + 0.1)`; the sums are averaged as `averaging` says.
 pub fn dml(z: Tensor<2>, task_ids: &[usize], averaging: DmlAveraging) -> Tensor<1> {

@@ -1,12 +1,13 @@
-//! CSRO (Context Shift Reduction for OMRL, NeurIPS 2023; reference-csro.md §3): a tanh-MLP
+//! CSRO (Context Shift Reduction for OMRL, NeurIPS 2023; docs/backbone.md §3): a tanh-MLP
 //! transition encoder whose mean over the context is z, trained by λ·minMI (a CLUB upper bound
 //! on I(z; s, a) with the variational net q_ψ) plus 10·DML (FOCAL's distance metric), with no
-//! Bellman gradient; evaluated with the non-prior (Np) context collection (§4.3).
+//! Bellman gradient; evaluated with the non-prior (Np) context collection (docs/protocols.md §4.3).
 //!
 //! The same method with switches off is the paper's ablation "w/o minMI" and FOCAL
 //! (`use_club = false`), and with the Bellman gradient instead of both losses the deterministic
-//! OffPearl of ERTRL (baselines.md §0).
+//! OffPearl of ERTRL (docs/methods.md §0).
 
+pub mod config;
 pub mod losses;
 
 use std::path::Path;
@@ -17,22 +18,35 @@ use burn::tensor::{Device, Tensor};
 use rand::RngCore;
 
 use self::losses::{club_moments, club_nll, dml, min_mi};
+pub use self::config::{ClubVariance, CsroConfig, DmlAveraging, encoder_switches};
 use super::{
     Encoded, EncoderLoss, Gradients, Method, MethodSpec, Representation, TaskEncoder, TaskInference,
-    context_rows, encoder_switches,
+    context_rows,
 };
-use crate::backbone::Protocol;
-use crate::backbone::{CheckpointError, ContextLayout, CsroObjective, MetaConfig, load_module, save_module};
+use crate::backbone::{CheckpointError, ContextLayout, MetaConfig, load_module, save_module};
+use crate::backbone::{LoggedLoss, Protocol, SectionSpec};
 use crate::nn::{Activation, Mlp, MlpConfig, MlpInit, host, l2_normalise, scalar};
+
+/// The sections every CSRO-family method reads: CSRO's own.
+pub const SECTIONS: &[SectionSpec] = &[SectionSpec::of::<CsroConfig>()];
+
+/// What every CSRO-family method logs (the reference's `progress.csv` columns); each is absent
+/// while its term is switched off.
+pub const LOGS: &[LoggedLoss] = &[
+    LoggedLoss { key: "club_model_loss", column: "Club model Loss" },
+    LoggedLoss { key: "club_loss", column: "Club Loss" },
+    LoggedLoss { key: "z_loss", column: "Z Loss" },
+];
 
 /// CSRO as the paper runs it: minMI + DML, Np at test time.
 pub const SPEC: MethodSpec = MethodSpec {
     name: "csro",
     paper_name: "csro",
     description: "CSRO: mean tanh encoder trained by λ·minMI (CLUB) + 10·DML; Np context collection",
-    section: "reference-csro.md §3.3, §4.3",
+    section: "docs/backbone.md §3.3, docs/protocols.md §4.3",
     default_protocol: Protocol::Np,
-    reads: &[],
+    sections: SECTIONS,
+    logs: LOGS,
     configure: |cfg| encoder_switches(cfg, true, true, false),
     build,
 };
@@ -44,9 +58,10 @@ pub const NO_MINMI: MethodSpec = MethodSpec {
     name: "csro-no-minmi",
     paper_name: "csro-no-minmi",
     description: "CSRO without the minMI term (ablation, paper Figure 6): DML only; Np context collection",
-    section: "csro-neurips2023.tex §5.4; reference-csro.md §3.6",
+    section: "the paper's Figure 6; docs/backbone.md §3.6",
     default_protocol: Protocol::Np,
-    reads: &[],
+    sections: SECTIONS,
+    logs: LOGS,
     configure: |cfg| encoder_switches(cfg, false, true, false),
     build,
 };
@@ -61,7 +76,7 @@ pub fn build(
     Box::new(Csro::new(cfg, layout, rng, device))
 }
 
-/// CSRO's networks: the encoder φ and q_ψ (§3.2).
+/// CSRO's networks: the encoder φ and q_ψ (docs/backbone.md §3.2).
 #[derive(Module, Debug)]
 pub struct CsroNets {
     /// Context encoder φ: one transition → L, tanh output.
@@ -74,7 +89,7 @@ pub struct CsroNets {
 #[derive(Debug)]
 pub struct Csro {
     nets: CsroNets,
-    objective: CsroObjective,
+    objective: CsroConfig,
     latent: usize,
     sa_width: usize,
     context_lr: f64,
@@ -83,7 +98,7 @@ pub struct Csro {
 const NETS_FILE: &str = "csro.bpk";
 
 impl Csro {
-    /// Fresh networks with rlkit's init (§3.2).
+    /// Fresh networks with rlkit's init (docs/backbone.md §3.2).
     pub fn new(cfg: &MetaConfig, layout: &ContextLayout, mut rng: &mut dyn RngCore, device: &Device) -> Self {
         let l = cfg.latent_size;
         let hidden = vec![cfg.encoder_size; cfg.hidden_layers];
@@ -93,7 +108,7 @@ impl Csro {
             encoder: encoder.init(MlpInit::RLKIT, &mut rng, device),
             club: MlpConfig::new(sa, &hidden, 2 * l).init(MlpInit::RLKIT, &mut rng, device),
         };
-        Self { nets, objective: cfg.csro.clone(), latent: l, sa_width: sa, context_lr: cfg.context_lr }
+        Self { nets, objective: cfg.section::<CsroConfig>(), latent: l, sa_width: sa, context_lr: cfg.context_lr }
     }
 }
 
@@ -120,7 +135,7 @@ impl TaskEncoder for Csro {
             let nll =
                 club_nll(encoded.embeddings.clone().detach(), m, v).mul_scalar(o.club_model_loss_weight);
             if want_stats {
-                out.club_model_loss = Some(scalar(nll.clone().inner()));
+                out.logged.push(("club_model_loss", scalar(nll.clone().inner())));
             }
             let grads = GradientsParams::from_grads(nll.backward(), &self.nets.club);
             self.nets.club = optim.step(self.context_lr, self.nets.club.clone(), grads);
@@ -133,21 +148,12 @@ impl TaskEncoder for Csro {
                 task_ids.len(),
             )
             .mul_scalar(o.club_loss_weight);
-            if want_stats {
-                out.club_loss = Some(scalar(term.clone().inner()));
-            }
-            out.loss = Some(term);
+            out.add_term("club_loss", term, want_stats);
         }
         if o.use_dml {
             // 10. 10·DML on the per-task means.
             let term = dml(encoded.z.clone(), task_ids, o.dml_averaging).mul_scalar(o.z_loss_weight);
-            if want_stats {
-                out.z_loss = Some(scalar(term.clone().inner()));
-            }
-            out.loss = Some(match out.loss.take() {
-                Some(l) => l.add(term),
-                None => term,
-            });
+            out.add_term("z_loss", term, want_stats);
         }
         out
     }
@@ -176,14 +182,14 @@ impl Method for Csro {
     }
 }
 
-/// The mean of each task's rows of `[T·N, L]` task-major embeddings: z `[T, L]` (§3.3 step 2).
+/// The mean of each task's rows of `[T·N, L]` task-major embeddings: z `[T, L]` (docs/backbone.md §3.3 step 2).
 pub fn task_means(embeddings: Tensor<2>, tasks: usize) -> Tensor<2> {
     let [rows, l] = embeddings.dims();
     embeddings.reshape([tasks, rows / tasks, l]).mean_dim(1).reshape([tasks, l])
 }
 
-/// z = mean of the encoder's outputs over the context (§3.2 `infer_posterior`), each output
-/// first scaled to unit length for encoders trained that way (CORRO, baselines.md §3.5).
+/// z = mean of the encoder's outputs over the context (docs/backbone.md §3.2 `infer_posterior`), each output
+/// first scaled to unit length for encoders trained that way (CORRO, docs/methods.md §3.5).
 #[derive(Debug, Clone)]
 pub struct MeanEncoder {
     encoder: Mlp,
