@@ -301,6 +301,17 @@ fn a_closed_stdout_pipe_is_not_a_panic() {
     assert!(!err.contains("panicked"), "{err}");
 }
 
+/// `omrl bench eval` times the protocol's env steps and reports them as JSON.
+#[test]
+fn bench_eval_reports_its_steps() {
+    let o = omrl(&["bench", "eval", "--profile", "ci", "--runs", "1", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(rows[0]["family"], "point-robot");
+    assert!(rows[0]["env_steps"].as_u64().unwrap() > 0);
+    assert!(rows[0]["us_per_step"].as_f64().unwrap() > 0.0);
+}
+
 /// `OMRL_ISA` forces a kernel path (docs/determinism.md): an unknown name is refused with the
 /// variable, the value and the choices; a path this CPU has is accepted.
 #[test]

@@ -10,6 +10,7 @@
 //! - [`ops`]: matrix products and transcendental functions as portable custom operations (the
 //!   same bits on every CPU, docs/determinism.md).
 
+pub mod bench;
 pub mod init;
 mod mlp;
 pub mod ops;

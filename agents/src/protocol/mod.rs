@@ -24,6 +24,7 @@
 
 #[cfg(test)]
 mod belief_tests;
+pub mod bench;
 mod collect;
 mod config;
 mod evaluate;

@@ -50,6 +50,86 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// One Adam training step of a ReLU MLP on an MSE loss (docs/anchors.md §Dense layers):
+    /// workload A (40→256×3→1 at batch 4096) and B (27→200×3→20 at batch 16384).
+    Mlp {
+        /// Timed steps per workload (after 2 warm-up steps).
+        #[arg(long, default_value_t = 10, value_parser = super::steps_flag)]
+        steps: usize,
+        /// Print JSON instead of Markdown.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Meta-test env steps: the online protocol with CSRO's untrained policy at a profile's
+    /// network sizes on a family's task 0 (policy forward, env step, posterior updates).
+    Eval {
+        /// Families to measure.
+        #[arg(long = "env", default_values_t = ["point-robot".to_owned()])]
+        families: Vec<String>,
+        /// Profile whose network sizes and protocol budget are used.
+        #[arg(long, default_value = "paper")]
+        profile: String,
+        /// Timed protocol runs per family (after one warm-up run).
+        #[arg(long, default_value_t = 5, value_parser = super::steps_flag)]
+        runs: usize,
+        /// Print JSON instead of Markdown.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// The dense-layer workloads of `omrl bench mlp`: name, widths, batch.
+pub const MLP_WORKLOADS: [(&str, &[usize], usize); 2] =
+    [("A", &[40, 256, 256, 256, 1], 4096), ("B", &[27, 200, 200, 200, 20], 16384)];
+
+/// One MLP-step measurement of `omrl bench mlp`.
+#[derive(Debug, Clone, Serialize)]
+pub struct MlpSpeed {
+    /// Workload name (`A`, `B`).
+    pub workload: String,
+    /// Widths and batch.
+    pub shape: String,
+    /// Mean milliseconds per step.
+    pub ms_per_step: f64,
+    /// Fastest step, milliseconds.
+    pub min_ms_per_step: f64,
+    /// Achieved matmul GFLOP/s at the mean.
+    pub gflops: f64,
+    /// Peak resident memory during the measurement, MiB (Linux; `None` elsewhere).
+    pub peak_rss_mib: Option<f64>,
+}
+
+/// One evaluation measurement of `omrl bench eval`.
+#[derive(Debug, Clone, Serialize)]
+pub struct EvalSpeed {
+    /// Family.
+    pub family: String,
+    /// Profile.
+    pub profile: String,
+    /// Env steps timed.
+    pub env_steps: usize,
+    /// Mean microseconds per env step.
+    pub us_per_step: f64,
+    /// Peak resident memory during the measurement, MiB (Linux; `None` elsewhere).
+    pub peak_rss_mib: Option<f64>,
+}
+
+/// Prints `rows` as JSON, or as a Markdown table of `header` and each row's cells.
+fn print_rows<T: Serialize>(
+    rows: &[T],
+    json: bool,
+    header: &[&str],
+    cells: impl Fn(&T) -> Vec<String>,
+) -> anyhow::Result<()> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(rows)?);
+    } else {
+        println!("| {} |\n|{}", header.join(" | "), "---|".repeat(header.len()));
+        for r in rows {
+            println!("| {} |", cells(r).join(" | "));
+        }
+    }
+    Ok(())
 }
 
 /// One CSRO-step measurement of `omrl bench csro`.
@@ -116,6 +196,8 @@ pub struct SacSpeed {
     pub updates_per_sec: f64,
     /// Achieved matmul GFLOP/s.
     pub gflops: f64,
+    /// Peak resident memory during the measurement, MiB (Linux; `None` elsewhere).
+    pub peak_rss_mib: Option<f64>,
 }
 
 /// Runs an `omrl bench` subcommand.
@@ -216,10 +298,69 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        BenchCommand::Mlp { steps, json } => {
+            let rows: Vec<MlpSpeed> = MLP_WORKLOADS
+                .iter()
+                .map(|(name, widths, batch)| {
+                    reset_peak_rss();
+                    let b = omrl_agents::nn::bench::bench_mlp_step(widths, *batch, steps);
+                    MlpSpeed {
+                        workload: (*name).to_owned(),
+                        shape: format!("{widths:?} @ {batch}"),
+                        ms_per_step: b.mean_s * 1e3,
+                        min_ms_per_step: b.min_s * 1e3,
+                        gflops: b.flops / b.mean_s / 1e9,
+                        peak_rss_mib: peak_rss_mib(),
+                    }
+                })
+                .collect();
+            print_rows(
+                &rows,
+                json,
+                &["workload", "widths @ batch", "ms/step", "fastest ms", "GFLOP/s"],
+                |r| {
+                    vec![
+                        r.workload.clone(),
+                        r.shape.clone(),
+                        format!("{:.2}", r.ms_per_step),
+                        format!("{:.2}", r.min_ms_per_step),
+                        format!("{:.0}", r.gflops),
+                    ]
+                },
+            )
+        }
+        BenchCommand::Eval { families, profile, runs, json } => {
+            let p = crate::profile::Profile::load(&profile)?;
+            let mut rows = Vec::new();
+            for name in &families {
+                let family = omrl_sim::family_by_name(name)?;
+                let cfg = omrl_agents::methods::csro::SPEC.configured(&p.meta_config(name)?)?;
+                let protocol = p.protocol_config(name)?;
+                reset_peak_rss();
+                let b =
+                    omrl_agents::protocol::bench::bench_eval_steps(family.as_ref(), &cfg, &protocol, runs)?;
+                rows.push(EvalSpeed {
+                    family: name.clone(),
+                    profile: profile.clone(),
+                    env_steps: b.env_steps,
+                    us_per_step: b.per_step_s * 1e6,
+                    peak_rss_mib: peak_rss_mib(),
+                });
+            }
+            print_rows(&rows, json, &["family", "profile", "env steps", "µs/step"], |r| {
+                vec![
+                    r.family.clone(),
+                    r.profile.clone(),
+                    r.env_steps.to_string(),
+                    format!("{:.1}", r.us_per_step),
+                ]
+            })
+        }
         BenchCommand::Sac { profile, iters, json } => {
             let mut rows = Vec::new();
             for name in &profile {
                 let cfg = crate::profile::Profile::load(name)?.collect.point.sac;
+                reset_peak_rss();
                 let b = omrl_agents::sac::bench_update(&cfg, 2, 2, iters);
                 let secs = b.per_update.as_secs_f64();
                 rows.push(SacSpeed {
@@ -229,6 +370,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
                     ms_per_update: secs * 1e3,
                     updates_per_sec: 1.0 / secs,
                     gflops: b.gflops(),
+                    peak_rss_mib: peak_rss_mib(),
                 });
             }
             if json {
