@@ -46,10 +46,23 @@ fn ci_reproduction_fills_every_paper_table_and_resumes() {
     assert_eq!(shift["cells"].as_array().unwrap().len(), studies[0].methods.len() * 5);
     let accuracy = &shift["cells"][0]["summary"]["probe_accuracy"]["mean"];
     assert!(accuracy.as_f64().is_some_and(|a| (0.0..=1.0).contains(&a)), "{accuracy}");
+    // The aggregate metrics of every method under every protocol, over seeds × test tasks.
+    assert!(
+        md.contains("aggregate metrics over seeds × test tasks") && md.contains("| P(csro > method) |"),
+        "{md}"
+    );
+    let aggregates: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(opts.out.join("point-robot/aggregates.json")).unwrap())
+            .unwrap();
+    let rows = aggregates.as_array().unwrap();
+    assert_eq!(rows.len(), studies[0].methods.len() * 4);
+    assert!(rows.iter().all(|r| r["seeds"] == 1 && r["tasks"] == 10), "{aggregates}");
+    assert!(rows[0]["first_improves"].is_null() && rows[1]["first_improves"]["point"].is_f64());
     let paper_rows = std::fs::read_to_string(opts.out.join("paper-tables.csv")).unwrap();
     assert!(paper_rows.lines().any(|l| l.starts_with("table7,\"IDAQ")), "{paper_rows}");
     let outputs = |opts: &ReproduceOptions| {
         let mut names = vec!["tables.json".to_owned(), "paper-tables.csv".to_owned()];
+        names.extend(studies.iter().map(|s| format!("{}/aggregates.csv", s.family)));
         for s in &studies {
             names.extend(s.methods.iter().map(|m| format!("{}/tsne-{m}.svg", s.family)));
             names.extend(s.methods.iter().map(|m| format!("{}/curves-{m}.svg", s.family)));
@@ -57,7 +70,7 @@ fn ci_reproduction_fills_every_paper_table_and_resumes() {
         names.into_iter().map(|n| std::fs::read(opts.out.join(n)).unwrap()).collect::<Vec<_>>()
     };
     let first = outputs(&opts);
-    let svg = String::from_utf8(first[2].clone()).unwrap();
+    let svg = String::from_utf8(first[2 + studies.len()].clone()).unwrap();
     assert_eq!(svg.matches("<circle").count(), 100 + 10, "100 points and 10 legend marks");
     let curves = std::fs::read_to_string(opts.out.join("point-robot/curves-borel.svg")).unwrap();
     for protocol in ["online", "offline", "np"] {

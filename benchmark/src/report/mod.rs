@@ -2,6 +2,7 @@
 //! final table beside the CSRO paper's numbers, learning and adaptation curves as SVG, and the
 //! same data as JSON and CSV.
 //!
+//! - [`aggregate`]: IQM, median and probability of improvement with bootstrap intervals.
 //! - [`load`]: reading and checking run directories.
 //! - [`stats`]: mean ± sample std over seeds.
 //! - [`paper`]: the paper's published numbers (reference data, never outputs).
@@ -10,6 +11,7 @@
 //! - [`budget`]: when the learning curves enter the paper's bands.
 //! - [`document`]: `report.md`, `report.json` and the per-run provenance.
 
+pub mod aggregate;
 pub mod budget;
 pub mod document;
 pub mod load;

@@ -6,6 +6,7 @@
 //! step resumes: finished tasks, iterations and evaluations are kept, so an interrupted
 //! reproduction continues where it stopped and ends with the same tables.
 
+mod aggregates;
 mod scores;
 pub mod suite;
 mod tables;
@@ -56,7 +57,11 @@ fn run_one(opts: &ReproduceOptions, family: &str, method: &str, seed: u64) -> an
         .map(|&(protocol, _)| run.test_result(protocol, None))
         .collect::<anyhow::Result<Vec<_>>>()?;
     let finals = results.iter().map(|r| (r.protocol.clone(), r.average_return)).collect();
-    Ok((finals, run_shift(&mut run, &results)?))
+    let per_task = results
+        .iter()
+        .map(|r| (r.protocol.clone(), r.tasks.iter().map(|t| t.final_return).collect()))
+        .collect();
+    Ok(RunScores { finals, per_task, shift: run_shift(&mut run, &results)? })
 }
 
 /// Runs `jobs` on `opts.jobs` threads, stopping at the first error, with a bar over the runs

@@ -83,8 +83,17 @@ pub fn within_two_std(ours: Option<MeanStd>, paper: Option<(f64, f64, &'static s
     Some((ours.mean - mean).abs() <= 2.0 * std)
 }
 
-/// One run's final return per protocol name, and its context shift.
-pub(super) type RunScores = (BTreeMap<String, f64>, RunShift);
+/// One run's scores per protocol name: its final return (the mean over test tasks) and each test
+/// task's final return, in task order; and its context shift.
+#[derive(Debug, Clone)]
+pub struct RunScores {
+    /// Final return per protocol.
+    pub finals: BTreeMap<String, f64>,
+    /// Each test task's final return per protocol.
+    pub per_task: BTreeMap<String, Vec<f64>>,
+    /// Context shift.
+    pub shift: RunShift,
+}
 
 /// Every finished run's scores, by (family, method, seed).
 pub type Scores = BTreeMap<(String, String, u64), RunScores>;
@@ -93,7 +102,7 @@ pub type Scores = BTreeMap<(String, String, u64), RunScores>;
 pub fn cell(scores: &Scores, seeds: u64, family: &str, method: &str, protocol: TestProtocol) -> Cell {
     let name = protocol.to_string();
     let per_seed: Vec<f64> = (0..seeds)
-        .filter_map(|s| scores.get(&(family.to_owned(), method.to_owned(), s))?.0.get(&name).copied())
+        .filter_map(|s| scores.get(&(family.to_owned(), method.to_owned(), s))?.finals.get(&name).copied())
         .collect();
     let ours = MeanStd::of(&per_seed);
     let paper = paper_value(method, family, protocol).map(|v| (v.mean, v.std, v.source));

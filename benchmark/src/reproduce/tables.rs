@@ -1,23 +1,30 @@
 //! The outputs of `omrl reproduce` in `OUT/`:
 //! - `tables.md`: the paper's tables (ours beside the published number, with each row's context
-//!   shift), then per dataset the full method × protocol matrix and its context-shift tables,
-//!   then the provenance;
+//!   shift), then per dataset the full method × protocol matrix, its context-shift tables and its
+//!   aggregate metrics (IQM, median, probability of improvement, [`aggregates`]), then the
+//!   provenance;
 //! - `tables.json` (everything), `paper-tables.csv` (the paper tables' rows) and `tables.csv`
 //!   (the matrices);
-//! - per dataset `OUT/<family>/shift.csv|json` and the t-SNE figures `tsne-<method>.svg|csv`.
+//! - per dataset `OUT/<family>/shift.csv|json`, `aggregates.csv|json` and the t-SNE figures
+//!   `tsne-<method>.svg|csv`.
 
 use std::fmt::Write as _;
 
 use anyhow::Context;
 use serde::Serialize;
 
-use super::{Cell, PROTOCOLS, ReproduceOptions, Scores, Study, Suite, cell};
+use super::{Cell, PROTOCOLS, ReproduceOptions, Scores, Study, Suite, aggregates, cell};
 use crate::analysis::shift::{RunShift, ShiftSummary, ShiftTable};
 use crate::atomic::write_atomic;
 use crate::profile::Profile;
 use crate::provenance::{GIT_REVISION, OMRL_VERSION};
 use crate::report::document::machine;
 use crate::report::stats::MeanStd;
+
+/// Per dataset: the aggregate metrics as CSV ([`aggregates::csv`]).
+pub const AGGREGATES_CSV: &str = "aggregates.csv";
+/// Per dataset: the aggregate metrics as JSON.
+pub const AGGREGATES_JSON: &str = "aggregates.json";
 
 /// One row of a paper table with our numbers.
 #[derive(Debug, Clone, Serialize)]
@@ -73,7 +80,11 @@ fn table_results(suite: &Suite, scores: &Scores, seeds: u64) -> Vec<TableResult>
                     let name = r.protocol.to_string();
                     let shifts: Vec<_> = (0..seeds)
                         .filter_map(|s| {
-                            scores.get(&(r.family.clone(), r.method.to_owned(), s))?.1.protocols.get(&name)
+                            scores
+                                .get(&(r.family.clone(), r.method.to_owned(), s))?
+                                .shift
+                                .protocols
+                                .get(&name)
                         })
                         .collect();
                     RowResult {
@@ -174,13 +185,17 @@ pub(super) fn write_outputs(
         let runs: Vec<(&str, &RunShift)> = scores
             .iter()
             .filter(|((f, _, _), _)| *f == study.family)
-            .map(|((_, m, _), (_, s))| (m.as_str(), s))
+            .map(|((_, m, _), r)| (m.as_str(), &r.shift))
             .collect();
         let shift = ShiftTable::new(&study.methods, &columns, &runs);
         md.push_str(&shift.markdown());
         let dir = opts.out.join(&study.family);
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         shift.write(&dir)?;
+        let rows = aggregates::aggregates(study, scores, opts.seeds);
+        md.push_str(&aggregates::markdown(study, &rows));
+        write_atomic(&dir.join(AGGREGATES_CSV), aggregates::csv(&rows).as_bytes())?;
+        write_atomic(&dir.join(AGGREGATES_JSON), (serde_json::to_string_pretty(&rows)? + "\n").as_bytes())?;
         let _ = writeln!(
             md,
             "\nt-SNE of each method's test-task representations (paper Figure 8; seed 0, the z's of \
