@@ -25,4 +25,5 @@ pub mod provenance;
 pub mod report;
 pub mod reproduce;
 pub mod store;
+pub mod sweep;
 pub mod train;

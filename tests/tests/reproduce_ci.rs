@@ -18,6 +18,7 @@ fn ci_reproduction_fills_every_paper_table_and_resumes() {
         runs: dir.path().join("runs"),
         out: dir.path().join("out"),
         progress: false,
+        command: None,
     };
     let cells = reproduce(&opts).unwrap();
     let studies = Suite::named("point-robot", None).unwrap().studies();

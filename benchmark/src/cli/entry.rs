@@ -91,6 +91,10 @@ enum Command {
     /// Speed benchmarks; results are printed as Markdown (and JSON with --json).
     #[command(subcommand)]
     Bench(cli::bench::BenchCommand),
+    /// Your own comparison: families × methods × seeds from a TOML file, with every protocol,
+    /// the context shift and aggregate metrics (`omrl sweep run --help` shows the file format).
+    #[command(subcommand)]
+    Sweep(cli::sweep::SweepCommand),
 }
 
 /// Restores the default action of SIGPIPE, which Rust programs ignore, so that `omrl … | head`
@@ -129,6 +133,7 @@ pub fn main() -> ExitCode {
         Command::Eval(a) => cli::train::run_eval(a),
         Command::Shift(a) => cli::analysis::run(a),
         Command::Reproduce(a) => cli::train::run_reproduce(a),
+        Command::Sweep(c) => cli::sweep::run(c),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

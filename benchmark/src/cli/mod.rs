@@ -8,6 +8,7 @@ pub mod dataset;
 pub mod entry;
 pub mod env;
 pub mod report;
+pub mod sweep;
 pub mod train;
 
 use omrl_agents::validate::{MAX_STEPS, Rules};

@@ -205,6 +205,7 @@ pub fn run_reproduce(a: ReproduceArgs) -> anyhow::Result<()> {
         data: a.data,
         runs: a.runs,
         progress: !a.quiet,
+        command: None,
     };
     reproduce(&opts)?;
     eprintln!("tables → {}", opts.out.join("tables.md").display());

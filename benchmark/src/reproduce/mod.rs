@@ -122,12 +122,16 @@ fn run_all(opts: &ReproduceOptions, jobs: &[(&str, &str, u64)]) -> anyhow::Resul
     }
 }
 
-/// Runs the whole reproduction and writes its outputs into `opts.out` (see [`tables`]);
-/// returns every (family, method, protocol) cell of the studies.
+/// Runs the whole reproduction of the suite `opts.suite` names and writes its outputs into
+/// `opts.out` (see [`tables`]); returns every (family, method, protocol) cell of the studies.
 pub fn reproduce(opts: &ReproduceOptions) -> anyhow::Result<Vec<Cell>> {
+    reproduce_suite(opts, &Suite::named(&opts.suite, opts.tables.as_deref())?)
+}
+
+/// [`reproduce`] of any `suite`: a paper's, or a user's sweep (`crate::sweep`).
+pub fn reproduce_suite(opts: &ReproduceOptions, suite: &Suite) -> anyhow::Result<Vec<Cell>> {
     let start = Instant::now();
     anyhow::ensure!(opts.seeds >= 1, "seeds = 0: a table needs at least one seed per method");
-    let suite = Suite::named(&opts.suite, opts.tables.as_deref())?;
     let profile = Profile::load(&opts.profile)?;
     let studies = suite.studies();
     for study in &studies {
@@ -179,7 +183,7 @@ pub fn reproduce(opts: &ReproduceOptions) -> anyhow::Result<Vec<Cell>> {
         })
         .collect();
     let timing = (start.elapsed().as_secs_f64(), recorded_s);
-    write_outputs(opts, &profile, &suite, &studies, &scores, &cells, timing)?;
+    write_outputs(opts, &profile, suite, &studies, &scores, &cells, timing)?;
     Ok(cells)
 }
 

@@ -42,9 +42,23 @@ pub struct ReproduceOptions {
     pub out: PathBuf,
     /// Show progress.
     pub progress: bool,
+    /// The command that makes these outputs, for their provenance; `None` for the
+    /// `omrl reproduce` one these options spell.
+    pub command: Option<String>,
 }
 
 impl ReproduceOptions {
+    /// The command that makes these outputs ([`ReproduceOptions::command`]).
+    pub fn invocation(&self) -> String {
+        self.command.clone().unwrap_or_else(|| {
+            let tables = self.tables.as_ref().map_or(String::new(), |t| format!(" --tables {}", t.join(",")));
+            format!(
+                "omrl reproduce {} --profile {} --seeds {} --jobs {}{tables}",
+                self.suite, self.profile, self.seeds, self.jobs
+            )
+        })
+    }
+
     /// The dataset store of `family`.
     pub fn store(&self, family: &str) -> PathBuf {
         self.data.join(format!("{family}-{}", profile_stem(&self.profile)))

@@ -158,6 +158,26 @@ impl Suite {
         Ok(Self { name: name.to_owned(), tables })
     }
 
+    /// A user's grid: every method of `methods` on every family of `families`, one table per
+    /// family whose rows are each method under its paper's protocol (the full matrix of
+    /// protocols follows in the outputs). Errors name an unknown family or method.
+    pub fn sweep(name: &str, families: &[String], methods: &[String]) -> anyhow::Result<Self> {
+        let methods: Vec<&'static omrl_agents::methods::MethodSpec> =
+            methods.iter().map(|m| omrl_agents::methods::method_by_name(m)).collect::<Result<_, _>>()?;
+        let tables = families
+            .iter()
+            .map(|f| {
+                omrl_sim::family_by_name(f)?;
+                let rows = methods
+                    .iter()
+                    .map(|m| row(m.name, f, m.name, TestProtocol::Reference(m.default_protocol)))
+                    .collect();
+                Ok(PaperTable { id: "sweep", title: format!("{name}: {f}"), rows })
+            })
+            .collect::<anyhow::Result<_>>()?;
+        Ok(Self { name: name.to_owned(), tables })
+    }
+
     /// The datasets and runs the tables need: each family once, in first-mention order, with
     /// its methods in first-mention order.
     pub fn studies(&self) -> Vec<Study> {

@@ -112,7 +112,7 @@ pub(super) fn write_outputs(
     let (wall_s, recorded_s) = timing;
     let tables = table_results(suite, scores, opts.seeds);
     let mut md = String::new();
-    let _ = writeln!(md, "# `omrl reproduce {}` — profile `{}`\n", opts.suite, opts.profile);
+    let _ = writeln!(md, "# `{}`\n\nProfile `{}`.\n", opts.invocation(), opts.profile);
     let _ = writeln!(md, "Profile: {}\n", profile.description);
     if let Some(caveat) = &profile.caveat {
         let _ = writeln!(md, "> **Not a reproduction.** {caveat}\n");
@@ -204,12 +204,7 @@ pub(super) fn write_outputs(
         );
     }
     let _ = writeln!(md, "## Provenance\n");
-    let tables_arg = opts.tables.as_ref().map_or(String::new(), |t| format!(" --tables {}", t.join(",")));
-    let _ = writeln!(
-        md,
-        "- command: `omrl reproduce {} --profile {} --seeds {} --jobs {}{tables_arg}`",
-        opts.suite, opts.profile, opts.seeds, opts.jobs
-    );
+    let _ = writeln!(md, "- command: `{}`", opts.invocation());
     let _ = writeln!(md, "- omrl {OMRL_VERSION}, git revision {GIT_REVISION}");
     let _ = writeln!(md, "- machine: {}", machine());
     let _ = writeln!(md, "- wall time of this invocation: {wall_s:.0} s (finished work is reused)");

@@ -1,0 +1,284 @@
+//! `omrl sweep`: a user's own comparison grid (README, "Your own comparison"): families, methods,
+//! seeds, a profile and config overrides in one TOML file, compiled to a plan of units (collect
+//! each family's data → train each method × seed → score it under every protocol → tables) and
+//! run on the local pool with everything `omrl reproduce` writes: the method × protocol matrix,
+//! the context shift, the aggregate metrics with their intervals, curves and t-SNEs. Every unit
+//! resumes: the same command again does only what is missing. `omrl sweep status` reads the files
+//! and says what is done.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use serde::{Deserialize, Serialize};
+
+use crate::atomic::write_atomic;
+use crate::profile::{BUILTIN, Profile};
+use crate::reproduce::{Cell, PROTOCOLS, ReproduceOptions, Suite, reproduce_suite};
+
+/// A sweep file.
+///
+/// ```toml
+/// name = "pull-vs-csro"
+/// profile = "fast"                 # a built-in profile or a path to one
+/// families = ["point-robot"]
+/// methods = ["csro", "focal", "focal-pull"]
+/// seeds = 5
+///
+/// [overrides]                      # meta-training keys for every family, dotted as in profiles
+/// "num_iterations" = 8
+/// "pull.pull_weight" = 0.5
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// The sweep's name, in its tables' titles.
+    pub name: String,
+    /// Profile of the data and the runs (`fast` when not given).
+    #[serde(default = "default_profile")]
+    pub profile: String,
+    /// Task families, each collected at the profile's settings.
+    pub families: Vec<String>,
+    /// Registered methods (`omrl methods`).
+    pub methods: Vec<String>,
+    /// Seeds 0..seeds of every method.
+    pub seeds: u64,
+    /// Meta-training config keys set for every family, validated as a profile's are.
+    #[serde(default)]
+    pub overrides: toml::Table,
+}
+
+fn default_profile() -> String {
+    "fast".to_owned()
+}
+
+/// The sweep file's copy, the derived profile and the plan, inside the output directory.
+pub const SWEEP_FILE: &str = "sweep.toml";
+/// The profile every unit runs with: the sweep's profile with its overrides.
+pub const PROFILE_FILE: &str = "profile.toml";
+/// The units and their dependencies ([`Plan`]).
+pub const PLAN_FILE: &str = "plan.json";
+
+impl SweepSpec {
+    /// Reads and checks a sweep file; errors name the file and the field.
+    pub fn read(path: &Path) -> anyhow::Result<Self> {
+        let text = crate::bounded::read_text(path).with_context(|| format!("reading {}", path.display()))?;
+        let spec: SweepSpec =
+            toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let at = |what: String| anyhow::anyhow!("{}: {what}", path.display());
+        if spec.families.is_empty() || spec.methods.is_empty() {
+            return Err(at("`families` and `methods` must each name at least one".into()));
+        }
+        omrl_agents::validate::Rules::new("")
+            .count("seeds", spec.seeds as usize, omrl_agents::validate::MAX_REPEATS)
+            .map_err(|e| at(e.to_string()))?;
+        Suite::sweep(&spec.name, &spec.families, &spec.methods).map_err(|e| at(format!("{e:#}")))?;
+        Ok(spec)
+    }
+
+    /// The profile TOML the units run with: the sweep's profile with every override set in each
+    /// family's `[train.FAMILY]` table, checked as any profile (its errors name the sweep file).
+    pub fn derived_profile(&self, origin: &Path) -> anyhow::Result<String> {
+        let base = match BUILTIN.iter().find(|(n, _)| *n == self.profile) {
+            Some((_, text)) => (*text).to_owned(),
+            None => crate::bounded::read_text(Path::new(&self.profile))
+                .with_context(|| format!("{}: reading profile {}", origin.display(), self.profile))?,
+        };
+        let mut table: toml::Table =
+            base.parse().with_context(|| format!("parsing profile {}", self.profile))?;
+        let train = table.entry("train").or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let train = train.as_table_mut().context("the profile's `train` is not a table")?;
+        for family in &self.families {
+            let t = train.entry(family.clone()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            for (key, value) in &self.overrides {
+                let mut at = t.as_table_mut().context("a [train.FAMILY] entry is not a table")?;
+                let parts: Vec<&str> = key.split('.').collect();
+                for part in &parts[..parts.len() - 1] {
+                    let next = at
+                        .entry((*part).to_owned())
+                        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+                    at = next
+                        .as_table_mut()
+                        .with_context(|| format!("override `{key}`: `{part}` is not a table"))?;
+                }
+                at.insert(parts[parts.len() - 1].to_owned(), value.clone());
+            }
+        }
+        let text = toml::to_string(&table)?;
+        Profile::parse(
+            &text,
+            &format!("{} (profile {} with its overrides)", origin.display(), self.profile),
+        )?;
+        Ok(text)
+    }
+
+    /// The plan: its units in dependency order.
+    pub fn plan(&self) -> Plan {
+        let mut units = Vec::new();
+        for f in &self.families {
+            units.push(Unit { id: format!("collect:{f}"), kind: UnitKind::Collect, after: vec![] });
+            for m in &self.methods {
+                for s in 0..self.seeds {
+                    let run = format!("{f}/{m}-s{s}");
+                    units.push(Unit {
+                        id: format!("train:{run}"),
+                        kind: UnitKind::Train,
+                        after: vec![format!("collect:{f}")],
+                    });
+                    units.push(Unit {
+                        id: format!("score:{run}"),
+                        kind: UnitKind::Score,
+                        after: vec![format!("train:{run}")],
+                    });
+                }
+            }
+        }
+        let after = units.iter().filter(|u| u.kind == UnitKind::Score).map(|u| u.id.clone()).collect();
+        units.push(Unit { id: "tables".into(), kind: UnitKind::Tables, after });
+        Plan { units }
+    }
+}
+
+/// What a unit does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum UnitKind {
+    /// Collect (or resume) one family's dataset store.
+    Collect,
+    /// Train (or resume) one run.
+    Train,
+    /// Score one run under every test protocol and measure its context shift.
+    Score,
+    /// Write the tables.
+    Tables,
+}
+
+/// One unit of work and the units it needs first.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Unit {
+    /// `collect:FAMILY`, `train:FAMILY/METHOD-sSEED`, `score:…`, `tables`.
+    pub id: String,
+    /// What it does.
+    pub kind: UnitKind,
+    /// Units that must be done first.
+    pub after: Vec<String>,
+}
+
+/// A sweep's units, written to `OUT/plan.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    /// Units in dependency order.
+    pub units: Vec<Unit>,
+}
+
+/// The `omrl reproduce` options a sweep in `out` runs with.
+fn reproduce_options(
+    spec: &SweepSpec,
+    file: &Path,
+    out: &Path,
+    jobs: usize,
+    progress: bool,
+) -> ReproduceOptions {
+    ReproduceOptions {
+        suite: spec.name.clone(),
+        tables: None,
+        profile: out.join(PROFILE_FILE).display().to_string(),
+        seeds: spec.seeds,
+        jobs,
+        data: out.join("data"),
+        runs: out.join("runs"),
+        out: out.to_path_buf(),
+        progress,
+        command: Some(format!("omrl sweep run {} --out {} --jobs {jobs}", file.display(), out.display())),
+    }
+}
+
+/// `omrl sweep run`: writes the sweep file's copy, the derived profile and the plan into `out`,
+/// then runs every unit not yet done (all of them with `dry_run` off) on `jobs` workers.
+/// A directory holding another sweep is refused.
+pub fn run(file: &Path, out: &Path, jobs: usize, progress: bool, dry_run: bool) -> anyhow::Result<Vec<Cell>> {
+    let spec = SweepSpec::read(file)?;
+    let profile = spec.derived_profile(file)?;
+    let copy = toml::to_string(&spec)?;
+    if let Ok(existing) = std::fs::read_to_string(out.join(SWEEP_FILE))
+        && existing != copy
+    {
+        bail!("{} holds another sweep ({}); use a new --out", out.display(), out.join(SWEEP_FILE).display());
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    write_atomic(&out.join(SWEEP_FILE), copy.as_bytes())?;
+    write_atomic(&out.join(PROFILE_FILE), profile.as_bytes())?;
+    write_atomic(&out.join(PLAN_FILE), (serde_json::to_string_pretty(&spec.plan())? + "\n").as_bytes())?;
+    if dry_run {
+        return Ok(Vec::new());
+    }
+    let suite = Suite::sweep(&spec.name, &spec.families, &spec.methods)?;
+    reproduce_suite(&reproduce_options(&spec, file, out, jobs, progress), &suite)
+}
+
+/// Per unit kind, the units done and the ones not yet.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Status {
+    /// `(kind, done, not done)`, in plan order of kinds.
+    pub kinds: Vec<(UnitKind, usize, usize)>,
+    /// The ids of the units not done.
+    pub missing: Vec<String>,
+}
+
+impl Status {
+    /// Whether every unit is done.
+    pub fn complete(&self) -> bool {
+        self.missing.is_empty()
+    }
+}
+
+/// `omrl sweep status`: which units of the sweep in `out` are done, read from the files.
+pub fn status(out: &Path) -> anyhow::Result<Status> {
+    let file = out.join(SWEEP_FILE);
+    let spec: SweepSpec = toml::from_str(
+        &crate::bounded::read_text(&file)
+            .with_context(|| format!("reading {} (is this a sweep?)", file.display()))?,
+    )
+    .with_context(|| format!("parsing {}", file.display()))?;
+    let opts = reproduce_options(&spec, &file, out, 1, false);
+    let done = |u: &Unit| -> bool {
+        let (kind, rest) = u.id.split_once(':').unwrap_or((u.id.as_str(), ""));
+        let run_dir = |rest: &str| -> Option<PathBuf> {
+            let (family, run) = rest.split_once('/')?;
+            let (method, seed) = run.rsplit_once("-s")?;
+            Some(opts.run_dir(family, method, seed.parse().ok()?))
+        };
+        match kind {
+            "collect" => crate::store::Store::open(opts.store(rest)).is_ok_and(|s| {
+                omrl_sim::family_by_name(rest).is_ok_and(|f| s.tasks().len() == f.num_tasks())
+            }),
+            "train" => run_dir(rest).is_some_and(|d| {
+                crate::train::RunSpec::read(&d).is_ok_and(|spec| {
+                    std::fs::read_to_string(d.join(crate::train::PROGRESS_JSONL))
+                        .is_ok_and(|t| t.lines().count() >= spec.config.num_iterations)
+                })
+            }),
+            "score" => run_dir(rest).is_some_and(|d| {
+                PROTOCOLS.iter().all(|(p, _)| {
+                    d.join(crate::train::EVAL_DIR)
+                        .join(crate::analysis::eval_file_name(*p, "test", None, None, None, None))
+                        .is_file()
+                })
+            }),
+            _ => out.join("tables.md").is_file(),
+        }
+    };
+    let plan = spec.plan();
+    let mut kinds: Vec<(UnitKind, usize, usize)> = Vec::new();
+    let mut missing = Vec::new();
+    for u in &plan.units {
+        let ok = done(u);
+        if !ok {
+            missing.push(u.id.clone());
+        }
+        match kinds.iter_mut().find(|(k, _, _)| *k == u.kind) {
+            Some(e) => *(if ok { &mut e.1 } else { &mut e.2 }) += 1,
+            None => kinds.push((u.kind, usize::from(ok), usize::from(!ok))),
+        }
+    }
+    Ok(Status { kinds, missing })
+}
