@@ -146,7 +146,15 @@ fn every_section_citation_resolves_to_a_heading_in_the_repository() {
 
 #[test]
 fn no_file_cites_the_notes_outside_the_repository() {
-    let notes = ["reference-csro.md", "baselines.md", "measured-anchors.md", "unicorn.md", "shared/"];
+    let notes = [
+        "reference-csro.md",
+        "baselines.md",
+        "measured-anchors.md",
+        "unicorn.md",
+        "../shared",
+        "shared/spec",
+        "shared/paper",
+    ];
     let mut bad = Vec::new();
     // This file names the notes to look for them.
     for file in cited_files().into_iter().filter(|f| !f.ends_with("tests/tests/doc_citations.rs")) {

@@ -1,6 +1,6 @@
 //! A new method is one file plus one registration line (docs/extending.md §A new method), proved
 //! on the worked example `focal-pull` (agents/src/methods/focal_pull.rs): its names appear in
-//! no other code than its registry line, yet it is listed by `omrl methods`, trains on the `ci`
+//! no other product code than its registry line, yet it is listed by `omrl methods`, trains on the `ci`
 //! profile, reads its own profile section, and its loss reaches the records, `progress.csv` and
 //! `omrl report`. If adding it ever needs a second place, the first test fails.
 
@@ -33,14 +33,15 @@ fn code_files(dir: &Path, out: &mut Vec<PathBuf>) {
 #[test]
 fn the_worked_example_is_one_file_and_one_registry_line() {
     let root = root();
-    let this = root.join("tests/tests/extension_seam.rs");
     let own = root.join("agents/src/methods/focal_pull.rs");
     let mut files = Vec::new();
-    for crate_dir in ["agents", "benchmark", "sim", "kernels", "tests"] {
-        code_files(&root.join(crate_dir), &mut files);
+    // The product's code and profiles, and the test helpers; integration tests may use the
+    // example as any user's method.
+    for dir in ["agents/src", "benchmark/src", "benchmark/profiles", "sim/src", "kernels/src", "tests/src"] {
+        code_files(&root.join(dir), &mut files);
     }
     let mut uses = Vec::new();
-    for f in files.iter().filter(|f| **f != this && **f != own) {
+    for f in files.iter().filter(|f| **f != own) {
         for (n, line) in fs::read_to_string(f).unwrap().lines().enumerate() {
             let code = line.split("//").next().unwrap();
             if NAMES.iter().any(|name| code.contains(name)) {

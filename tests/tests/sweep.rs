@@ -103,3 +103,92 @@ fn bad_sweeps_are_refused_naming_the_file_and_field() {
     let e = omrl(&["sweep", "status", dir.path().to_str().unwrap()]);
     assert!(!e.status.success() && stderr(&e).contains("is this a sweep"), "{}", stderr(&e));
 }
+
+/// Whether a Slurm cluster answers (`scripts/slurm-cluster.sh start`; `.ci/run` starts one);
+/// says so when it does not, for the test to skip.
+fn cluster() -> bool {
+    let up =
+        Command::new("sinfo").arg("-h").output().is_ok_and(|o| o.status.success() && !o.stdout.is_empty());
+    if !up {
+        eprintln!("skipped: no Slurm cluster answers `sinfo` (scripts/slurm-cluster.sh start)");
+    }
+    up
+}
+
+#[test]
+fn a_sweep_on_a_real_slurm_cluster_gives_the_local_bytes() {
+    if !cluster() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "sweep.toml", &format!("{SWEEP}\n[slurm.train]\ncpus_per_task = 1\n"));
+    let (local, cluster) = (dir.path().join("local"), dir.path().join("cluster"));
+    let o = omrl(&["sweep", "run", &file, "--out", local.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c = cluster.to_str().unwrap();
+    let o = omrl(&["sweep", "run", &file, "--out", c, "--backend", "slurm"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("Train: 4 units") && cluster.join("slurm/train.sbatch").is_file(),
+        "{}",
+        stderr(&o)
+    );
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(600);
+    while !omrl(&["sweep", "status", c]).status.success() {
+        let queued = Command::new("squeue").args(["-h", "-n", "omrl-pull-vs-focal-tables"]).output().unwrap();
+        let logs: Vec<String> = fs::read_dir(cluster.join("logs"))
+            .map(|d| d.filter_map(|e| fs::read_to_string(e.ok()?.path()).ok()).collect())
+            .unwrap_or_default();
+        assert!(
+            std::time::Instant::now() < deadline
+                && !(queued.stdout.is_empty() && cluster.join("tables.md").is_file()),
+            "the cluster did not finish the sweep:\n{}",
+            logs.join("\n---\n")
+        );
+        std::thread::sleep(std::time::Duration::from_millis(500));
+    }
+    for f in ["point-robot/aggregates.csv", "point-robot/shift.csv", "tables.csv", "paper-tables.csv"] {
+        assert!(fs::read(local.join(f)).unwrap() == fs::read(cluster.join(f)).unwrap(), "{f} differs");
+    }
+    // Everything is done: submitting again submits nothing.
+    let o = omrl(&["sweep", "run", &file, "--out", c, "--backend", "slurm"]);
+    assert!(o.status.success() && !stderr(&o).contains("units"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_failed_unit_on_the_cluster_is_named_with_its_log_and_the_others_finish() {
+    if !cluster() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let file =
+        write(dir.path(), "sweep.toml", &SWEEP.replace("name = \"pull-vs-focal\"", "name = \"one-fails\""));
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    // Run focal seed 1's directory already holds something that is not a run: its training fails.
+    let broken = out.join("runs/point-robot-profile/focal-s1");
+    fs::create_dir_all(&broken).unwrap();
+    fs::write(broken.join("run.json"), "not a run").unwrap();
+    let sub = omrl(&["sweep", "run", &file, "--out", o, "--backend", "slurm"]);
+    assert!(sub.status.success(), "{}", stderr(&sub));
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(600);
+    loop {
+        let queued = Command::new("squeue").args(["-h", "-n", "omrl-one-fails-tables"]).output().unwrap();
+        if queued.stdout.is_empty() {
+            break;
+        }
+        assert!(std::time::Instant::now() < deadline, "the cluster did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(500));
+    }
+    let status = omrl(&["sweep", "status", o, "--json"]);
+    assert!(!status.status.success());
+    let s: serde_json::Value = serde_json::from_slice(&status.stdout).unwrap();
+    let missing: Vec<&str> = s["missing"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
+    assert!(missing.iter().any(|m| m.starts_with("train:point-robot/focal-s1 (log: ")), "{missing:?}");
+    assert!(
+        !missing.iter().any(|m| m.starts_with("score:point-robot/focal-pull")),
+        "the other runs finished: {missing:?}"
+    );
+    let log = fs::read_to_string(out.join("logs/train-1.log")).unwrap();
+    assert!(log.contains("run.json"), "{log}");
+}

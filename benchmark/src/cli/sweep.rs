@@ -27,7 +27,15 @@ pub enum SweepCommand {
     /// median and probability of improvement with bootstrap intervals (aggregates.csv|json per
     /// family). Run the same command again to finish an interrupted sweep.
     ///
+    /// With --backend slurm the units go to a Slurm cluster as one job array per kind, each
+    /// after the previous one succeeded (OUT/slurm/KIND.sbatch, logs in OUT/logs/), every element
+    /// running `omrl sweep unit` with this binary; a shared filesystem is assumed. A [slurm]
+    /// section sets partition, account, qos, extra sbatch lines, and per kind
+    /// ([slurm.train] …) time, cpus_per_task and mem. Running it again submits only what is not
+    /// done; --dry-run writes the scripts without submitting.
+    ///
     /// Example: omrl sweep run my-sweep.toml --out results/my-sweep --jobs 2
+    /// Example: omrl sweep run my-sweep.toml --out /shared/my-sweep --backend slurm
     #[command(verbatim_doc_comment)]
     Run {
         /// The sweep file.
@@ -38,12 +46,25 @@ pub enum SweepCommand {
         /// Training runs at once.
         #[arg(long, default_value_t = 1, value_parser = super::jobs_flag)]
         jobs: usize,
-        /// Write the plan and the derived profile, run nothing.
+        /// Where the units run: this machine's pool, or a Slurm cluster.
+        #[arg(long, value_enum, default_value = "local")]
+        backend: Backend,
+        /// Write the plan, the derived profile (and the batch scripts), run nothing.
         #[arg(long)]
         dry_run: bool,
         /// No progress output.
         #[arg(long)]
         quiet: bool,
+    },
+    /// Run one unit of the plan of the sweep in DIR: what each Slurm array element runs.
+    Unit {
+        /// The sweep's output directory.
+        dir: PathBuf,
+        /// The unit's kind.
+        #[arg(value_enum)]
+        kind: crate::sweep::UnitKind,
+        /// Its index among the plan's units of that kind.
+        index: usize,
     },
     /// Which units of the sweep in DIR are done, read from its files; exits 1 while any is not.
     Status {
@@ -55,10 +76,28 @@ pub enum SweepCommand {
     },
 }
 
+/// Where `omrl sweep run` runs the units.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Backend {
+    /// This machine, `--jobs` runs at once.
+    Local,
+    /// A Slurm cluster, through `sbatch`.
+    Slurm,
+}
+
 /// Runs an `omrl sweep` subcommand.
 pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
     match cmd {
-        SweepCommand::Run { file, out, jobs, dry_run, quiet } => {
+        SweepCommand::Run { file, out, jobs, backend: Backend::Slurm, dry_run, quiet: _ } => {
+            let _ = jobs;
+            for s in crate::sweep::slurm::submit(&file, &out, dry_run)? {
+                let job = s.job.as_deref().unwrap_or("not submitted");
+                eprintln!("{:?}: {} units, job {job}, {}", s.kind, s.indices.len(), s.script.display());
+            }
+            Ok(())
+        }
+        SweepCommand::Unit { dir, kind, index } => crate::sweep::run_unit(&dir, kind, index),
+        SweepCommand::Run { file, out, jobs, backend: Backend::Local, dry_run, quiet } => {
             crate::sweep::run(&file, &out, jobs, !quiet, dry_run)?;
             let what = if dry_run { crate::sweep::PLAN_FILE } else { "tables.md" };
             eprintln!("{} → {}", if dry_run { "plan" } else { "tables" }, out.join(what).display());

@@ -34,9 +34,24 @@ use crate::report::load::{RunData, load_run};
 use crate::report::plot::{Labels, learning_series, render_svg};
 use crate::train::{TrainOptions, train};
 
-/// Trains (or resumes) one run, scores it under every protocol and measures its context shift,
-/// reusing finished evaluations.
-fn run_one(opts: &ReproduceOptions, family: &str, method: &str, seed: u64) -> anyhow::Result<RunScores> {
+/// Collects (or resumes) the dataset store of `family` at `profile`'s settings.
+pub fn collect_store(opts: &ReproduceOptions, profile: &Profile, family: &str) -> anyhow::Result<()> {
+    collect(&CollectOptions {
+        family: family.to_owned(),
+        out: opts.store(family),
+        profile_name: opts.profile.clone(),
+        config: profile.collect_for(family)?.clone(),
+        tasks: None,
+        jobs: opts.jobs.max(1),
+        seed: 0,
+        progress: opts.progress,
+    })
+    .map(|_| ())
+    .with_context(|| format!("collecting {}", opts.store(family).display()))
+}
+
+/// Trains (or resumes) one run to the end of its config.
+pub fn train_run(opts: &ReproduceOptions, family: &str, method: &str, seed: u64) -> anyhow::Result<()> {
     let out = opts.run_dir(family, method, seed);
     let train_opts = TrainOptions {
         data: opts.store(family),
@@ -49,7 +64,14 @@ fn run_one(opts: &ReproduceOptions, family: &str, method: &str, seed: u64) -> an
         max_iterations: None,
         progress: false,
     };
-    train(&train_opts).with_context(|| format!("training {}", out.display()))?;
+    train(&train_opts).map(|_| ()).with_context(|| format!("training {}", out.display()))
+}
+
+/// Trains (or resumes) one run, scores it under every protocol and measures its context shift,
+/// reusing finished evaluations.
+pub fn run_one(opts: &ReproduceOptions, family: &str, method: &str, seed: u64) -> anyhow::Result<RunScores> {
+    train_run(opts, family, method, seed)?;
+    let out = opts.run_dir(family, method, seed);
     // The data and the trained policy are loaded once and only if some evaluation is missing.
     let mut run = LoadedRun::open(&out)?;
     let results = PROTOCOLS
@@ -135,17 +157,7 @@ pub fn reproduce_suite(opts: &ReproduceOptions, suite: &Suite) -> anyhow::Result
     let profile = Profile::load(&opts.profile)?;
     let studies = suite.studies();
     for study in &studies {
-        collect(&CollectOptions {
-            family: study.family.clone(),
-            out: opts.store(&study.family),
-            profile_name: opts.profile.clone(),
-            config: profile.collect_for(&study.family)?.clone(),
-            tasks: None,
-            jobs: opts.jobs.max(1),
-            seed: 0,
-            progress: opts.progress,
-        })
-        .with_context(|| format!("collecting {}", opts.store(&study.family).display()))?;
+        collect_store(opts, &profile, &study.family)?;
     }
     let jobs: Vec<(&str, &str, u64)> = studies
         .iter()

@@ -6,7 +6,9 @@
 //! resumes: the same command again does only what is missing. `omrl sweep status` reads the files
 //! and says what is done.
 
-use std::path::{Path, PathBuf};
+pub mod slurm;
+
+use std::path::Path;
 
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
@@ -45,6 +47,9 @@ pub struct SweepSpec {
     /// Meta-training config keys set for every family, validated as a profile's are.
     #[serde(default)]
     pub overrides: toml::Table,
+    /// Resources of the Slurm jobs (`--backend slurm`).
+    #[serde(default, skip_serializing_if = "slurm::SlurmSection::is_empty")]
+    pub slurm: slurm::SlurmSection,
 }
 
 fn default_profile() -> String {
@@ -138,8 +143,30 @@ impl SweepSpec {
     }
 }
 
+impl SweepSpec {
+    /// The runs `(family, method, seed)` in plan order: the index of a train or score unit.
+    pub fn runs(&self) -> Vec<(&str, &str, u64)> {
+        let mut out = Vec::new();
+        for f in &self.families {
+            for m in &self.methods {
+                out.extend((0..self.seeds).map(|s| (f.as_str(), m.as_str(), s)));
+            }
+        }
+        out
+    }
+
+    /// How many units of `kind` the plan has.
+    pub fn count(&self, kind: UnitKind) -> usize {
+        match kind {
+            UnitKind::Collect => self.families.len(),
+            UnitKind::Train | UnitKind::Score => self.runs().len(),
+            UnitKind::Tables => 1,
+        }
+    }
+}
+
 /// What a unit does.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum UnitKind {
     /// Collect (or resume) one family's dataset store.
@@ -192,10 +219,56 @@ fn reproduce_options(
     }
 }
 
+/// The sweep whose copy `out` holds.
+fn read_copy(out: &Path) -> anyhow::Result<SweepSpec> {
+    let file = out.join(SWEEP_FILE);
+    let text = crate::bounded::read_text(&file)
+        .with_context(|| format!("reading {} (is this a sweep?)", file.display()))?;
+    toml::from_str(&text).with_context(|| format!("parsing {}", file.display()))
+}
+
+/// `omrl sweep unit`: runs unit `index` of `kind` of the sweep in `out` (what one Slurm array
+/// element runs): collect that family, train that run, score that run, or write the tables.
+pub fn run_unit(out: &Path, kind: UnitKind, index: usize) -> anyhow::Result<()> {
+    let spec = read_copy(out)?;
+    let opts = reproduce_options(&spec, &out.join(SWEEP_FILE), out, 1, false);
+    anyhow::ensure!(index < spec.count(kind), "unit {index} of {kind:?}: the plan has {}", spec.count(kind));
+    let runs = spec.runs();
+    match kind {
+        UnitKind::Collect => {
+            let profile = Profile::load(&opts.profile)?;
+            crate::reproduce::collect_store(&opts, &profile, &spec.families[index])
+        }
+        UnitKind::Train => {
+            let (f, m, s) = runs[index];
+            crate::reproduce::train_run(&opts, f, m, s)
+        }
+        UnitKind::Score => {
+            let (f, m, s) = runs[index];
+            crate::reproduce::run_one(&opts, f, m, s).map(|_| ())
+        }
+        UnitKind::Tables => {
+            let suite = Suite::sweep(&spec.name, &spec.families, &spec.methods)?;
+            reproduce_suite(&opts, &suite).map(|_| ())
+        }
+    }
+}
+
 /// `omrl sweep run`: writes the sweep file's copy, the derived profile and the plan into `out`,
 /// then runs every unit not yet done (all of them with `dry_run` off) on `jobs` workers.
 /// A directory holding another sweep is refused.
 pub fn run(file: &Path, out: &Path, jobs: usize, progress: bool, dry_run: bool) -> anyhow::Result<Vec<Cell>> {
+    let spec = prepare(file, out)?;
+    if dry_run {
+        return Ok(Vec::new());
+    }
+    let suite = Suite::sweep(&spec.name, &spec.families, &spec.methods)?;
+    reproduce_suite(&reproduce_options(&spec, file, out, jobs, progress), &suite)
+}
+
+/// Reads the sweep file, then writes its copy, the derived profile and the plan into `out`
+/// (refusing a directory that holds another sweep).
+fn prepare(file: &Path, out: &Path) -> anyhow::Result<SweepSpec> {
     let spec = SweepSpec::read(file)?;
     let profile = spec.derived_profile(file)?;
     let copy = toml::to_string(&spec)?;
@@ -208,11 +281,7 @@ pub fn run(file: &Path, out: &Path, jobs: usize, progress: bool, dry_run: bool) 
     write_atomic(&out.join(SWEEP_FILE), copy.as_bytes())?;
     write_atomic(&out.join(PROFILE_FILE), profile.as_bytes())?;
     write_atomic(&out.join(PLAN_FILE), (serde_json::to_string_pretty(&spec.plan())? + "\n").as_bytes())?;
-    if dry_run {
-        return Ok(Vec::new());
-    }
-    let suite = Suite::sweep(&spec.name, &spec.families, &spec.methods)?;
-    reproduce_suite(&reproduce_options(&spec, file, out, jobs, progress), &suite)
+    Ok(spec)
 }
 
 /// Per unit kind, the units done and the ones not yet.
@@ -231,54 +300,60 @@ impl Status {
     }
 }
 
+/// Whether unit `index` of `kind` of `spec` (in `out`) is done, read from its files: a store
+/// with every task, a run with every iteration, a run with every protocol's test result, the
+/// tables.
+pub fn unit_done(spec: &SweepSpec, out: &Path, kind: UnitKind, index: usize) -> bool {
+    let opts = reproduce_options(spec, &out.join(SWEEP_FILE), out, 1, false);
+    let run_dir = || {
+        let (f, m, s) = spec.runs()[index];
+        opts.run_dir(f, m, s)
+    };
+    match kind {
+        UnitKind::Collect => {
+            let family = &spec.families[index];
+            crate::store::Store::open(opts.store(family)).is_ok_and(|s| {
+                omrl_sim::family_by_name(family).is_ok_and(|f| s.tasks().len() == f.num_tasks())
+            })
+        }
+        UnitKind::Train => {
+            let d = run_dir();
+            crate::train::RunSpec::read(&d).is_ok_and(|spec| {
+                std::fs::read_to_string(d.join(crate::train::PROGRESS_JSONL))
+                    .is_ok_and(|t| t.lines().count() >= spec.config.num_iterations)
+            })
+        }
+        UnitKind::Score => {
+            let d = run_dir().join(crate::train::EVAL_DIR);
+            PROTOCOLS.iter().all(|(p, _)| {
+                d.join(crate::analysis::eval_file_name(*p, "test", None, None, None, None)).is_file()
+            })
+        }
+        UnitKind::Tables => out.join("tables.md").is_file(),
+    }
+}
+
+/// The unit kinds in plan order.
+pub const KINDS: [UnitKind; 4] = [UnitKind::Collect, UnitKind::Train, UnitKind::Score, UnitKind::Tables];
+
 /// `omrl sweep status`: which units of the sweep in `out` are done, read from the files.
 pub fn status(out: &Path) -> anyhow::Result<Status> {
-    let file = out.join(SWEEP_FILE);
-    let spec: SweepSpec = toml::from_str(
-        &crate::bounded::read_text(&file)
-            .with_context(|| format!("reading {} (is this a sweep?)", file.display()))?,
-    )
-    .with_context(|| format!("parsing {}", file.display()))?;
-    let opts = reproduce_options(&spec, &file, out, 1, false);
-    let done = |u: &Unit| -> bool {
-        let (kind, rest) = u.id.split_once(':').unwrap_or((u.id.as_str(), ""));
-        let run_dir = |rest: &str| -> Option<PathBuf> {
-            let (family, run) = rest.split_once('/')?;
-            let (method, seed) = run.rsplit_once("-s")?;
-            Some(opts.run_dir(family, method, seed.parse().ok()?))
-        };
-        match kind {
-            "collect" => crate::store::Store::open(opts.store(rest)).is_ok_and(|s| {
-                omrl_sim::family_by_name(rest).is_ok_and(|f| s.tasks().len() == f.num_tasks())
-            }),
-            "train" => run_dir(rest).is_some_and(|d| {
-                crate::train::RunSpec::read(&d).is_ok_and(|spec| {
-                    std::fs::read_to_string(d.join(crate::train::PROGRESS_JSONL))
-                        .is_ok_and(|t| t.lines().count() >= spec.config.num_iterations)
-                })
-            }),
-            "score" => run_dir(rest).is_some_and(|d| {
-                PROTOCOLS.iter().all(|(p, _)| {
-                    d.join(crate::train::EVAL_DIR)
-                        .join(crate::analysis::eval_file_name(*p, "test", None, None, None, None))
-                        .is_file()
-                })
-            }),
-            _ => out.join("tables.md").is_file(),
-        }
-    };
+    let spec = read_copy(out)?;
     let plan = spec.plan();
-    let mut kinds: Vec<(UnitKind, usize, usize)> = Vec::new();
+    let mut kinds = Vec::new();
     let mut missing = Vec::new();
-    for u in &plan.units {
-        let ok = done(u);
-        if !ok {
-            missing.push(u.id.clone());
-        }
-        match kinds.iter_mut().find(|(k, _, _)| *k == u.kind) {
-            Some(e) => *(if ok { &mut e.1 } else { &mut e.2 }) += 1,
-            None => kinds.push((u.kind, usize::from(ok), usize::from(!ok))),
-        }
+    for kind in KINDS {
+        let ids: Vec<&Unit> = plan.units.iter().filter(|u| u.kind == kind).collect();
+        let not_done: Vec<String> = (0..spec.count(kind))
+            .filter(|&i| !unit_done(&spec, out, kind, i))
+            .map(|i| {
+                let log = slurm::log_file(out, kind, i);
+                let id = ids[i].id.clone();
+                if log.is_file() { format!("{id} (log: {})", log.display()) } else { id }
+            })
+            .collect();
+        kinds.push((kind, spec.count(kind) - not_done.len(), not_done.len()));
+        missing.extend(not_done);
     }
     Ok(Status { kinds, missing })
 }
