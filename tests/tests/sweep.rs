@@ -192,3 +192,54 @@ fn a_failed_unit_on_the_cluster_is_named_with_its_log_and_the_others_finish() {
     let log = fs::read_to_string(out.join("logs/train-1.log")).unwrap();
     assert!(log.contains("run.json"), "{log}");
 }
+
+/// Waits until no job named `name` is queued or running.
+fn wait_for(name: &str) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(600);
+    while !Command::new("squeue").args(["-h", "-n", name]).output().unwrap().stdout.is_empty() {
+        assert!(std::time::Instant::now() < deadline, "{name} did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(300));
+    }
+}
+
+#[test]
+fn a_sweep_scancelled_mid_run_completes_on_resubmission_with_the_same_bytes() {
+    if !cluster() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // Long enough training that the cancel lands inside it.
+    let text = SWEEP
+        .replace("name = \"pull-vs-focal\"", "name = \"cancelled\"")
+        .replace("\"num_iterations\" = 1", "\"num_iterations\" = 6\n\"num_train_steps_per_itr\" = 40");
+    let file = write(dir.path(), "sweep.toml", &text);
+    let (local, cluster) = (dir.path().join("local"), dir.path().join("cluster"));
+    let c = cluster.to_str().unwrap();
+    let o = omrl(&["sweep", "run", &file, "--out", c, "--backend", "slurm"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Cancel every job once the first training iteration of some run is written.
+    let runs = cluster.join("runs/point-robot-profile");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(600);
+    while !fs::read_dir(&runs).is_ok_and(|d| {
+        d.filter_map(Result::ok)
+            .any(|e| fs::read_to_string(e.path().join("progress.jsonl")).is_ok_and(|t| !t.is_empty()))
+    }) {
+        assert!(std::time::Instant::now() < deadline, "no training started");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    assert!(Command::new("scancel").args(["-n", "omrl-cancelled-train"]).status().unwrap().success());
+    for kind in ["collect", "train", "score", "tables"] {
+        wait_for(&format!("omrl-cancelled-{kind}"));
+    }
+    assert!(!omrl(&["sweep", "status", c]).status.success(), "the cancel left work undone");
+    let again = omrl(&["sweep", "run", &file, "--out", c, "--backend", "slurm"]);
+    assert!(again.status.success(), "{}", stderr(&again));
+    wait_for("omrl-cancelled-tables");
+    let status = omrl(&["sweep", "status", c]);
+    assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stdout));
+    let o = omrl(&["sweep", "run", &file, "--out", local.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["point-robot/aggregates.csv", "tables.csv", "paper-tables.csv"] {
+        assert!(fs::read(local.join(f)).unwrap() == fs::read(cluster.join(f)).unwrap(), "{f} differs");
+    }
+}

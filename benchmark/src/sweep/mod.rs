@@ -248,6 +248,20 @@ pub fn run_unit(out: &Path, kind: UnitKind, index: usize) -> anyhow::Result<()> 
             crate::reproduce::run_one(&opts, f, m, s).map(|_| ())
         }
         UnitKind::Tables => {
+            // The tables are the last unit: they do no other unit's work.
+            let mut others = Vec::new();
+            for &k in &KINDS[..3] {
+                others.extend(
+                    (0..spec.count(k))
+                        .filter(|&i| !unit_done(&spec, out, k, i))
+                        .map(|i| format!("{k:?} {i}")),
+                );
+            }
+            anyhow::ensure!(
+                others.is_empty(),
+                "the tables need every other unit done; not done: {}",
+                others.join(", ")
+            );
             let suite = Suite::sweep(&spec.name, &spec.families, &spec.methods)?;
             reproduce_suite(&opts, &suite).map(|_| ())
         }
