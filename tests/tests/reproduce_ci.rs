@@ -59,6 +59,9 @@ fn ci_reproduction_fills_every_paper_table_and_resumes() {
     assert_eq!(rows.len(), studies[0].methods.len() * 4);
     assert!(rows.iter().all(|r| r["seeds"] == 1 && r["tasks"] == 10), "{aggregates}");
     assert!(rows[0]["first_improves"].is_null() && rows[1]["first_improves"]["point"].is_f64());
+    let plot = std::fs::read_to_string(opts.out.join("point-robot/iqm-np.svg")).unwrap();
+    assert_eq!(plot.matches("<circle").count(), studies[0].methods.len(), "one dot per method");
+    assert!(opts.out.join("point-robot/improvement-np.svg").is_file());
     let paper_rows = std::fs::read_to_string(opts.out.join("paper-tables.csv")).unwrap();
     assert!(paper_rows.lines().any(|l| l.starts_with("table7,\"IDAQ")), "{paper_rows}");
     let outputs = |opts: &ReproduceOptions| {

@@ -3,6 +3,7 @@
 //! same data as JSON and CSV.
 //!
 //! - [`aggregate`]: IQM, median and probability of improvement with bootstrap intervals.
+//! - [`intervals`]: interval plots of those metrics (SVG).
 //! - [`load`]: reading and checking run directories.
 //! - [`stats`]: mean ± sample std over seeds.
 //! - [`paper`]: the paper's published numbers (reference data, never outputs).
@@ -14,6 +15,7 @@
 pub mod aggregate;
 pub mod budget;
 pub mod document;
+pub mod intervals;
 pub mod load;
 pub mod paper;
 pub mod plot;

@@ -70,7 +70,7 @@ fn color(p: Protocol) -> RGBColor {
 }
 
 /// `lo..hi` widened by 5 % (or by 1 when flat), so curves do not touch the frame.
-fn padded(lo: f64, hi: f64) -> Range<f64> {
+pub(super) fn padded(lo: f64, hi: f64) -> Range<f64> {
     let pad = if hi > lo { (hi - lo) * 0.05 } else { 1.0 };
     (lo - pad)..(hi + pad)
 }

@@ -13,6 +13,7 @@ use serde::Serialize;
 
 use super::{PROTOCOLS, Scores, Study};
 use crate::report::aggregate::{Interval, ScoreMatrix, improvement_interval, interval, iqm, median};
+use crate::report::intervals::render_intervals;
 
 /// Bootstrap resamples per interval (rliable's default).
 pub const BOOTSTRAP_REPS: usize = 50_000;
@@ -152,4 +153,28 @@ pub fn csv(rows: &[AggregateRow]) -> String {
         );
     }
     out
+}
+
+/// Per protocol, the interval plots of `rows` (one study's) in `dir`: `iqm-<protocol>.svg` (every
+/// method) and `improvement-<protocol>.svg` (P(first method > each other)).
+pub fn write_plots(dir: &std::path::Path, study: &Study, rows: &[AggregateRow]) -> anyhow::Result<()> {
+    for (p, label) in PROTOCOLS {
+        let protocol = p.to_string();
+        let these: Vec<&AggregateRow> = rows.iter().filter(|r| r.protocol == protocol).collect();
+        if these.is_empty() {
+            continue;
+        }
+        let iqm: Vec<(String, Interval)> = these.iter().map(|r| (r.method.clone(), r.iqm)).collect();
+        let title = format!("{}: IQM of the final return, {label}", study.family);
+        let svg = render_intervals(&title, "interquartile mean over seeds × test tasks (95% CI)", &iqm)?;
+        crate::atomic::write_atomic(&dir.join(format!("iqm-{protocol}.svg")), svg.as_bytes())?;
+        let poi: Vec<(String, Interval)> =
+            these.iter().filter_map(|r| Some((r.method.clone(), r.first_improves?))).collect();
+        if !poi.is_empty() {
+            let title = format!("{}: P({} > method), {label}", study.family, study.methods[0]);
+            let svg = render_intervals(&title, "probability of improvement (95% CI)", &poi)?;
+            crate::atomic::write_atomic(&dir.join(format!("improvement-{protocol}.svg")), svg.as_bytes())?;
+        }
+    }
+    Ok(())
 }

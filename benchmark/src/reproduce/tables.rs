@@ -5,7 +5,8 @@
 //!   provenance;
 //! - `tables.json` (everything), `paper-tables.csv` (the paper tables' rows) and `tables.csv`
 //!   (the matrices);
-//! - per dataset `OUT/<family>/shift.csv|json`, `aggregates.csv|json` and the t-SNE figures
+//! - per dataset `OUT/<family>/shift.csv|json`, `aggregates.csv|json`, the interval plots
+//!   `iqm-<protocol>.svg` and `improvement-<protocol>.svg`, and the t-SNE figures
 //!   `tsne-<method>.svg|csv`.
 
 use std::fmt::Write as _;
@@ -196,6 +197,7 @@ pub(super) fn write_outputs(
         md.push_str(&aggregates::markdown(study, &rows));
         write_atomic(&dir.join(AGGREGATES_CSV), aggregates::csv(&rows).as_bytes())?;
         write_atomic(&dir.join(AGGREGATES_JSON), (serde_json::to_string_pretty(&rows)? + "\n").as_bytes())?;
+        aggregates::write_plots(&dir, study, &rows)?;
         let _ = writeln!(
             md,
             "\nt-SNE of each method's test-task representations (paper Figure 8; seed 0, the z's of \
