@@ -12,6 +12,70 @@ use crate::validate::{
 /// anything else is a key the backbone does not have, which [`MetaConfig::validate`] refuses.
 pub type Sections = std::collections::BTreeMap<String, toml::Value>;
 
+/// [`Sections`] from any format, JSON's `null` (an unset optional value, which TOML has no
+/// word for: older `run.json` files hold `"subsample_elbos": null`) read as the key being absent.
+/// Every other value, NaN included, is kept for validation to judge.
+fn sections_without_nulls<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Sections, D::Error> {
+    use serde::de::{MapAccess, SeqAccess, Visitor};
+
+    /// A value, or `None` for null.
+    struct Nullable(Option<toml::Value>);
+
+    impl<'de> Deserialize<'de> for Nullable {
+        fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            struct V;
+            impl<'de> Visitor<'de> for V {
+                type Value = Nullable;
+                fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                    f.write_str("a config value")
+                }
+                fn visit_bool<E>(self, v: bool) -> Result<Nullable, E> {
+                    Ok(Nullable(Some(toml::Value::Boolean(v))))
+                }
+                fn visit_i64<E>(self, v: i64) -> Result<Nullable, E> {
+                    Ok(Nullable(Some(toml::Value::Integer(v))))
+                }
+                fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Nullable, E> {
+                    let v = i64::try_from(v).map_err(|_| E::custom(format!("{v} is too large")))?;
+                    Ok(Nullable(Some(toml::Value::Integer(v))))
+                }
+                fn visit_f64<E>(self, v: f64) -> Result<Nullable, E> {
+                    Ok(Nullable(Some(toml::Value::Float(v))))
+                }
+                fn visit_str<E>(self, v: &str) -> Result<Nullable, E> {
+                    Ok(Nullable(Some(toml::Value::String(v.to_owned()))))
+                }
+                fn visit_unit<E>(self) -> Result<Nullable, E> {
+                    Ok(Nullable(None))
+                }
+                fn visit_none<E>(self) -> Result<Nullable, E> {
+                    Ok(Nullable(None))
+                }
+                fn visit_seq<A: SeqAccess<'de>>(self, mut a: A) -> Result<Nullable, A::Error> {
+                    let mut out = Vec::new();
+                    while let Some(Nullable(v)) = a.next_element()? {
+                        out.extend(v);
+                    }
+                    Ok(Nullable(Some(toml::Value::Array(out))))
+                }
+                fn visit_map<A: MapAccess<'de>>(self, mut a: A) -> Result<Nullable, A::Error> {
+                    let mut out = toml::Table::new();
+                    while let Some((k, Nullable(v))) = a.next_entry::<String, Nullable>()? {
+                        if let Some(v) = v {
+                            out.insert(k, v);
+                        }
+                    }
+                    Ok(Nullable(Some(toml::Value::Table(out))))
+                }
+            }
+            d.deserialize_any(V)
+        }
+    }
+
+    let raw = std::collections::BTreeMap::<String, Nullable>::deserialize(d)?;
+    Ok(raw.into_iter().filter_map(|(k, Nullable(v))| Some((k, v?))).collect())
+}
+
 /// The BRAC behaviour-regularisation part of the backbone (docs/backbone.md §3.3 steps 4, 5,
 /// 14, 15; docs/paper-vs-code.md §6.11–6.14).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -132,7 +196,7 @@ pub struct MetaConfig {
     pub brac: BracConfig,
     /// The method sections (`csro`, `corro`, …) by name, each owned by its method
     /// ([`super::MethodConfig`]); a run keeps only the ones its method reads.
-    #[serde(flatten)]
+    #[serde(flatten, deserialize_with = "sections_without_nulls")]
     pub sections: Sections,
     /// Outer-loop iterations (`num_iterations`: point 65, others 105).
     pub num_iterations: usize,

@@ -201,3 +201,25 @@ fn every_registered_method_trains_saves_and_resumes() {
         assert_eq!(keys, spec.logs.iter().map(|l| l.key).collect::<Vec<_>>(), "{}", spec.name);
     }
 }
+
+#[test]
+fn a_checkpoint_of_an_older_omrl_with_every_methods_section_still_loads() {
+    // Before method sections were the methods' own, every config carried all four of them.
+    let cfg = csro::SPEC.configured(&tiny("point-robot")).unwrap();
+    let (learner, _) = run(&cfg, 1);
+    let dir = tempfile::tempdir().unwrap();
+    save_learner(&learner, dir.path()).unwrap();
+    let path = dir.path().join("learner.json");
+    let mut state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let old = &mut state["config"];
+    old["corro"] = serde_json::to_value(CorroConfig::default()).unwrap();
+    old["borel"] = serde_json::to_value(BorelConfig::default()).unwrap();
+    std::fs::write(&path, serde_json::to_string(&state).unwrap()).unwrap();
+    let loaded = load_learner(dir.path(), &csro::SPEC, &cfg).unwrap();
+    assert_eq!(fingerprint(&loaded), fingerprint(&learner));
+    // Its own section still defines it.
+    let mut other = cfg.clone();
+    other.edit(|c: &mut CsroConfig| c.club_loss_weight += 1.0);
+    assert!(load_learner(dir.path(), &csro::SPEC, &other).is_err());
+}
