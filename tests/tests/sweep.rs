@@ -243,3 +243,39 @@ fn a_sweep_scancelled_mid_run_completes_on_resubmission_with_the_same_bytes() {
         assert!(fs::read(local.join(f)).unwrap() == fs::read(cluster.join(f)).unwrap(), "{f} differs");
     }
 }
+
+#[test]
+fn the_papers_reproduction_on_the_cluster_gives_the_local_tables() {
+    if !cluster() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_owned();
+    let (data, runs, out, c) = (p("data"), p("runs"), p("local"), p("cluster"));
+    let base = ["reproduce", "point-robot", "--profile", "ci", "--seeds", "1", "--tables", "table1"];
+    let local = [&base[..], &["--data", &data, "--runs", &runs, "--out", &out, "--quiet"]].concat();
+    let o = omrl(&local);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = omrl(&[&base[..], &["--backend", "slurm", "--out", &c]].concat());
+    assert!(o.status.success() && stderr(&o).contains("Tables: 1 units"), "{}", stderr(&o));
+    wait_for("omrl-point-robot-tables");
+    let status = omrl(&["sweep", "status", &c]);
+    assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stdout));
+    for f in ["paper-tables.csv", "tables.csv", "point-robot/aggregates.csv"] {
+        let (a, b) = (
+            fs::read(dir.path().join("local").join(f)).unwrap(),
+            fs::read(dir.path().join("cluster").join(f)).unwrap(),
+        );
+        assert!(
+            a == b,
+            "{f} differs:\n{}\n---\n{}",
+            String::from_utf8_lossy(&a),
+            String::from_utf8_lossy(&b)
+        );
+    }
+    let md = fs::read_to_string(dir.path().join("cluster/tables.md")).unwrap();
+    assert!(
+        md.contains("omrl reproduce point-robot --profile ci --seeds 1 --tables table1 --backend slurm"),
+        "{md}"
+    );
+}

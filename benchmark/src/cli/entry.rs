@@ -70,8 +70,10 @@ enum Command {
     /// protocol, the offline context and IDAQ's collection with its measured context shift, and
     /// writes OUT/tables.md (+ .json, .csv, per-dataset shift tables and t-SNE figures) with the
     /// paper's numbers beside ours. Interrupted, the same command continues where it stopped.
+    /// With --backend slurm the same work goes to a Slurm cluster as a sweep (omrl sweep).
     ///
     /// Example: omrl reproduce point-robot --profile faithful --seeds 3 --tables table1,table2
+    /// Example: omrl reproduce point-robot --profile faithful --backend slurm --out /shared/faithful
     #[command(verbatim_doc_comment)]
     Reproduce(cli::train::ReproduceArgs),
     /// Evaluate a trained run under one test protocol; writes `RUN/eval/<protocol>-<tasks>.json`

@@ -88,8 +88,7 @@ pub enum Backend {
 /// Runs an `omrl sweep` subcommand.
 pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
     match cmd {
-        SweepCommand::Run { file, out, jobs, backend: Backend::Slurm, dry_run, quiet: _ } => {
-            let _ = jobs;
+        SweepCommand::Run { file, out, backend: Backend::Slurm, dry_run, .. } => {
             for s in crate::sweep::slurm::submit(&file, &out, dry_run)? {
                 let job = s.job.as_deref().unwrap_or("not submitted");
                 eprintln!("{:?}: {} units, job {job}, {}", s.kind, s.indices.len(), s.script.display());

@@ -190,11 +190,39 @@ pub struct ReproduceArgs {
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
+    /// Where the work runs: this machine, or a Slurm cluster as one job array per unit kind (the
+    /// data and runs then live under --out, which every node must see; README, "On a cluster").
+    #[arg(long, value_enum, default_value = "local")]
+    pub backend: super::sweep::Backend,
+    /// With --backend slurm: write the plan and the batch scripts, submit nothing.
+    #[arg(long)]
+    pub dry_run: bool,
 }
 
 /// Runs `omrl reproduce`.
 pub fn run_reproduce(a: ReproduceArgs) -> anyhow::Result<()> {
     use crate::reproduce::{ReproduceOptions, default_out, reproduce};
+    if a.backend == super::sweep::Backend::Slurm {
+        let out = a.out.unwrap_or_else(|| default_out(&a.suite, &a.profile));
+        let spec = crate::sweep::SweepSpec {
+            name: a.suite.clone(),
+            profile: a.profile,
+            families: Vec::new(),
+            methods: Vec::new(),
+            suite: Some(a.suite),
+            tables: a.tables,
+            seeds: a.seeds,
+            overrides: toml::Table::new(),
+            slurm: crate::sweep::slurm::SlurmSection::default(),
+        };
+        let spec = crate::sweep::prepare_spec(spec, std::path::Path::new("omrl reproduce"), &out)?;
+        for s in crate::sweep::slurm::submit_prepared(spec, &out, a.dry_run)? {
+            let job = s.job.as_deref().unwrap_or("not submitted");
+            eprintln!("{:?}: {} units, job {job}, {}", s.kind, s.indices.len(), s.script.display());
+        }
+        eprintln!("status: omrl sweep status {}", out.display());
+        return Ok(());
+    }
     let opts = ReproduceOptions {
         out: a.out.unwrap_or_else(|| default_out(&a.suite, &a.profile)),
         suite: a.suite,

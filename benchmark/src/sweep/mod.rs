@@ -39,9 +39,18 @@ pub struct SweepSpec {
     #[serde(default = "default_profile")]
     pub profile: String,
     /// Task families, each collected at the profile's settings.
+    #[serde(default)]
     pub families: Vec<String>,
     /// Registered methods (`omrl methods`).
+    #[serde(default)]
     pub methods: Vec<String>,
+    /// Instead of `families` × `methods`: a suite of `omrl reproduce` (`point-robot` or a family
+    /// name), so the paper's reproduction runs as a sweep (`omrl reproduce --backend slurm`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suite: Option<String>,
+    /// With `suite`: only these of its tables.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tables: Option<Vec<String>>,
     /// Seeds 0..seeds of every method.
     pub seeds: u64,
     /// Meta-training config keys set for every family, validated as a profile's are.
@@ -70,14 +79,29 @@ impl SweepSpec {
         let spec: SweepSpec =
             toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         let at = |what: String| anyhow::anyhow!("{}: {what}", path.display());
-        if spec.families.is_empty() || spec.methods.is_empty() {
-            return Err(at("`families` and `methods` must each name at least one".into()));
+        let grid = !spec.families.is_empty() && !spec.methods.is_empty();
+        let named = spec.suite.is_some() && spec.families.is_empty() && spec.methods.is_empty();
+        if !(grid || named) {
+            return Err(at("give `families` and `methods` (each at least one), or a `suite`".into()));
         }
         omrl_agents::validate::Rules::new("")
             .count("seeds", spec.seeds as usize, omrl_agents::validate::MAX_REPEATS)
             .map_err(|e| at(e.to_string()))?;
-        Suite::sweep(&spec.name, &spec.families, &spec.methods).map_err(|e| at(format!("{e:#}")))?;
+        spec.suite().map_err(|e| at(format!("{e:#}")))?;
         Ok(spec)
+    }
+
+    /// The suite the sweep runs: its `suite`'s, or the grid of `families` × `methods`.
+    pub fn suite(&self) -> anyhow::Result<Suite> {
+        match &self.suite {
+            Some(name) => Suite::named(name, self.tables.as_deref()),
+            None => Suite::sweep(&self.name, &self.families, &self.methods),
+        }
+    }
+
+    /// The datasets and runs of [`SweepSpec::suite`] (none for a spec [`SweepSpec::read`] refused).
+    pub fn studies(&self) -> Vec<crate::reproduce::Study> {
+        self.suite().map(|s| s.studies()).unwrap_or_default()
     }
 
     /// The profile TOML the units run with: the sweep's profile with every override set in each
@@ -92,7 +116,8 @@ impl SweepSpec {
             base.parse().with_context(|| format!("parsing profile {}", self.profile))?;
         let train = table.entry("train").or_insert_with(|| toml::Value::Table(toml::Table::new()));
         let train = train.as_table_mut().context("the profile's `train` is not a table")?;
-        for family in &self.families {
+        for study in self.studies() {
+            let family = study.family;
             let t = train.entry(family.clone()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
             for (key, value) in &self.overrides {
                 let mut at = t.as_table_mut().context("a [train.FAMILY] entry is not a table")?;
@@ -119,20 +144,23 @@ impl SweepSpec {
     /// The plan: its units in dependency order.
     pub fn plan(&self) -> Plan {
         let mut units = Vec::new();
-        for f in &self.families {
+        for study in self.studies() {
+            let f = &study.family;
             units.push(Unit { id: format!("collect:{f}"), kind: UnitKind::Collect, after: vec![] });
-            for m in &self.methods {
+            for m in &study.methods {
                 for s in 0..self.seeds {
                     let run = format!("{f}/{m}-s{s}");
+                    let collect = format!("collect:{f}");
                     units.push(Unit {
                         id: format!("train:{run}"),
                         kind: UnitKind::Train,
-                        after: vec![format!("collect:{f}")],
+                        after: vec![collect],
                     });
+                    let train = format!("train:{run}");
                     units.push(Unit {
                         id: format!("score:{run}"),
                         kind: UnitKind::Score,
-                        after: vec![format!("train:{run}")],
+                        after: vec![train],
                     });
                 }
             }
@@ -141,15 +169,13 @@ impl SweepSpec {
         units.push(Unit { id: "tables".into(), kind: UnitKind::Tables, after });
         Plan { units }
     }
-}
 
-impl SweepSpec {
     /// The runs `(family, method, seed)` in plan order: the index of a train or score unit.
-    pub fn runs(&self) -> Vec<(&str, &str, u64)> {
+    pub fn runs(&self) -> Vec<(String, &'static str, u64)> {
         let mut out = Vec::new();
-        for f in &self.families {
-            for m in &self.methods {
-                out.extend((0..self.seeds).map(|s| (f.as_str(), m.as_str(), s)));
+        for study in self.studies() {
+            for m in &study.methods {
+                out.extend((0..self.seeds).map(|s| (study.family.clone(), *m, s)));
             }
         }
         out
@@ -158,7 +184,7 @@ impl SweepSpec {
     /// How many units of `kind` the plan has.
     pub fn count(&self, kind: UnitKind) -> usize {
         match kind {
-            UnitKind::Collect => self.families.len(),
+            UnitKind::Collect => self.studies().len(),
             UnitKind::Train | UnitKind::Score => self.runs().len(),
             UnitKind::Tables => 1,
         }
@@ -215,7 +241,19 @@ fn reproduce_options(
         runs: out.join("runs"),
         out: out.to_path_buf(),
         progress,
-        command: Some(format!("omrl sweep run {} --out {} --jobs {jobs}", file.display(), out.display())),
+        command: Some(match &spec.suite {
+            Some(suite) => {
+                let tables =
+                    spec.tables.as_ref().map_or(String::new(), |t| format!(" --tables {}", t.join(",")));
+                format!(
+                    "omrl reproduce {suite} --profile {} --seeds {}{tables} --backend slurm --out {}",
+                    spec.profile,
+                    spec.seeds,
+                    out.display()
+                )
+            }
+            None => format!("omrl sweep run {} --out {} --jobs {jobs}", file.display(), out.display()),
+        }),
     }
 }
 
@@ -237,15 +275,15 @@ pub fn run_unit(out: &Path, kind: UnitKind, index: usize) -> anyhow::Result<()> 
     match kind {
         UnitKind::Collect => {
             let profile = Profile::load(&opts.profile)?;
-            crate::reproduce::collect_store(&opts, &profile, &spec.families[index])
+            crate::reproduce::collect_store(&opts, &profile, &spec.studies()[index].family)
         }
         UnitKind::Train => {
-            let (f, m, s) = runs[index];
-            crate::reproduce::train_run(&opts, f, m, s)
+            let (f, m, s) = &runs[index];
+            crate::reproduce::train_run(&opts, f, m, *s)
         }
         UnitKind::Score => {
-            let (f, m, s) = runs[index];
-            crate::reproduce::run_one(&opts, f, m, s).map(|_| ())
+            let (f, m, s) = &runs[index];
+            crate::reproduce::run_one(&opts, f, m, *s).map(|_| ())
         }
         UnitKind::Tables => {
             // The tables are the last unit: they do no other unit's work.
@@ -262,8 +300,7 @@ pub fn run_unit(out: &Path, kind: UnitKind, index: usize) -> anyhow::Result<()> 
                 "the tables need every other unit done; not done: {}",
                 others.join(", ")
             );
-            let suite = Suite::sweep(&spec.name, &spec.families, &spec.methods)?;
-            reproduce_suite(&opts, &suite).map(|_| ())
+            reproduce_suite(&opts, &spec.suite()?).map(|_| ())
         }
     }
 }
@@ -276,15 +313,21 @@ pub fn run(file: &Path, out: &Path, jobs: usize, progress: bool, dry_run: bool) 
     if dry_run {
         return Ok(Vec::new());
     }
-    let suite = Suite::sweep(&spec.name, &spec.families, &spec.methods)?;
-    reproduce_suite(&reproduce_options(&spec, file, out, jobs, progress), &suite)
+    reproduce_suite(&reproduce_options(&spec, file, out, jobs, progress), &spec.suite()?)
 }
 
 /// Reads the sweep file, then writes its copy, the derived profile and the plan into `out`
 /// (refusing a directory that holds another sweep).
 fn prepare(file: &Path, out: &Path) -> anyhow::Result<SweepSpec> {
     let spec = SweepSpec::read(file)?;
-    let profile = spec.derived_profile(file)?;
+    prepare_spec(spec, file, out)
+}
+
+/// [`prepare`] of a spec made in memory (`omrl reproduce --backend slurm`); `origin` names it in
+/// errors.
+pub fn prepare_spec(spec: SweepSpec, origin: &Path, out: &Path) -> anyhow::Result<SweepSpec> {
+    spec.suite().with_context(|| format!("{}", origin.display()))?;
+    let profile = spec.derived_profile(origin)?;
     let copy = toml::to_string(&spec)?;
     if let Ok(existing) = std::fs::read_to_string(out.join(SWEEP_FILE))
         && existing != copy
@@ -320,12 +363,12 @@ impl Status {
 pub fn unit_done(spec: &SweepSpec, out: &Path, kind: UnitKind, index: usize) -> bool {
     let opts = reproduce_options(spec, &out.join(SWEEP_FILE), out, 1, false);
     let run_dir = || {
-        let (f, m, s) = spec.runs()[index];
-        opts.run_dir(f, m, s)
+        let (f, m, s) = &spec.runs()[index];
+        opts.run_dir(f, m, *s)
     };
     match kind {
         UnitKind::Collect => {
-            let family = &spec.families[index];
+            let family = &spec.studies()[index].family;
             crate::store::Store::open(opts.store(family)).is_ok_and(|s| {
                 omrl_sim::family_by_name(family).is_ok_and(|f| s.tasks().len() == f.num_tasks())
             })

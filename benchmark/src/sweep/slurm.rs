@@ -158,7 +158,11 @@ pub struct Submitted {
 /// per kind with units not done (`OUT/slurm/KIND.sbatch`) and, unless `dry_run`, submits them
 /// with `sbatch`, each after the previous one succeeded.
 pub fn submit(file: &Path, out: &Path, dry_run: bool) -> anyhow::Result<Vec<Submitted>> {
-    let spec = prepare(file, out)?;
+    submit_prepared(prepare(file, out)?, out, dry_run)
+}
+
+/// [`submit`] of a sweep already prepared in `out` ([`super::prepare_spec`]).
+pub fn submit_prepared(spec: SweepSpec, out: &Path, dry_run: bool) -> anyhow::Result<Vec<Submitted>> {
     let out = std::path::absolute(out).with_context(|| format!("resolving {}", out.display()))?;
     let omrl = std::env::current_exe().context("finding the omrl binary")?;
     std::fs::create_dir_all(out.join("slurm"))
