@@ -47,6 +47,8 @@ fn a_sweep_plans_runs_reports_and_resumes() {
     assert_eq!(units[1]["after"][0], "collect:point-robot");
     let pending = omrl(&["sweep", "status", o]);
     assert!(!pending.status.success() && stderr(&pending).contains("10 units"), "{}", stderr(&pending));
+    let early = omrl(&["sweep", "report", o]);
+    assert!(!early.status.success() && stderr(&early).contains("not done: Collect 0"), "{}", stderr(&early));
 
     let done = omrl(&["sweep", "run", &file, "--out", o, "--jobs", "2", "--quiet"]);
     assert!(done.status.success(), "{}", stderr(&done));
@@ -67,6 +69,10 @@ fn a_sweep_plans_runs_reports_and_resumes() {
     );
     let status = omrl(&["sweep", "status", o, "--json"]);
     assert!(status.status.success(), "{}", stderr(&status));
+    // The report is rewritten from the finished units alone.
+    fs::remove_file(out.join("tables.md")).unwrap();
+    let report = omrl(&["sweep", "report", o]);
+    assert!(report.status.success() && out.join("tables.md").is_file(), "{}", stderr(&report));
 
     // Again: nothing to do, the same aggregate bytes.
     let before = fs::read(out.join("point-robot/aggregates.csv")).unwrap();

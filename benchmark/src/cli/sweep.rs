@@ -66,6 +66,13 @@ pub enum SweepCommand {
         /// Its index among the plan's units of that kind.
         index: usize,
     },
+    /// Rewrite the tables of the sweep in DIR from its finished units (the plan's last unit):
+    /// tables.md, the method × protocol matrix, the aggregate metrics and their plots. Refused,
+    /// naming them, while any other unit is not done.
+    Report {
+        /// The sweep's output directory.
+        dir: PathBuf,
+    },
     /// Which units of the sweep in DIR are done, read from its files; exits 1 while any is not.
     Status {
         /// The sweep's output directory.
@@ -96,6 +103,11 @@ pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
             Ok(())
         }
         SweepCommand::Unit { dir, kind, index } => crate::sweep::run_unit(&dir, kind, index),
+        SweepCommand::Report { dir } => {
+            crate::sweep::run_unit(&dir, crate::sweep::UnitKind::Tables, 0)?;
+            eprintln!("tables → {}", dir.join("tables.md").display());
+            Ok(())
+        }
         SweepCommand::Run { file, out, jobs, backend: Backend::Local, dry_run, quiet } => {
             crate::sweep::run(&file, &out, jobs, !quiet, dry_run)?;
             let what = if dry_run { crate::sweep::PLAN_FILE } else { "tables.md" };
