@@ -30,8 +30,8 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Profile: paper (the reference's config), faithful (the budget that reproduces the paper's
-    /// Point-Robot tables, ≈ 30 min per Point-Robot run), fast (a quick look, ≈ 10 min), ci
-    /// (seconds), or a path to a TOML file.
+    /// Point-Robot tables; measured 1.6–2.1 h per Point-Robot run with two runs sharing a 2-core
+    /// machine), fast (a quick look, ≈ 10 min), ci (seconds), or a path to a TOML file.
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// Continue the run in --out from its last checkpoint (same bits as an uninterrupted run).
