@@ -16,15 +16,15 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
 }
 
-/// The files whose text may cite: sources, profiles, scripts and docs; not build outputs, data,
-/// runs or result tables (which record what a run printed).
+/// The files whose text may cite: sources, profiles, scripts, docs and the result pages; not
+/// build outputs, data or runs.
 fn cited_files() -> Vec<PathBuf> {
     fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
         for e in fs::read_dir(dir).unwrap() {
             let p = e.unwrap().path();
             let name = p.file_name().unwrap().to_string_lossy().into_owned();
             if p.is_dir() {
-                if !["target", "data", "runs", "results", "fixtures", "snapshots"].contains(&name.as_str())
+                if !["target", "data", "runs", "fixtures", "snapshots"].contains(&name.as_str())
                     && !name.starts_with('.')
                 {
                     walk(&p, out);
