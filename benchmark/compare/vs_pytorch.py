@@ -337,7 +337,7 @@ def omrl_json(omrl, args):
     return json.loads(out.stdout)
 
 
-def measure(_workload, torch_fn):
+def measure(torch_fn):
     peak_rss_reset()
     mean, fastest = torch_fn()
     return mean, fastest, peak_rss_mib()
@@ -348,14 +348,14 @@ def one_round(omrl, reps):
     rows = []
     mlp_omrl = {r["workload"]: r for r in omrl_json(omrl, ["mlp", "--steps", str(reps)])}
     for name, widths, batch in (("A", [40, 256, 256, 256, 1], 4096), ("B", [27, 200, 200, 200, 20], 16384)):
-        mean, _, rss = measure(name, lambda: mlp_step(widths, batch, reps))
+        mean, _, rss = measure(lambda: mlp_step(widths, batch, reps))
         o = mlp_omrl[name]
         rows.append((f"MLP train step {name}", f"{widths} @ {batch}", mean, o["ms_per_step"] / 1e3, rss,
                      o["peak_rss_mib"]))
     sac_omrl = {r["profile"]: r for r in omrl_json(omrl, ["sac", "--profile", "paper", "--profile", "fast",
                                                           "--iters", str(reps)])}
     for prof, hidden, batch in (("paper", 1024, 1024), ("fast", 256, 256)):
-        mean, _, rss = measure(prof, lambda: sac_update(hidden, 2, batch, reps))
+        mean, _, rss = measure(lambda: sac_update(hidden, 2, batch, reps))
         o = sac_omrl[prof]
         rows.append((f"SAC update `{prof}`", f"{hidden}×2, batch {batch}", mean, o["ms_per_update"] / 1e3, rss,
                      o["peak_rss_mib"]))
@@ -363,7 +363,7 @@ def one_round(omrl, reps):
     for family, obs, act, n_ctx, brac, lam, scale, gamma in (
             ("point-robot", 2, 2, 1024, False, 25.0, 100.0, 0.9),
             ("cheetah-vel", 20, 6, 100, True, 10.0, 5.0, 0.99)):
-        mean, _, rss = measure(family, lambda: csro_step(obs, act, n_ctx, brac, lam, csro_reps,
+        mean, _, rss = measure(lambda: csro_step(obs, act, n_ctx, brac, lam, csro_reps,
                                                           reward_scale=scale, discount=gamma))
         o = omrl_json(omrl, ["csro", "--env", family, "--profile", "paper", "--steps", str(csro_reps)])[0]
         rows.append((f"CSRO step {family} `paper`", o["shape"], mean, o["s_per_step"], rss, o["peak_rss_mib"]))

@@ -89,7 +89,8 @@ impl BackboneModel {
 /// rate, which is what the reference's separate `torch.optim.Adam` objects do.
 pub struct MetaLearner {
     spec: &'static MethodSpec,
-    cfg: MetaConfig,
+    /// Shared, so a training step holds it without copying the method sections' tables.
+    cfg: std::sync::Arc<MetaConfig>,
     layout: ContextLayout,
     device: Device,
     method: Box<dyn Method>,
@@ -163,7 +164,7 @@ impl MetaLearner {
             spec,
             method,
             v_target: target_copy(&model.v),
-            cfg: cfg.clone(),
+            cfg: std::sync::Arc::new(cfg.clone()),
             layout,
             device,
             model,
@@ -284,7 +285,7 @@ impl MetaLearner {
         rng: &mut impl Rng,
         want_stats: bool,
     ) -> Option<StepStats> {
-        let cfg = self.cfg.clone();
+        let cfg = std::sync::Arc::clone(&self.cfg);
         let (t, b, n) = (cfg.meta_batch, cfg.batch_size, cfg.embedding_batch_size);
         let (o, a) = (self.layout.obs_dim, self.layout.action_dim);
         let dev = self.device.clone();

@@ -92,14 +92,19 @@ pub enum Backend {
     Slurm,
 }
 
+/// One line per submitted array: its kind, units, job id and script.
+pub fn print_submitted(arrays: &[crate::sweep::slurm::Submitted]) {
+    for s in arrays {
+        let job = s.job.as_deref().unwrap_or("not submitted");
+        eprintln!("{:?}: {} units, job {job}, {}", s.kind, s.indices.len(), s.script.display());
+    }
+}
+
 /// Runs an `omrl sweep` subcommand.
 pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
     match cmd {
         SweepCommand::Run { file, out, backend: Backend::Slurm, dry_run, .. } => {
-            for s in crate::sweep::slurm::submit(&file, &out, dry_run)? {
-                let job = s.job.as_deref().unwrap_or("not submitted");
-                eprintln!("{:?}: {} units, job {job}, {}", s.kind, s.indices.len(), s.script.display());
-            }
+            print_submitted(&crate::sweep::slurm::submit(&file, &out, dry_run)?);
             Ok(())
         }
         SweepCommand::Unit { dir, kind, index } => crate::sweep::run_unit(&dir, kind, index),

@@ -216,10 +216,7 @@ pub fn run_reproduce(a: ReproduceArgs) -> anyhow::Result<()> {
             slurm: crate::sweep::slurm::SlurmSection::default(),
         };
         let spec = crate::sweep::prepare_spec(spec, std::path::Path::new("omrl reproduce"), &out)?;
-        for s in crate::sweep::slurm::submit_prepared(spec, &out, a.dry_run)? {
-            let job = s.job.as_deref().unwrap_or("not submitted");
-            eprintln!("{:?}: {} units, job {job}, {}", s.kind, s.indices.len(), s.script.display());
-        }
+        super::sweep::print_submitted(&crate::sweep::slurm::submit_prepared(spec, &out, a.dry_run)?);
         eprintln!("status: omrl sweep status {}", out.display());
         return Ok(());
     }

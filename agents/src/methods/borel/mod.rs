@@ -260,8 +260,8 @@ impl Method for Borel {
         Representation::Transition(self)
     }
 
-    fn z_width(&self, cfg: &MetaConfig) -> usize {
-        2 * cfg.section::<BorelConfig>().latent
+    fn z_width(&self, _cfg: &MetaConfig) -> usize {
+        2 * self.objective.latent
     }
 
     fn inference(&self) -> Box<dyn TaskInference> {
