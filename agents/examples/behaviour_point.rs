@@ -3,6 +3,7 @@
 //! `cargo run --release -p omrl-agents --example behaviour_point -- [paper|fast|ci] [task] [seed]
 //! [hidden_dim] [batch_size]` (the last two override the named config).
 
+use std::ops::ControlFlow;
 use std::time::Instant;
 
 use omrl_agents::sac::{BehaviourConfig, SacConfig, ScheduleConfig, train_behaviour};
@@ -27,7 +28,8 @@ fn main() {
     }
     let cfg = BehaviourConfig { sac, schedule: ScheduleConfig::paper_point() };
     let start = Instant::now();
-    let run = train_behaviour(&PointRobot::dense(), task, &cfg, seed, &mut |_| {});
+    let run = train_behaviour(&PointRobot::dense(), task, &cfg, seed, &mut |_| ControlFlow::Continue(()))
+        .expect("nothing stops the run");
     let wall = start.elapsed().as_secs_f64();
     println!("label  step  deterministic  stochastic(mean of {})", cfg.schedule.num_eval_sample_episodes);
     for c in &run.checkpoints {

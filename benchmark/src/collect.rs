@@ -1,7 +1,10 @@
 //! `omrl collect`: train one SAC behaviour policy per task and store its checkpoint dumps
-//! (docs/dataset.md §2.1–§2.3), in parallel over tasks, resumable.
+//! (docs/dataset.md §2.1–§2.3), in parallel over tasks, resumable per task. SIGTERM or Ctrl-C
+//! stops it at the next episode boundary: finished tasks stay written, the ones in flight are
+//! dropped (docs/robustness.md §Interruption).
 
 use std::collections::VecDeque;
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -98,8 +101,10 @@ fn task_data(family: &dyn TaskFamily, run: &BehaviourRun) -> TaskData {
 }
 
 /// Runs a collection: skips tasks already finished (and verified) in `out`, trains the others up
-/// to `jobs` at a time, and writes each finished task atomically.
+/// to `jobs` at a time, and writes each finished task atomically. A signal stops it with an
+/// error naming the tasks dropped.
 pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
+    let _catching = crate::interrupt::catch().context("catching SIGTERM and SIGINT")?;
     let started = Instant::now();
     let family = omrl_sim::family_by_name(&opts.family)?;
     let tasks = opts.tasks.clone().unwrap_or_else(|| (0..family.num_tasks()).collect());
@@ -132,11 +137,12 @@ pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
     let failed = AtomicBool::new(false);
     let collected = Mutex::new(Vec::new());
     let errors: Mutex<Vec<anyhow::Error>> = Mutex::new(Vec::new());
+    let dropped = Mutex::new(Vec::new());
     let total = queue.lock().expect("unpoisoned").len();
     std::thread::scope(|scope| {
         for _ in 0..opts.jobs.clamp(1, total.max(1)) {
             scope.spawn(|| {
-                while !failed.load(Ordering::Relaxed) {
+                while !failed.load(Ordering::Relaxed) && !crate::interrupt::requested() {
                     let Some(task) = queue.lock().expect("unpoisoned").pop_front() else { break };
                     let bar = multi.insert_before(&overall, ProgressBar::new(steps_per_task));
                     bar.set_style(bar_style("{prefix:>12} [{bar:30}] {pos}/{len} steps {msg} · ETA {eta}"));
@@ -150,9 +156,15 @@ pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
                         if let Some(r) = p.last_mean_stochastic_return {
                             bar.set_message(format!("return {r:.2}"));
                         }
+                        if crate::interrupt::requested() { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
                     };
                     let run =
                         train_behaviour(family.as_ref(), task, &opts.config, opts.seed, &mut on_progress);
+                    let Some(run) = run else {
+                        bar.finish_and_clear();
+                        dropped.lock().expect("unpoisoned").push(task);
+                        break;
+                    };
                     let result = if run.checkpoints.is_empty() {
                         Err(anyhow::anyhow!(
                             "task {task}: the schedule took no checkpoint (schedule.num_train_steps must exceed \
@@ -185,6 +197,18 @@ pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
     }
     let mut collected = collected.into_inner().expect("unpoisoned");
     collected.sort_unstable();
+    if crate::interrupt::requested() {
+        let mut dropped = dropped.into_inner().expect("unpoisoned");
+        dropped.sort_unstable();
+        let list = |t: &[usize]| t.iter().map(usize::to_string).collect::<Vec<_>>().join(", ");
+        bail!(
+            "interrupted by a signal: tasks [{}] were written to {} this time, tasks in flight [{}] were dropped; run \
+             the same command to collect the rest",
+            list(&collected),
+            opts.out.display(),
+            list(&dropped)
+        );
+    }
     Ok(CollectReport { skipped, collected, wall: started.elapsed() })
 }
 

@@ -10,14 +10,16 @@
 //!   representations.
 //! - [`atomic`], [`provenance`], [`progress`]: atomic file writes; version and git revision of
 //!   results; progress lines where the bars cannot show.
-//! - [`bounded`], [`lock`]: reads that check a file's type and size first, and the one-writer
-//!   lock of a store or run directory (docs/robustness.md).
+//! - [`bounded`], [`lock`], [`interrupt`]: reads that check a file's type and size first, the
+//!   one-writer lock of a store or run directory, and the clean stop on SIGTERM / Ctrl-C
+//!   (docs/robustness.md).
 
 pub mod analysis;
 pub mod atomic;
 pub mod bounded;
 pub mod cli;
 pub mod collect;
+pub mod interrupt;
 pub mod lock;
 pub mod profile;
 pub mod progress;

@@ -177,7 +177,7 @@ fn timeless_progress(run: &Path) -> Vec<serde_json::Value> {
 }
 
 #[test]
-fn train_killed_with_sigkill_resumes_to_the_same_bits() {
+fn train_killed_with_sigkill_or_stopped_with_sigterm_resumes_to_the_same_bits() {
     let dir = tempfile::tempdir().unwrap();
     let store = dir.path().join("store");
     collect_ci_all(&store);
@@ -234,6 +234,23 @@ fn train_killed_with_sigkill_resumes_to_the_same_bits() {
     assert!(stderr(&o).contains("iteration 6/6"), "{}", stderr(&o));
     assert_eq!(timeless_progress(&killed), timeless_progress(&straight));
 
+    // SIGTERM (what Slurm sends before SIGKILL) checkpoints at the next step and says how to go
+    // on; the resumed run has the same bits (docs/robustness.md §Interruption).
+    let terminated = dir.path().join("terminated");
+    let progress = terminated.join("progress.jsonl");
+    let o = sigterm_when(&args(&terminated), || fs::read_to_string(&progress).is_ok_and(|t| !t.is_empty()));
+    assert!(
+        stderr(&o).contains("interrupted by a signal") && stderr(&o).contains("--resume"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(timeless_progress(&terminated).len() < 6);
+    let mut resume = args(&terminated);
+    resume.push("--resume".into());
+    let o = Command::new(env!("CARGO_BIN_EXE_omrl-under-test")).args(&resume).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(timeless_progress(&terminated), timeless_progress(&straight));
+
     // eval writes its result file; report renders the run.
     let k = killed.to_str().unwrap();
     let o = omrl(&["eval", k, "--protocol", "np"]);
@@ -256,6 +273,60 @@ fn train_killed_with_sigkill_resumes_to_the_same_bits() {
     let o = omrl(&["report", k]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(killed.join("report.md").is_file() && killed.join("curves.svg").is_file());
+}
+
+/// Runs `omrl args`, sends it SIGTERM once `ready()`, and returns how it ended (which must be a
+/// failure: it was stopped before it finished).
+fn sigterm_when(args: &[String], ready: impl Fn() -> bool) -> Output {
+    let child = Command::new(env!("CARGO_BIN_EXE_omrl-under-test"))
+        .args(args)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while !ready() {
+        assert!(std::time::Instant::now() < deadline, "not ready to be stopped within 2 minutes");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    // SAFETY: kill(2) on our own child's pid.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
+    let o = child.wait_with_output().unwrap();
+    assert!(!o.status.success(), "omrl finished before the signal; give it more work");
+    o
+}
+
+#[test]
+fn collect_stopped_with_sigterm_keeps_finished_tasks_and_completes_to_the_same_store() {
+    let dir = tempfile::tempdir().unwrap();
+    let straight = dir.path().join("straight");
+    collect_ci_all(&straight);
+    let store = dir.path().join("stopped");
+    let args = [
+        "collect",
+        "point-robot",
+        "--profile",
+        "ci",
+        "--jobs",
+        "1",
+        "--quiet",
+        "--out",
+        store.to_str().unwrap(),
+    ];
+    let written = || (0..40).filter(|&t| store.join(omrl_bench::store::task_file_name(t)).is_file()).count();
+    let o = sigterm_when(&args.map(String::from), || written() >= 2);
+    assert!(
+        stderr(&o).contains("interrupted by a signal") && stderr(&o).contains("dropped"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(written() < 40);
+    let o = omrl(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let manifest = |d: &Path| -> serde_json::Value {
+        serde_json::from_slice(&fs::read(d.join(omrl_bench::store::MANIFEST)).unwrap()).unwrap()
+    };
+    assert_eq!(manifest(&store)["checksum"], manifest(&straight)["checksum"]);
+    assert!(omrl(&["dataset", "verify", store.to_str().unwrap()]).status.success());
 }
 
 #[test]

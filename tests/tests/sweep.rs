@@ -189,14 +189,47 @@ fn a_failed_unit_on_the_cluster_is_named_with_its_log_and_the_others_finish() {
     let status = omrl(&["sweep", "status", o, "--json"]);
     assert!(!status.status.success());
     let s: serde_json::Value = serde_json::from_slice(&status.stdout).unwrap();
-    let missing: Vec<&str> = s["missing"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
-    assert!(missing.iter().any(|m| m.starts_with("train:point-robot/focal-s1 (log: ")), "{missing:?}");
+    let units = s["units"].as_array().unwrap();
+    let failed = units.iter().find(|u| u["id"] == "train:point-robot/focal-s1").unwrap();
     assert!(
-        !missing.iter().any(|m| m.starts_with("score:point-robot/focal-pull")),
-        "the other runs finished: {missing:?}"
+        failed["state"] == "failed" && failed["log"].as_str().unwrap().ends_with("logs/train-1.log"),
+        "{s}"
     );
+    assert!(
+        !units.iter().any(|u| u["id"].as_str().unwrap().starts_with("score:point-robot/focal-pull")),
+        "the other runs finished: {s}"
+    );
+    let train = s["kinds"].as_array().unwrap().iter().find(|k| k["kind"] == "train").unwrap();
+    assert_eq!((train["done"].as_u64(), train["failed"].as_u64()), (Some(3), Some(1)), "{s}");
+    let md = omrl(&["sweep", "status", o]);
+    assert!(String::from_utf8_lossy(&md.stdout).contains("failed: train:point-robot/focal-s1 (log: "));
     let log = fs::read_to_string(out.join("logs/train-1.log")).unwrap();
     assert!(log.contains("run.json"), "{log}");
+}
+
+/// Whether some run under `runs` has written its first iteration.
+fn an_iteration_is_written(runs: &Path) -> bool {
+    fs::read_dir(runs).is_ok_and(|d| {
+        d.filter_map(Result::ok)
+            .any(|e| fs::read_to_string(e.path().join("progress.jsonl")).is_ok_and(|t| !t.is_empty()))
+    })
+}
+
+/// Asserts that the local and the cluster sweep wrote the same tables.
+fn assert_same_tables(local: &Path, cluster: &Path) {
+    for f in ["point-robot/aggregates.csv", "tables.csv", "paper-tables.csv"] {
+        assert!(fs::read(local.join(f)).unwrap() == fs::read(cluster.join(f)).unwrap(), "{f} differs");
+    }
+}
+
+/// The sweep named `name` with `iterations` of 40 steps, long enough for a signal to land inside
+/// its training, in `dir`: its file and the local and cluster output directories.
+fn long_sweep(dir: &Path, name: &str, iterations: usize) -> (String, std::path::PathBuf, std::path::PathBuf) {
+    let text = SWEEP.replace("name = \"pull-vs-focal\"", &format!("name = \"{name}\"")).replace(
+        "\"num_iterations\" = 1",
+        &format!("\"num_iterations\" = {iterations}\n\"num_train_steps_per_itr\" = 40"),
+    );
+    (write(dir, "sweep.toml", &text), dir.join("local"), dir.join("cluster"))
 }
 
 /// Waits until no job named `name` is queued or running.
@@ -214,22 +247,14 @@ fn a_sweep_scancelled_mid_run_completes_on_resubmission_with_the_same_bytes() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    // Long enough training that the cancel lands inside it.
-    let text = SWEEP
-        .replace("name = \"pull-vs-focal\"", "name = \"cancelled\"")
-        .replace("\"num_iterations\" = 1", "\"num_iterations\" = 6\n\"num_train_steps_per_itr\" = 40");
-    let file = write(dir.path(), "sweep.toml", &text);
-    let (local, cluster) = (dir.path().join("local"), dir.path().join("cluster"));
+    let (file, local, cluster) = long_sweep(dir.path(), "cancelled", 6);
     let c = cluster.to_str().unwrap();
     let o = omrl(&["sweep", "run", &file, "--out", c, "--backend", "slurm"]);
     assert!(o.status.success(), "{}", stderr(&o));
     // Cancel every job once the first training iteration of some run is written.
     let runs = cluster.join("runs/point-robot-profile");
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(600);
-    while !fs::read_dir(&runs).is_ok_and(|d| {
-        d.filter_map(Result::ok)
-            .any(|e| fs::read_to_string(e.path().join("progress.jsonl")).is_ok_and(|t| !t.is_empty()))
-    }) {
+    while !an_iteration_is_written(&runs) {
         assert!(std::time::Instant::now() < deadline, "no training started");
         std::thread::sleep(std::time::Duration::from_millis(100));
     }
@@ -245,9 +270,7 @@ fn a_sweep_scancelled_mid_run_completes_on_resubmission_with_the_same_bytes() {
     assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stdout));
     let o = omrl(&["sweep", "run", &file, "--out", local.to_str().unwrap(), "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    for f in ["point-robot/aggregates.csv", "tables.csv", "paper-tables.csv"] {
-        assert!(fs::read(local.join(f)).unwrap() == fs::read(cluster.join(f)).unwrap(), "{f} differs");
-    }
+    assert_same_tables(&local, &cluster);
 }
 
 #[test]
@@ -284,4 +307,89 @@ fn the_papers_reproduction_on_the_cluster_gives_the_local_tables() {
         md.contains("omrl reproduce point-robot --profile ci --seeds 1 --tables table1 --backend slurm"),
         "{md}"
     );
+}
+
+#[test]
+fn a_method_that_pre_trains_gets_its_own_chain_of_arrays_on_the_cluster() {
+    if !cluster() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let text = SWEEP
+        .replace("name = \"pull-vs-focal\"", "name = \"with-corro\"")
+        .replace("[\"focal\", \"focal-pull\"]", "[\"focal\", \"corro\"]")
+        .replace("seeds = 2", "seeds = 1")
+        .replace("\"pull.pull_weight\" = 0.25\n", "");
+    let file = write(dir.path(), "sweep.toml", &text);
+    let (local, cluster) = (dir.path().join("local"), dir.path().join("cluster"));
+    let o = omrl(&["sweep", "run", &file, "--out", local.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c = cluster.to_str().unwrap();
+    let o = omrl(&["sweep", "run", &file, "--out", c, "--backend", "slurm"]);
+    assert!(o.status.success() && stderr(&o).contains("Pretrain: 1 units"), "{}", stderr(&o));
+    // While the jobs are queued, status says so from squeue, and a second submission is refused.
+    let status = omrl(&["sweep", "status", c, "--json"]);
+    let s: serde_json::Value = serde_json::from_slice(&status.stdout).unwrap();
+    assert!(s["queue"].as_str().unwrap().starts_with("squeue asked"), "{s}");
+    assert!(
+        s["units"].as_array().unwrap().iter().any(|u| u["state"] == "running" || u["state"] == "pending"),
+        "{s}"
+    );
+    let again = omrl(&["sweep", "run", &file, "--out", c, "--backend", "slurm"]);
+    assert!(!again.status.success() && stderr(&again).contains("still queued"), "{}", stderr(&again));
+    wait_for("omrl-with-corro-tables");
+    let status = omrl(&["sweep", "status", c]);
+    assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stdout));
+    // corro's runs: pretrain → train → score in arrays of their own, each after the previous.
+    let plan: serde_json::Value =
+        serde_json::from_slice(&fs::read(cluster.join("plan.json")).unwrap()).unwrap();
+    let train =
+        plan["units"].as_array().unwrap().iter().find(|u| u["id"] == "train:point-robot/corro-s0").unwrap();
+    assert_eq!(train["after"], serde_json::json!(["collect:point-robot", "pretrain:point-robot/corro-s0"]));
+    let jobs: serde_json::Value =
+        serde_json::from_slice(&fs::read(cluster.join("slurm/jobs.json")).unwrap()).unwrap();
+    let kinds: Vec<&str> = jobs.as_array().unwrap().iter().map(|j| j["kind"].as_str().unwrap()).collect();
+    assert_eq!(kinds, ["collect", "train", "score", "pretrain", "train", "score", "tables"]);
+    assert!(cluster.join("slurm/train-pretrained.sbatch").is_file());
+    assert_same_tables(&local, &cluster);
+}
+
+#[test]
+fn a_requeued_training_unit_resumes_from_its_sigterm_checkpoint_with_the_same_bytes() {
+    if !cluster() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (file, local, cluster) = long_sweep(dir.path(), "requeued", 4);
+    let o = omrl(&["sweep", "run", &file, "--out", local.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c = cluster.to_str().unwrap();
+    let o = omrl(&["sweep", "run", &file, "--out", c, "--backend", "slurm"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Once some run has written an iteration, requeue a running training element, as a
+    // preemption does: Slurm sends it SIGTERM and queues it again.
+    let runs = cluster.join("runs/point-robot-profile");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(600);
+    let job = loop {
+        let started = an_iteration_is_written(&runs);
+        let running = Command::new("squeue")
+            .args(["-h", "-r", "-t", "RUNNING", "-n", "omrl-requeued-train", "-o", "%i"])
+            .output();
+        let first = String::from_utf8_lossy(&running.unwrap().stdout).lines().next().map(str::to_owned);
+        if let (true, Some(job)) = (started, first) {
+            break job;
+        }
+        assert!(std::time::Instant::now() < deadline, "no training started");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    assert!(Command::new("scontrol").args(["requeue", &job]).status().unwrap().success());
+    // A requeued job waits a while before it may start again; let it start now.
+    let _ = Command::new("scontrol").args(["update", &format!("JobId={job}"), "StartTime=now"]).status();
+    wait_for("omrl-requeued-tables");
+    let status = omrl(&["sweep", "status", c]);
+    assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stdout));
+    let index = job.rsplit('_').next().unwrap();
+    let log = fs::read_to_string(cluster.join(format!("logs/train-{index}.log"))).unwrap();
+    assert!(log.contains("interrupted by a signal"), "{log}");
+    assert_same_tables(&local, &cluster);
 }

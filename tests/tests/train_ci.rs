@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 
 use omrl_agents::protocol::Protocol;
 use omrl_bench::train::{
-    IterationRecord, RunSpec, TestProtocol, TrainOptions, evaluate_protocol, load_checkpoint, reopen, train,
+    Interrupted, IterationRecord, RunSpec, TestProtocol, TrainOptions, evaluate_protocol, load_checkpoint,
+    reopen, train, train_until,
 };
 
 fn store(dir: &Path, family: &str) -> PathBuf {
@@ -104,7 +105,42 @@ fn ci_point_robot_snapshot_of_every_other_method() {
             format!("ci_point_robot_{}_run", spec.name),
             snapshot_of(&report.records)
         );
+        assert_eq!(out.join("pretrain.json").is_file(), spec.pretrains, "{}", spec.name);
+        if spec.pretrains {
+            // Pre-training alone (a sweep's pretrain unit) is checkpointed, and the run goes on
+            // from that checkpoint with the same bits.
+            let split = dir.path().join(format!("{}-pretrained", spec.name));
+            let opts = TrainOptions { method: spec.name.into(), ..options(&data, &split, 0) };
+            let pre = train(&TrainOptions { max_iterations: Some(0), ..opts.clone() }).unwrap();
+            assert!(pre.records.is_empty() && split.join("checkpoint").is_dir(), "{}", spec.name);
+            let rest = train(&TrainOptions { resume: true, ..opts }).unwrap();
+            assert_eq!(timeless(&rest.records), timeless(&report.records), "{}", spec.name);
+        }
     }
+}
+
+#[test]
+fn a_run_stopped_inside_an_iteration_resumes_to_the_same_bits() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = store(dir.path(), "point-robot");
+    let straight = train(&options(&data, &dir.path().join("straight"), 0)).unwrap();
+    // The ci profile has 4 steps per iteration. Stop after step 3 (inside the first iteration),
+    // after step 4 (its training done, its evaluation not), after its evaluation (the boundary:
+    // the stop is asked again at step 4 once the iteration is written) and after step 8,
+    // resuming each time.
+    let run = dir.path().join("stopped");
+    let opts = options(&data, &run, 0);
+    for (n, stop_at) in [3u64, 4, 4, 8].into_iter().enumerate() {
+        let err =
+            train_until(&TrainOptions { resume: n > 0, ..opts.clone() }, &mut |s| s == stop_at).unwrap_err();
+        let interrupted = err.downcast_ref::<Interrupted>().unwrap_or_else(|| panic!("{err:#}"));
+        assert_eq!(interrupted.step, stop_at);
+        let spec = RunSpec::read(&run).unwrap();
+        let (learner, _) = load_checkpoint(&run, &spec).unwrap().unwrap();
+        assert_eq!(learner.steps(), stop_at);
+    }
+    let resumed = train(&TrainOptions { resume: true, ..opts }).unwrap();
+    assert_eq!(timeless(&resumed.records), timeless(&straight.records));
 }
 
 #[test]

@@ -213,6 +213,9 @@ pub struct MethodSpec {
     /// The protocol its paper evaluates it with (Np for CSRO, the online prior protocol for the
     /// baselines; every method runs under every protocol).
     pub default_protocol: Protocol,
+    /// Whether it has a pre-training stage ([`Method::pretrain`] returns stages): a sweep gives
+    /// such runs a pre-training unit of their own, checkpointed before meta-training.
+    pub pretrains: bool,
     /// The config sections it reads (its own hyperparameters, [`super::MethodConfig`]); a run of
     /// it keeps only these ([`MethodSpec::configured`]).
     pub sections: &'static [SectionSpec],

@@ -15,6 +15,7 @@ pub const SPEC: MethodSpec = MethodSpec {
     description: "FOCAL: mean tanh encoder trained by the distance-metric loss only; online prior protocol",
     section: "docs/methods.md §2",
     default_protocol: Protocol::Online,
+    pretrains: false,
     sections: csro::SECTIONS,
     logs: csro::LOGS,
     configure: |cfg| encoder_switches(cfg, false, true, false),

@@ -30,6 +30,7 @@ pub const SPEC: MethodSpec = MethodSpec {
     description: "Worked example (docs/extending.md), not a paper method: FOCAL plus a pull of each embedding toward its task's z; online prior protocol",
     section: "docs/extending.md §A new method",
     default_protocol: Protocol::Online,
+    pretrains: false,
     sections: &[SectionSpec::of::<CsroConfig>(), SectionSpec::of::<PullConfig>()],
     logs: &[
         LoggedLoss { key: "z_loss", column: "Z Loss" },

@@ -32,6 +32,7 @@ pub const SPEC: MethodSpec = MethodSpec {
     description: "Offline PEARL: product-of-Gaussians encoder, KL to the prior + Bellman gradient; online prior protocol",
     section: "docs/methods.md §1.2",
     default_protocol: Protocol::Online,
+    pretrains: false,
     sections: &[SectionSpec::of::<PearlConfig>()],
     logs: &[LoggedLoss { key: "kl_loss", column: "KL Loss" }],
     // The Bellman error reaches the encoder; PEARL's only encoder term is the KL.
@@ -46,6 +47,7 @@ pub const DETERMINISTIC: MethodSpec = MethodSpec {
     description: "Offline PEARL, deterministic form (ERTRL): mean tanh encoder trained by the Bellman error; online prior protocol",
     section: "docs/methods.md §0, §1.2 (pearl_deterministic)",
     default_protocol: Protocol::Online,
+    pretrains: false,
     sections: csro::SECTIONS,
     logs: csro::LOGS,
     configure: |cfg| csro::encoder_switches(cfg, false, false, true),

@@ -1,6 +1,8 @@
 //! The behaviour-data schedule: one SAC run on one task, with checkpoint trajectories
 //! (docs/dataset.md §2.3, pytorch_sac's `train.py` `Workspace.run` as CSRO modified it).
 
+use std::ops::ControlFlow;
+
 use omrl_sim::seeding::stream;
 use omrl_sim::{Env, FamilyGroup, Step, TaskFamily, Trajectory};
 use rand::Rng;
@@ -182,7 +184,9 @@ pub struct BehaviourProgress {
 }
 
 /// Trains SAC on `task` of `family` for `cfg.schedule.num_train_steps` env steps and returns the
-/// checkpoint trajectories (docs/dataset.md §2.3), as a pure function of its arguments.
+/// checkpoint trajectories (docs/dataset.md §2.3), as a pure function of its arguments; or `None`
+/// when `progress`, called at every episode boundary, breaks (a signal stopped the collection:
+/// docs/robustness.md §Interruption).
 ///
 /// Per env step: choose the action (uniform in `[−1, 1]^A` during the first `num_seed_steps`
 /// steps, else a stochastic policy sample clamped to `[−1, 1]`), then one [`SacAgent::update`]
@@ -204,8 +208,8 @@ pub fn train_behaviour(
     task: usize,
     cfg: &BehaviourConfig,
     seed: u64,
-    progress: &mut dyn FnMut(&BehaviourProgress),
-) -> BehaviourRun {
+    progress: &mut dyn FnMut(&BehaviourProgress) -> ControlFlow<()>,
+) -> Option<BehaviourRun> {
     if let Err(e) = cfg.schedule.validate() {
         panic!("invalid behaviour schedule: {e}");
     }
@@ -250,7 +254,9 @@ pub fn train_behaviour(
                     ),
                 });
             }
-            report(step, &checkpoints);
+            if report(step, &checkpoints).is_break() {
+                return None;
+            }
             obs = env.reset(&mut env_rng);
         }
         let action: Vec<f64> = if step < schedule.num_seed_steps {
@@ -266,8 +272,7 @@ pub fn train_behaviour(
         done = s.terminated || s.truncated;
         obs = s.obs;
     }
-    report(schedule.num_train_steps, &checkpoints);
-    BehaviourRun { checkpoints }
+    report(schedule.num_train_steps, &checkpoints).is_continue().then_some(BehaviourRun { checkpoints })
 }
 
 /// The reward SAC trains on: the dense one where the family's reported reward is sparse.

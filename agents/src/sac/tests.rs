@@ -1,6 +1,8 @@
 //! Whole-run tests of the SAC learner: the schedule end to end, determinism, and independence
 //! from the thread count.
 
+use std::ops::ControlFlow;
+
 use omrl_sim::TaskFamily;
 use omrl_sim::point_robot::{PointRobot, SparseMode};
 use omrl_sim::seeding::stream;
@@ -38,7 +40,11 @@ fn point_schedule_end_to_end() {
     let family = PointRobot::dense();
     let cfg = BehaviourConfig { sac: tiny(), schedule: ScheduleConfig::paper_point() };
     let mut reports = Vec::new();
-    let run = train_behaviour(&family, 3, &cfg, 0, &mut |p| reports.push(*p));
+    let run = train_behaviour(&family, 3, &cfg, 0, &mut |p| {
+        reports.push(*p);
+        ControlFlow::Continue(())
+    })
+    .unwrap();
     let labels: Vec<usize> = run.checkpoints.iter().map(|c| c.label).collect();
     assert_eq!(labels, (2000..=4800).step_by(200).collect::<Vec<_>>());
     assert_eq!(run.checkpoints[0].step, 2020);
@@ -67,8 +73,15 @@ fn runs_are_a_function_of_config_and_seed() {
         num_eval_sample_episodes: 3,
     };
     let cfg = BehaviourConfig { sac: tiny(), schedule };
-    let run = |seed| train_behaviour(&family, 0, &cfg, seed, &mut |_| {});
+    let run = |seed| train_behaviour(&family, 0, &cfg, seed, &mut |_| ControlFlow::Continue(())).unwrap();
     let a = run(7);
+    // A progress callback that breaks stops the run at that episode boundary, with no result.
+    let mut boundaries = 0;
+    let stopped = train_behaviour(&family, 0, &cfg, 7, &mut |_| {
+        boundaries += 1;
+        if boundaries == 3 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
+    });
+    assert!(stopped.is_none() && boundaries == 3);
     assert_eq!(a.checkpoints.iter().map(|c| c.label).collect::<Vec<_>>(), vec![100, 200]);
     assert!(a.checkpoints[0].stochastic[0].dense_rewards.len() == 20, "sparse runs record the dense reward");
     assert_eq!(a, run(7));

@@ -21,18 +21,22 @@ pub enum SweepCommand {
     ///   "pull.pull_weight" = 0.5
     ///
     /// Writes OUT/sweep.toml (the file as read), OUT/profile.toml (the profile with the
-    /// overrides), OUT/plan.json (the units: collect → train → score → tables), collects
-    /// OUT/data/FAMILY-profile, trains OUT/runs/FAMILY-profile/METHOD-sSEED and writes
-    /// OUT/tables.md with every method under every protocol, the context shift, and the IQM,
-    /// median and probability of improvement with bootstrap intervals (aggregates.csv|json per
-    /// family). Run the same command again to finish an interrupted sweep.
+    /// overrides), OUT/plan.json (the units: collect → pretrain, for runs whose method
+    /// pre-trains → train → score → tables), collects OUT/data/FAMILY-profile, trains
+    /// OUT/runs/FAMILY-profile/METHOD-sSEED and writes OUT/tables.md with every method under
+    /// every protocol, the context shift, and the IQM, median and probability of improvement
+    /// with bootstrap intervals (aggregates.csv|json per family). Run the same command again to
+    /// finish an interrupted sweep; Ctrl-C checkpoints the runs in training first.
     ///
-    /// With --backend slurm the units go to a Slurm cluster as one job array per kind, each
-    /// after the previous one succeeded (OUT/slurm/KIND.sbatch, logs in OUT/logs/), every element
-    /// running `omrl sweep unit` with this binary; a shared filesystem is assumed. A [slurm]
-    /// section sets partition, account, qos, extra sbatch lines, and per kind
-    /// ([slurm.train] …) time, cpus_per_task and mem. Running it again submits only what is not
-    /// done; --dry-run writes the scripts without submitting.
+    /// With --backend slurm the units go to a Slurm cluster as job arrays, one per kind (and
+    /// one train and score array more for the runs that pre-train), each run's unit after that
+    /// run's previous one (OUT/slurm/*.sbatch, logs in OUT/logs/KIND-INDEX.log, job ids in
+    /// OUT/slurm/jobs.json), every element running `omrl sweep unit` with this binary; a shared
+    /// filesystem is assumed. A [slurm] section sets partition, account, qos, extra sbatch
+    /// lines, and per kind ([slurm.train] …) time, cpus_per_task and mem. Running it again
+    /// submits only what is not done (refused while the sweep's jobs are still queued);
+    /// --dry-run writes the scripts without submitting. A unit sent SIGTERM (preemption,
+    /// scancel, time limit) checkpoints at its next step; --requeue brings it back.
     ///
     /// Example: omrl sweep run my-sweep.toml --out results/my-sweep --jobs 2
     /// Example: omrl sweep run my-sweep.toml --out /shared/my-sweep --backend slurm
@@ -73,7 +77,9 @@ pub enum SweepCommand {
         /// The sweep's output directory.
         dir: PathBuf,
     },
-    /// Which units of the sweep in DIR are done, read from its files; exits 1 while any is not.
+    /// Where every unit of the sweep in DIR stands: done, running, pending, failed (with its
+    /// log) or missing, from its files and, for a sweep on Slurm, `squeue`; exits 1 while any
+    /// unit is not done.
     Status {
         /// The sweep's output directory.
         dir: PathBuf,
@@ -124,18 +130,31 @@ pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
             if json {
                 println!("{}", serde_json::to_string_pretty(&s)?);
             } else {
-                println!("| units | done | not done |\n|---|---|---|");
-                for (kind, done, missing) in &s.kinds {
+                println!(
+                    "| units | done | running | pending | failed | missing |\n|---|---|---|---|---|---|"
+                );
+                for k in &s.kinds {
                     println!(
-                        "| {} | {done} | {missing} |",
-                        serde_json::to_value(kind)?.as_str().unwrap_or("?")
+                        "| {} | {} | {} | {} | {} | {} |",
+                        serde_json::to_value(k.kind)?.as_str().unwrap_or("?"),
+                        k.done,
+                        k.running,
+                        k.pending,
+                        k.failed,
+                        k.missing
                     );
                 }
-                for id in s.missing.iter().take(20) {
-                    println!("not done: {id}");
+                println!("\nScheduler: {}.", s.queue);
+                for u in s.units.iter().take(40) {
+                    let state = serde_json::to_value(u.state)?;
+                    let log = u.log.as_ref().map_or(String::new(), |l| format!(" (log: {})", l.display()));
+                    println!("{}: {}{log}", state.as_str().unwrap_or("?"), u.id);
+                }
+                if s.units.len() > 40 {
+                    println!("… and {} more (--json lists them all)", s.units.len() - 40);
                 }
             }
-            anyhow::ensure!(s.complete(), "{} units of {} are not done", s.missing.len(), dir.display());
+            anyhow::ensure!(s.complete(), "{} units of {} are not done", s.units.len(), dir.display());
             Ok(())
         }
     }

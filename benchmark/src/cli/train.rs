@@ -37,7 +37,9 @@ pub struct TrainArgs {
     /// Continue the run in --out from its last checkpoint (same bits as an uninterrupted run).
     #[arg(long)]
     pub resume: bool,
-    /// Stop after this many iterations in total; `--resume` later continues.
+    /// Stop after this many iterations in total; `--resume` later continues. 0 runs only the
+    /// method's pre-training (CORRO, BOReL) and checkpoints it. Ctrl-C or SIGTERM also stops
+    /// the run, at the next step, with a checkpoint that `--resume` continues bit for bit.
     #[arg(long, value_parser = super::steps_or_zero_flag)]
     pub max_iterations: Option<usize>,
     /// No progress bar.

@@ -50,8 +50,15 @@ pub fn collect_store(opts: &ReproduceOptions, profile: &Profile, family: &str) -
     .with_context(|| format!("collecting {}", opts.store(family).display()))
 }
 
-/// Trains (or resumes) one run to the end of its config.
-pub fn train_run(opts: &ReproduceOptions, family: &str, method: &str, seed: u64) -> anyhow::Result<()> {
+/// Trains (or resumes) one run to the end of its config, or to `max_iterations` (0: only the
+/// method's pre-training).
+pub fn train_run(
+    opts: &ReproduceOptions,
+    family: &str,
+    method: &str,
+    seed: u64,
+    max_iterations: Option<usize>,
+) -> anyhow::Result<()> {
     let out = opts.run_dir(family, method, seed);
     let train_opts = TrainOptions {
         data: opts.store(family),
@@ -61,7 +68,7 @@ pub fn train_run(opts: &ReproduceOptions, family: &str, method: &str, seed: u64)
         profile: opts.profile.clone(),
         out: out.clone(),
         resume: true,
-        max_iterations: None,
+        max_iterations,
         progress: false,
     };
     train(&train_opts).map(|_| ()).with_context(|| format!("training {}", out.display()))
@@ -70,7 +77,7 @@ pub fn train_run(opts: &ReproduceOptions, family: &str, method: &str, seed: u64)
 /// Trains (or resumes) one run, scores it under every protocol and measures its context shift,
 /// reusing finished evaluations.
 pub fn run_one(opts: &ReproduceOptions, family: &str, method: &str, seed: u64) -> anyhow::Result<RunScores> {
-    train_run(opts, family, method, seed)?;
+    train_run(opts, family, method, seed, None)?;
     let out = opts.run_dir(family, method, seed);
     // The data and the trained policy are loaded once and only if some evaluation is missing.
     let mut run = LoadedRun::open(&out)?;

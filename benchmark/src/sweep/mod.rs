@@ -1,6 +1,7 @@
 //! `omrl sweep`: a user's own comparison grid (README, "Your own comparison"): families, methods,
 //! seeds, a profile and config overrides in one TOML file, compiled to a plan of units (collect
-//! each family's data → train each method × seed → score it under every protocol → tables) and
+//! each family's data → pre-train the runs whose method pre-trains → train each method × seed →
+//! score it under every protocol → tables) and
 //! run on the local pool with everything `omrl reproduce` writes: the method × protocol matrix,
 //! the context shift, the aggregate metrics with their intervals, curves and t-SNEs. Every unit
 //! resumes: the same command again does only what is missing. `omrl sweep status` reads the files
@@ -8,7 +9,7 @@
 
 pub mod slurm;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
@@ -150,12 +151,13 @@ impl SweepSpec {
             for m in &study.methods {
                 for s in 0..self.seeds {
                     let run = format!("{f}/{m}-s{s}");
-                    let collect = format!("collect:{f}");
-                    units.push(Unit {
-                        id: format!("train:{run}"),
-                        kind: UnitKind::Train,
-                        after: vec![collect],
-                    });
+                    let mut after = vec![format!("collect:{f}")];
+                    if pretrains(m) {
+                        let id = format!("pretrain:{run}");
+                        units.push(Unit { id: id.clone(), kind: UnitKind::Pretrain, after: after.clone() });
+                        after.push(id);
+                    }
+                    units.push(Unit { id: format!("train:{run}"), kind: UnitKind::Train, after });
                     let train = format!("train:{run}");
                     units.push(Unit {
                         id: format!("score:{run}"),
@@ -170,7 +172,8 @@ impl SweepSpec {
         Plan { units }
     }
 
-    /// The runs `(family, method, seed)` in plan order: the index of a train or score unit.
+    /// The runs `(family, method, seed)` in plan order: the index of a pretrain, train or score
+    /// unit.
     pub fn runs(&self) -> Vec<(String, &'static str, u64)> {
         let mut out = Vec::new();
         for study in self.studies() {
@@ -181,22 +184,34 @@ impl SweepSpec {
         out
     }
 
-    /// How many units of `kind` the plan has.
-    pub fn count(&self, kind: UnitKind) -> usize {
+    /// The indices of the plan's units of `kind`, in plan order: the studies' for collect, the
+    /// runs' for train and score, and among those the runs whose method pre-trains for
+    /// pretrain (so a run's units of every kind share its index).
+    pub fn indices(&self, kind: UnitKind) -> Vec<usize> {
         match kind {
-            UnitKind::Collect => self.studies().len(),
-            UnitKind::Train | UnitKind::Score => self.runs().len(),
-            UnitKind::Tables => 1,
+            UnitKind::Collect => (0..self.studies().len()).collect(),
+            UnitKind::Pretrain => {
+                self.runs().iter().enumerate().filter(|(_, (_, m, _))| pretrains(m)).map(|(i, _)| i).collect()
+            }
+            UnitKind::Train | UnitKind::Score => (0..self.runs().len()).collect(),
+            UnitKind::Tables => vec![0],
         }
     }
 }
 
+/// Whether the registered method `name` has a pre-training stage.
+fn pretrains(name: &str) -> bool {
+    omrl_agents::methods::method_by_name(name).is_ok_and(|m| m.pretrains)
+}
+
 /// What a unit does.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum UnitKind {
     /// Collect (or resume) one family's dataset store.
     Collect,
+    /// Run one run's pre-training (CORRO's, BOReL's) and checkpoint it.
+    Pretrain,
     /// Train (or resume) one run.
     Train,
     /// Score one run under every test protocol and measure its context shift.
@@ -208,7 +223,7 @@ pub enum UnitKind {
 /// One unit of work and the units it needs first.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Unit {
-    /// `collect:FAMILY`, `train:FAMILY/METHOD-sSEED`, `score:…`, `tables`.
+    /// `collect:FAMILY`, `pretrain:FAMILY/METHOD-sSEED`, `train:…`, `score:…`, `tables`.
     pub id: String,
     /// What it does.
     pub kind: UnitKind,
@@ -266,20 +281,28 @@ fn read_copy(out: &Path) -> anyhow::Result<SweepSpec> {
 }
 
 /// `omrl sweep unit`: runs unit `index` of `kind` of the sweep in `out` (what one Slurm array
-/// element runs): collect that family, train that run, score that run, or write the tables.
+/// element runs): collect that family, pre-train, train or score that run, or write the tables.
 pub fn run_unit(out: &Path, kind: UnitKind, index: usize) -> anyhow::Result<()> {
     let spec = read_copy(out)?;
     let opts = reproduce_options(&spec, &out.join(SWEEP_FILE), out, 1, false);
-    anyhow::ensure!(index < spec.count(kind), "unit {index} of {kind:?}: the plan has {}", spec.count(kind));
+    let indices = spec.indices(kind);
+    anyhow::ensure!(
+        indices.contains(&index),
+        "the plan has no unit {index} of kind {kind:?} (its units: {indices:?})"
+    );
     let runs = spec.runs();
     match kind {
         UnitKind::Collect => {
             let profile = Profile::load(&opts.profile)?;
             crate::reproduce::collect_store(&opts, &profile, &spec.studies()[index].family)
         }
+        UnitKind::Pretrain => {
+            let (f, m, s) = &runs[index];
+            crate::reproduce::train_run(&opts, f, m, *s, Some(0))
+        }
         UnitKind::Train => {
             let (f, m, s) = &runs[index];
-            crate::reproduce::train_run(&opts, f, m, *s)
+            crate::reproduce::train_run(&opts, f, m, *s, None)
         }
         UnitKind::Score => {
             let (f, m, s) = &runs[index];
@@ -288,9 +311,10 @@ pub fn run_unit(out: &Path, kind: UnitKind, index: usize) -> anyhow::Result<()> 
         UnitKind::Tables => {
             // The tables are the last unit: they do no other unit's work.
             let mut others = Vec::new();
-            for &k in &KINDS[..3] {
+            for k in KINDS.into_iter().filter(|&k| k != UnitKind::Tables) {
                 others.extend(
-                    (0..spec.count(k))
+                    spec.indices(k)
+                        .into_iter()
                         .filter(|&i| !unit_done(&spec, out, k, i))
                         .map(|i| format!("{k:?} {i}")),
                 );
@@ -341,25 +365,72 @@ pub fn prepare_spec(spec: SweepSpec, origin: &Path, out: &Path) -> anyhow::Resul
     Ok(spec)
 }
 
-/// Per unit kind, the units done and the ones not yet.
+/// Where a unit stands ([`status`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum UnitState {
+    /// Its files are complete.
+    Done,
+    /// The scheduler runs it.
+    Running,
+    /// The scheduler holds it, waiting for resources or dependencies (or requeued).
+    Pending,
+    /// Not done, not queued, and its log exists: it ran and stopped (the log says why).
+    Failed,
+    /// Not done, not queued, never run on the cluster (or run locally and not finished).
+    Missing,
+}
+
+/// One unit not done: its id, state and log.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct UnitStatus {
+    /// The plan's id of the unit.
+    pub id: String,
+    /// Where it stands.
+    pub state: UnitState,
+    /// Its Slurm log, where one exists.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub log: Option<PathBuf>,
+}
+
+/// The units of one kind by state.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct KindStatus {
+    /// The kind.
+    pub kind: UnitKind,
+    /// Units done.
+    pub done: usize,
+    /// Units the scheduler runs.
+    pub running: usize,
+    /// Units the scheduler holds.
+    pub pending: usize,
+    /// Units that ran and stopped undone.
+    pub failed: usize,
+    /// Units neither done, queued nor run.
+    pub missing: usize,
+}
+
+/// What `omrl sweep status` reports: the counts per kind and every unit not done.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Status {
-    /// `(kind, done, not done)`, in plan order of kinds.
-    pub kinds: Vec<(UnitKind, usize, usize)>,
-    /// The ids of the units not done.
-    pub missing: Vec<String>,
+    /// Per kind, in plan order.
+    pub kinds: Vec<KindStatus>,
+    /// The units not done, in plan order.
+    pub units: Vec<UnitStatus>,
+    /// What the scheduler said: `squeue` was asked about the sweep's jobs, or why it was not.
+    pub queue: String,
 }
 
 impl Status {
     /// Whether every unit is done.
     pub fn complete(&self) -> bool {
-        self.missing.is_empty()
+        self.units.is_empty()
     }
 }
 
 /// Whether unit `index` of `kind` of `spec` (in `out`) is done, read from its files: a store
-/// with every task, a run with every iteration, a run with every protocol's test result, the
-/// tables.
+/// with every task, a run with a checkpoint (written after its pre-training), a run with every
+/// iteration, a run with every protocol's test result, the tables.
 pub fn unit_done(spec: &SweepSpec, out: &Path, kind: UnitKind, index: usize) -> bool {
     let opts = reproduce_options(spec, &out.join(SWEEP_FILE), out, 1, false);
     let run_dir = || {
@@ -372,6 +443,10 @@ pub fn unit_done(spec: &SweepSpec, out: &Path, kind: UnitKind, index: usize) -> 
             crate::store::Store::open(opts.store(family)).is_ok_and(|s| {
                 omrl_sim::family_by_name(family).is_ok_and(|f| s.tasks().len() == f.num_tasks())
             })
+        }
+        UnitKind::Pretrain => {
+            let d = run_dir();
+            d.join(crate::train::CHECKPOINT).is_dir() || unit_done(spec, out, UnitKind::Train, index)
         }
         UnitKind::Train => {
             let d = run_dir();
@@ -391,26 +466,40 @@ pub fn unit_done(spec: &SweepSpec, out: &Path, kind: UnitKind, index: usize) -> 
 }
 
 /// The unit kinds in plan order.
-pub const KINDS: [UnitKind; 4] = [UnitKind::Collect, UnitKind::Train, UnitKind::Score, UnitKind::Tables];
+pub const KINDS: [UnitKind; 5] =
+    [UnitKind::Collect, UnitKind::Pretrain, UnitKind::Train, UnitKind::Score, UnitKind::Tables];
 
-/// `omrl sweep status`: which units of the sweep in `out` are done, read from the files.
+/// `omrl sweep status`: where every unit of the sweep in `out` stands, from its files and, for
+/// a sweep submitted to Slurm, from `squeue` (running or pending), naming each failed unit's log.
 pub fn status(out: &Path) -> anyhow::Result<Status> {
     let spec = read_copy(out)?;
     let plan = spec.plan();
+    let (queued, queue) = slurm::queued(out);
     let mut kinds = Vec::new();
-    let mut missing = Vec::new();
+    let mut units = Vec::new();
     for kind in KINDS {
         let ids: Vec<&Unit> = plan.units.iter().filter(|u| u.kind == kind).collect();
-        let not_done: Vec<String> = (0..spec.count(kind))
-            .filter(|&i| !unit_done(&spec, out, kind, i))
-            .map(|i| {
-                let log = slurm::log_file(out, kind, i);
-                let id = ids[i].id.clone();
-                if log.is_file() { format!("{id} (log: {})", log.display()) } else { id }
-            })
-            .collect();
-        kinds.push((kind, spec.count(kind) - not_done.len(), not_done.len()));
-        missing.extend(not_done);
+        let mut count = KindStatus { kind, done: 0, running: 0, pending: 0, failed: 0, missing: 0 };
+        for (n, i) in spec.indices(kind).into_iter().enumerate() {
+            if unit_done(&spec, out, kind, i) {
+                count.done += 1;
+                continue;
+            }
+            let log = Some(slurm::log_file(out, kind, i)).filter(|l| l.is_file());
+            let state = match queued.get(&(kind, i)) {
+                Some(&state) => state,
+                None if log.is_some() => UnitState::Failed,
+                None => UnitState::Missing,
+            };
+            match state {
+                UnitState::Running => count.running += 1,
+                UnitState::Pending => count.pending += 1,
+                UnitState::Failed => count.failed += 1,
+                UnitState::Done | UnitState::Missing => count.missing += 1,
+            }
+            units.push(UnitStatus { id: ids[n].id.clone(), state, log });
+        }
+        kinds.push(count);
     }
-    Ok(Status { kinds, missing })
+    Ok(Status { kinds, units, queue })
 }

@@ -1,14 +1,19 @@
-//! `omrl sweep run --backend slurm` (README, "On a cluster"): the plan as one `sbatch` job array
-//! per unit kind, every element running one unit through this same `omrl` binary
-//! (`omrl sweep unit DIR KIND INDEX`). Training waits for every collection (`afterok`); each
-//! run's scoring waits for that run's training only (`aftercorr`), so one failed run does not
-//! stop the others; the tables wait for every scoring to end (`afterany`) and say what is
-//! missing. Only units not yet
-//! done are submitted, so running the command again after a failure, a preemption or a
-//! `scancel` submits what is missing. The arrays ask for `--requeue`: a preempted training unit
-//! resumes from its last checkpoint, losing at most one iteration. A shared filesystem is assumed:
+//! `omrl sweep run --backend slurm` (README, "On a cluster"): the plan as `sbatch` job arrays,
+//! one per unit kind and chain, every element running one unit through this same `omrl` binary
+//! (`omrl sweep unit DIR KIND INDEX`, the array index being the unit's index). Runs whose method
+//! pre-trains form one chain (pretrain → train → score), the others another (train → score):
+//! within a chain each run's unit waits for that run's previous unit only (`aftercorr`), so one
+//! failed run does not stop the others, and Slurm's `aftercorr` needs equal index sets (an
+//! element with no counterpart waits for the whole array). The first array of a chain waits for
+//! every collection (`afterok`); the tables wait for every scoring to end (`afterany`) and say
+//! what is missing. Only units not yet done are submitted, so running the command again after a
+//! failure, a preemption or a `scancel` submits what is missing; it is refused while jobs of the
+//! sweep are still queued (`OUT/slurm/jobs.json` lists them). The arrays ask for `--requeue`:
+//! SIGTERM makes a training unit checkpoint at its next step (docs/robustness.md
+//! §Interruption), and the requeued element resumes from there. A shared filesystem is assumed:
 //! every node sees the sweep's directory.
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -16,7 +21,7 @@ use std::process::Command;
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 
-use super::{KINDS, SweepSpec, UnitKind, prepare, unit_done};
+use super::{SweepSpec, UnitKind, UnitState, prepare, pretrains, unit_done};
 use crate::atomic::write_atomic;
 
 /// The `[slurm]` section of a sweep file: where the jobs go and what each kind asks for.
@@ -46,6 +51,9 @@ pub struct SlurmSection {
     /// Resources of the collect units.
     #[serde(default)]
     pub collect: KindResources,
+    /// Resources of the pretrain units.
+    #[serde(default)]
+    pub pretrain: KindResources,
     /// Resources of the train units.
     #[serde(default)]
     pub train: KindResources,
@@ -66,6 +74,7 @@ impl SlurmSection {
     fn resources(&self, kind: UnitKind) -> &KindResources {
         match kind {
             UnitKind::Collect => &self.collect,
+            UnitKind::Pretrain => &self.pretrain,
             UnitKind::Train => &self.train,
             UnitKind::Score => &self.score,
             UnitKind::Tables => &self.tables,
@@ -89,6 +98,7 @@ pub struct KindResources {
 fn name(kind: UnitKind) -> &'static str {
     match kind {
         UnitKind::Collect => "collect",
+        UnitKind::Pretrain => "pretrain",
         UnitKind::Train => "train",
         UnitKind::Score => "score",
         UnitKind::Tables => "tables",
@@ -113,6 +123,7 @@ pub fn script(spec: &SweepSpec, out: &Path, omrl: &Path, kind: UnitKind, indices
     opt(format!("--array={}", list.join(",")));
     opt(format!("--output={}", out.join("logs").join(format!("{}-%a.log", name(kind))).display()));
     opt("--requeue".to_owned());
+    opt("--open-mode=append".to_owned());
     opt("--kill-on-invalid-dep=yes".to_owned());
     for (flag, value) in [("partition", &s.partition), ("account", &s.account), ("qos", &s.qos)] {
         if let Some(v) = value {
@@ -142,7 +153,7 @@ pub fn script(spec: &SweepSpec, out: &Path, omrl: &Path, kind: UnitKind, indices
 }
 
 /// One submitted array: its kind, its job id (`None` on a dry run) and its units.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Submitted {
     /// Unit kind.
     pub kind: UnitKind,
@@ -154,54 +165,155 @@ pub struct Submitted {
     pub script: PathBuf,
 }
 
+/// The arrays last submitted for the sweep: `OUT/slurm/jobs.json`.
+pub const JOBS_FILE: &str = "jobs.json";
+
 /// `omrl sweep run --backend slurm`: prepares `out` as a local run does, writes one batch script
-/// per kind with units not done (`OUT/slurm/KIND.sbatch`) and, unless `dry_run`, submits them
-/// with `sbatch`, each after the previous one succeeded.
+/// per array of units not done (`OUT/slurm/KIND.sbatch`, `KIND-pretrained.sbatch` for the
+/// pre-training chain) and, unless `dry_run`, submits them with `sbatch` and lists the jobs in
+/// `OUT/slurm/jobs.json`.
 pub fn submit(file: &Path, out: &Path, dry_run: bool) -> anyhow::Result<Vec<Submitted>> {
     submit_prepared(prepare(file, out)?, out, dry_run)
 }
 
-/// [`submit`] of a sweep already prepared in `out` ([`super::prepare_spec`]).
+/// [`submit`] of a sweep already prepared in `out` ([`super::prepare_spec`]). Refused while
+/// jobs it submitted before are still queued, so no unit runs twice at once.
 pub fn submit_prepared(spec: SweepSpec, out: &Path, dry_run: bool) -> anyhow::Result<Vec<Submitted>> {
     let out = std::path::absolute(out).with_context(|| format!("resolving {}", out.display()))?;
     let omrl = std::env::current_exe().context("finding the omrl binary")?;
-    std::fs::create_dir_all(out.join("slurm"))
-        .with_context(|| format!("creating {}/slurm", out.display()))?;
-    std::fs::create_dir_all(out.join("logs")).with_context(|| format!("creating {}/logs", out.display()))?;
-    let mut previous: Option<(UnitKind, String, Vec<usize>)> = None;
+    let (queued, _) = queued(&out);
+    if !queued.is_empty() && !dry_run {
+        bail!(
+            "{} units of the sweep in {} are still queued or running (omrl sweep status {}); wait for them or \
+             scancel them, then submit again",
+            queued.len(),
+            out.display(),
+            out.display()
+        );
+    }
+    for dir in ["slurm", "logs"] {
+        std::fs::create_dir_all(out.join(dir))
+            .with_context(|| format!("creating {}/{dir}", out.display()))?;
+    }
+    let not_done = |kind: UnitKind, chain: Option<bool>| -> Vec<usize> {
+        let runs = spec.runs();
+        spec.indices(kind)
+            .into_iter()
+            .filter(|&i| chain.is_none_or(|pre| pretrains(runs[i].1) == pre))
+            .filter(|&i| !unit_done(&spec, &out, kind, i))
+            .collect()
+    };
     let mut submitted = Vec::new();
-    for kind in KINDS {
-        let indices: Vec<usize> =
-            (0..spec.count(kind)).filter(|&i| !unit_done(&spec, &out, kind, i)).collect();
-        if indices.is_empty() {
-            continue;
-        }
-        let path = out.join("slurm").join(format!("{}.sbatch", name(kind)));
+    let mut submit_one = |kind: UnitKind, suffix: &str, indices: Vec<usize>, after: Vec<String>| {
+        let path = out.join("slurm").join(format!("{}{suffix}.sbatch", name(kind)));
         write_atomic(&path, script(&spec, &out, &omrl, kind, &indices).as_bytes())?;
-        let job = if dry_run {
-            None
-        } else {
-            let mut cmd = Command::new("sbatch");
-            cmd.arg("--parsable");
-            if let Some((before, id, before_indices)) = &previous {
-                let kind_of_wait = match (before, kind) {
-                    (UnitKind::Train, UnitKind::Score) if *before_indices == indices => "aftercorr",
-                    (_, UnitKind::Tables) => "afterany",
-                    _ => "afterok",
-                };
-                cmd.arg(format!("--dependency={kind_of_wait}:{id}"));
+        let job = if dry_run { None } else { Some(sbatch(&path, &after)?) };
+        submitted.push(Submitted { kind, job: job.clone(), indices, script: path });
+        anyhow::Ok(job.unwrap_or_default())
+    };
+    let collect = not_done(UnitKind::Collect, None);
+    let collected =
+        if collect.is_empty() { None } else { Some(submit_one(UnitKind::Collect, "", collect, vec![])?) };
+    let mut scores = Vec::new();
+    for (pre, suffix) in [(false, ""), (true, "-pretrained")] {
+        let mut previous: Option<(String, Vec<usize>)> = None;
+        for kind in [UnitKind::Pretrain, UnitKind::Train, UnitKind::Score] {
+            let indices = not_done(kind, Some(pre));
+            if indices.is_empty() {
+                continue;
             }
-            let o = cmd.arg(&path).output().context("running sbatch (is Slurm installed and reachable?)")?;
-            if !o.status.success() {
-                bail!("sbatch {}: {}", path.display(), String::from_utf8_lossy(&o.stderr).trim());
+            let after = match (&previous, &collected) {
+                (Some((id, before)), _) if *before == indices => vec![format!("aftercorr:{id}")],
+                (Some((id, _)), _) => vec![format!("afterok:{id}")],
+                (None, Some(id)) => vec![format!("afterok:{id}")],
+                (None, None) => vec![],
+            };
+            let suffix = if kind == UnitKind::Pretrain { "" } else { suffix };
+            let id = submit_one(kind, suffix, indices.clone(), after)?;
+            if kind == UnitKind::Score {
+                scores.push(format!("afterany:{id}"));
             }
-            let id = String::from_utf8_lossy(&o.stdout).trim().split(';').next().unwrap_or("").to_owned();
-            previous = Some((kind, id.clone(), indices.clone()));
-            Some(id)
-        };
-        submitted.push(Submitted { kind, job, indices, script: path });
+            previous = Some((id, indices));
+        }
+    }
+    let tables = not_done(UnitKind::Tables, None);
+    if !tables.is_empty() {
+        submit_one(UnitKind::Tables, "", tables, scores)?;
+    }
+    if !dry_run {
+        let jobs = serde_json::to_string_pretty(&submitted)? + "\n";
+        write_atomic(&out.join("slurm").join(JOBS_FILE), jobs.as_bytes())?;
     }
     Ok(submitted)
+}
+
+/// Submits `script` after the dependencies `after` (`afterok:ID`, …); its job id.
+fn sbatch(script: &Path, after: &[String]) -> anyhow::Result<String> {
+    let mut cmd = Command::new("sbatch");
+    cmd.arg("--parsable");
+    if !after.is_empty() {
+        cmd.arg(format!("--dependency={}", after.join(",")));
+    }
+    let o = cmd.arg(script).output().context("running sbatch (is Slurm installed and reachable?)")?;
+    if !o.status.success() {
+        bail!("sbatch {}: {}", script.display(), String::from_utf8_lossy(&o.stderr).trim());
+    }
+    Ok(String::from_utf8_lossy(&o.stdout).trim().split(';').next().unwrap_or("").to_owned())
+}
+
+/// The units of the sweep in `out` that Slurm still holds, as `squeue` reports the jobs of
+/// `OUT/slurm/jobs.json` (one line per array element), and a note of what was asked.
+pub fn queued(out: &Path) -> (BTreeMap<(UnitKind, usize), UnitState>, String) {
+    let file = out.join("slurm").join(JOBS_FILE);
+    let Ok(text) = std::fs::read_to_string(&file) else {
+        return (BTreeMap::new(), "not submitted to Slurm".into());
+    };
+    let Ok(arrays) = serde_json::from_str::<Vec<Submitted>>(&text) else {
+        return (BTreeMap::new(), format!("{} is unreadable; the scheduler was not asked", file.display()));
+    };
+    let kinds: BTreeMap<&str, UnitKind> =
+        arrays.iter().filter_map(|a| Some((a.job.as_deref()?, a.kind))).collect();
+    if kinds.is_empty() {
+        return (BTreeMap::new(), "no job submitted".into());
+    }
+    // By job name: `squeue -j` fails outright once one of the ids has left slurmctld's memory.
+    let names: Vec<String> = {
+        let spec_name = |a: &Submitted| {
+            let text = std::fs::read_to_string(&a.script).unwrap_or_default();
+            text.lines().find_map(|l| l.strip_prefix("#SBATCH --job-name=").map(str::to_owned))
+        };
+        let mut n: Vec<String> = arrays.iter().filter_map(spec_name).collect();
+        n.sort();
+        n.dedup();
+        n
+    };
+    let o = Command::new("squeue").args(["-h", "-r", "-o", "%F|%K|%T", "-n", &names.join(",")]).output();
+    let o = match o {
+        Ok(o) if o.status.success() => o,
+        Ok(o) => {
+            return (
+                BTreeMap::new(),
+                format!("squeue failed: {}", String::from_utf8_lossy(&o.stderr).trim()),
+            );
+        }
+        Err(e) => {
+            return (BTreeMap::new(), format!("squeue could not run ({e}); states are from the files only"));
+        }
+    };
+    let mut units = BTreeMap::new();
+    for line in String::from_utf8_lossy(&o.stdout).lines() {
+        let mut f = line.split('|');
+        let (Some(job), Some(task), Some(state)) = (f.next(), f.next(), f.next()) else { continue };
+        let (Some(&kind), Ok(index)) = (kinds.get(job.trim()), task.trim().parse::<usize>()) else {
+            continue;
+        };
+        let state = match state.trim() {
+            "PENDING" | "REQUEUED" | "REQUEUE_HOLD" | "REQUEUE_FED" | "RESV_DEL_HOLD" => UnitState::Pending,
+            _ => UnitState::Running,
+        };
+        units.insert((kind, index), state);
+    }
+    (units, format!("squeue asked about jobs {}", kinds.keys().copied().collect::<Vec<_>>().join(", ")))
 }
 
 #[cfg(test)]

@@ -14,8 +14,8 @@ mod spec;
 pub use checksums::CHECKSUMS;
 pub use record::{IterationEval, IterationRecord, ProtocolSummary, progress_csv, progress_jsonl};
 pub use run::{
-    RunInputs, TestProtocol, TrainOptions, TrainReport, eval_command_seed, evaluate_protocol,
-    load_checkpoint, reopen, save_eval, train,
+    Interrupted, RunInputs, TestProtocol, TrainOptions, TrainReport, eval_command_seed, evaluate_protocol,
+    load_checkpoint, reopen, save_eval, train, train_until,
 };
 pub use spec::{
     CHECKPOINT, EVAL_DIR, PRETRAIN_FILE, PROGRESS_CSV, PROGRESS_JSONL, RUN_FILE, RUN_SCHEMA_VERSION, RunSpec,

@@ -1,6 +1,9 @@
 //! The outer loop of offline meta-training (docs/backbone.md §3.5): iterations of training
 //! steps, an evaluation under the three protocols every `eval_every` iterations (docs/protocols.md §4.1), and a
-//! checkpoint after every iteration, from which `--resume` continues with the same bits.
+//! checkpoint after every iteration, from which `--resume` continues with the same bits. A
+//! method's pre-training is checkpointed before the first iteration, and a signal stops the
+//! loop at the next step with a checkpoint of the iteration so far (docs/robustness.md
+//! §Interruption).
 //!
 //! Random streams, all under the run seed and the same for every method: `train/init` (weights),
 //! `train/step/<k>` for global
@@ -13,7 +16,7 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use omrl_agents::backbone::{ContextLayout, TaskBuffer};
+use omrl_agents::backbone::{ContextLayout, StepStats, TaskBuffer};
 use omrl_agents::backbone::{MetaLearner, load_learner, save_learner};
 use omrl_agents::methods::{MethodSpec, method_by_name};
 use omrl_agents::protocol::{IdaqCollector, MetaPolicy, Protocol, ProtocolResult, evaluate};
@@ -64,6 +67,37 @@ pub struct TrainOptions {
 struct TrainerState {
     iterations_done: usize,
     records: Vec<IterationRecord>,
+    /// The iteration a signal stopped: absent in the checkpoint of a finished iteration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    partial: Option<PartialIteration>,
+}
+
+/// How far an interrupted iteration got: its steps done (all of them when the signal came
+/// during its evaluation), its first step's diagnostics and its training time so far.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PartialIteration {
+    steps_done: usize,
+    first: StepStats,
+    train_time_s: f64,
+}
+
+/// A signal stopped training (docs/robustness.md §Interruption); the checkpoint it wrote
+/// continues with the same bits.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error(
+    "interrupted by a signal after training step {step} (iteration {iteration} of {planned}); the checkpoint in \
+     {run} keeps it: run the same command (omrl train with --resume) to continue with the same bits"
+)]
+pub struct Interrupted {
+    /// Global training steps done.
+    pub step: u64,
+    /// The iteration it was in (1-based).
+    pub iteration: usize,
+    /// Iterations planned.
+    pub planned: usize,
+    /// The run directory.
+    pub run: String,
 }
 
 const TRAINER_STATE: &str = "trainer.json";
@@ -123,11 +157,28 @@ pub fn reopen(spec: &RunSpec, data: Option<&Path>) -> anyhow::Result<RunInputs> 
     open_inputs(&store, &spec.config)
 }
 
-/// Loads the latest checkpoint of `run`, restoring an interrupted checkpoint swap first.
+/// Loads the latest checkpoint of `run`, restoring an interrupted checkpoint swap first. The
+/// checkpoint of an interrupted iteration holds the learner at the step the signal stopped,
+/// and says so on stderr.
 pub fn load_checkpoint(
     run: &Path,
     spec: &RunSpec,
 ) -> anyhow::Result<Option<(MetaLearner, Vec<IterationRecord>)>> {
+    Ok(load_state(run, spec)?.map(|(learner, state)| {
+        if let Some(p) = &state.partial {
+            eprintln!(
+                "note: the checkpoint of {} is {} steps into iteration {} (training was interrupted)",
+                run.display(),
+                p.steps_done,
+                state.iterations_done + 1
+            );
+        }
+        (learner, state.records)
+    }))
+}
+
+/// The learner and trainer state of `run`'s latest checkpoint, checked for consistency.
+fn load_state(run: &Path, spec: &RunSpec) -> anyhow::Result<Option<(MetaLearner, TrainerState)>> {
     let dir = run.join(CHECKPOINT);
     let old = run.join(format!("{CHECKPOINT}.old"));
     if !dir.exists() && old.exists() {
@@ -148,21 +199,28 @@ pub fn load_checkpoint(
     let state: TrainerState =
         serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
     let learner = load_learner(&dir, method_by_name(&spec.method)?, &spec.config)?;
-    let expected = state.iterations_done as u64 * spec.config.num_train_steps_per_itr as u64;
-    if learner.steps() != expected || state.records.len() != state.iterations_done {
+    let steps_per = spec.config.num_train_steps_per_itr;
+    let partial = state.partial.as_ref().map_or(0, |p| p.steps_done);
+    let expected = (state.iterations_done * steps_per + partial) as u64;
+    if learner.steps() != expected || state.records.len() != state.iterations_done || partial > steps_per {
         bail!(
-            "checkpoint {} is inconsistent: {} steps for {} iterations",
+            "checkpoint {} is inconsistent: {} steps for {} iterations and {partial} steps",
             dir.display(),
             learner.steps(),
             state.iterations_done
         );
     }
-    Ok(Some((learner, state.records)))
+    Ok(Some((learner, state)))
 }
 
 /// Writes the checkpoint atomically (a complete new directory replaces the old one), then the
 /// progress files from the same records.
-fn save_checkpoint(run: &Path, learner: &MetaLearner, records: &[IterationRecord]) -> anyhow::Result<()> {
+fn save_checkpoint(
+    run: &Path,
+    learner: &MetaLearner,
+    records: &[IterationRecord],
+    partial: Option<PartialIteration>,
+) -> anyhow::Result<()> {
     let tmp = run.join(format!("{CHECKPOINT}.tmp"));
     let dir = run.join(CHECKPOINT);
     let old = run.join(format!("{CHECKPOINT}.old"));
@@ -171,7 +229,7 @@ fn save_checkpoint(run: &Path, learner: &MetaLearner, records: &[IterationRecord
     }
     fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
     save_learner(learner, &tmp)?;
-    let state = TrainerState { iterations_done: records.len(), records: records.to_vec() };
+    let state = TrainerState { iterations_done: records.len(), records: records.to_vec(), partial };
     let json = serde_json::to_vec_pretty(&state)?;
     fs::write(tmp.join(TRAINER_STATE), json).with_context(|| format!("writing {}", tmp.display()))?;
     checksums::write(&tmp)?;
@@ -301,8 +359,19 @@ fn evaluate_iteration(
 }
 
 /// `omrl train`: starts or resumes a run and trains until the config's iteration count (or
-/// `max_iterations`).
+/// `max_iterations`; 0 stops after the method's pre-training and its checkpoint). SIGTERM or
+/// Ctrl-C stops it at the next step with a checkpoint and an [`Interrupted`] error.
 pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
+    let _catching = crate::interrupt::catch().context("catching SIGTERM and SIGINT")?;
+    if crate::interrupt::requested() {
+        bail!("not starting {}: a signal asked omrl to stop", opts.out.display());
+    }
+    train_until(opts, &mut |_| crate::interrupt::requested())
+}
+
+/// [`train`], stopped as a signal stops it when `stop(steps done)`, asked after every training
+/// step and after every iteration, returns true.
+pub fn train_until(opts: &TrainOptions, stop: &mut dyn FnMut(u64) -> bool) -> anyhow::Result<TrainReport> {
     let method: &'static MethodSpec = method_by_name(&opts.method)?;
     let store = Store::open(&opts.data)?;
     let m = store.manifest();
@@ -342,7 +411,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
     }
     let run = &opts.out;
     let _lock = lock_run(run, opts.resume)?;
-    let (mut learner, mut records) = if opts.resume && run.join(RUN_FILE).exists() {
+    let saved = if opts.resume && run.join(RUN_FILE).exists() {
         let saved = RunSpec::read(run)?;
         if !saved.same_run(&spec) {
             bail!(
@@ -350,33 +419,58 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
                 run.join(RUN_FILE).display()
             );
         }
-        match load_checkpoint(run, &saved)? {
-            Some(state) => state,
-            None => (fresh_learner(method, &spec, &inputs, run, opts.progress)?, Vec::new()),
-        }
+        load_state(run, &saved)?
     } else {
         let path = run.join(RUN_FILE);
         write_atomic(&path, serde_json::to_string_pretty(&spec)?.as_bytes())
             .with_context(|| format!("writing {}", path.display()))?;
-        (fresh_learner(method, &spec, &inputs, run, opts.progress)?, Vec::new())
+        None
+    };
+    let (mut learner, mut records, mut partial) = match saved {
+        Some((learner, state)) => (learner, state.records, state.partial),
+        None => {
+            let (learner, pretrained) = fresh_learner(method, &spec, &inputs, run, opts.progress)?;
+            if pretrained {
+                save_checkpoint(run, &learner, &[], None)?;
+            }
+            (learner, Vec::new(), None)
+        }
     };
 
     let planned = spec.config.num_iterations;
-    let stop = opts.max_iterations.map_or(planned, |m| m.min(planned));
+    let stop_at = opts.max_iterations.map_or(planned, |m| m.min(planned));
     let steps_per = spec.config.num_train_steps_per_itr;
-    let bar = progress_bar(opts.progress, (planned * steps_per) as u64, records.len() * steps_per);
-    for it in records.len()..stop {
+    let resumed_steps = records.len() * steps_per + partial.as_ref().map_or(0, |p| p.steps_done);
+    let bar = progress_bar(opts.progress, (planned * steps_per) as u64, resumed_steps);
+    let interrupted = |learner: &MetaLearner, it: usize| Interrupted {
+        step: learner.steps(),
+        iteration: it + 1,
+        planned,
+        run: run.display().to_string(),
+    };
+    for it in records.len()..stop_at {
         bar.set_message(last_eval_message(it, planned, &records));
+        let (steps_before, mut first, time_before) =
+            partial.take().map_or((0, None, 0.0), |p| (p.steps_done, Some(p.first), p.train_time_s));
         let start = Instant::now();
-        let mut first = None;
-        for k in 0..steps_per {
+        for k in steps_before..steps_per {
             let global = learner.steps();
             let mut rng = stream(spec.seed, &["train", "step", &global.to_string()]);
             let stats = learner.train_step(&inputs.data.train, &mut rng, k == 0);
             first = first.or(stats);
             bar.inc(1);
+            if stop(learner.steps()) {
+                let partial = PartialIteration {
+                    steps_done: k + 1,
+                    first: first.expect("the first step of an iteration returns its stats"),
+                    train_time_s: time_before + start.elapsed().as_secs_f64(),
+                };
+                save_checkpoint(run, &learner, &records, Some(partial))?;
+                bar.abandon();
+                return Err(interrupted(&learner, it).into());
+            }
         }
-        let train_time_s = start.elapsed().as_secs_f64();
+        let train_time_s = time_before + start.elapsed().as_secs_f64();
         let start = Instant::now();
         let due = (it + 1) % spec.trainer.eval_every == 0 || it + 1 == planned;
         let eval = if due { Some(evaluate_iteration(&learner, &inputs, &spec, it)?) } else { None };
@@ -388,9 +482,13 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<TrainReport> {
             train_time_s,
             eval_time_s: start.elapsed().as_secs_f64(),
         });
-        save_checkpoint(run, &learner, &records)?;
+        save_checkpoint(run, &learner, &records, None)?;
         let line = format!("{}: {train_time_s:.1} s training", last_eval_message(it + 1, planned, &records));
         milestone(opts.progress, &format!("{}: {line}", run.display()));
+        if it + 1 < stop_at && stop(learner.steps()) {
+            bar.abandon();
+            return Err(interrupted(&learner, it + 1).into());
+        }
     }
     bar.finish_with_message(last_eval_message(records.len(), planned, &records));
     Ok(TrainReport { iterations_done: records.len(), iterations_planned: planned, records })
@@ -432,14 +530,14 @@ fn lock_run(run: &Path, resume: bool) -> anyhow::Result<DirLock> {
 /// A new learner (weights from `train/init`) after the method's pre-training on the train tasks
 /// (stream `train/pretrain`; nothing for most methods), whose stage summaries and wall time go to
 /// `pretrain.json` in the run directory (docs/methods.md §8: reported apart from
-/// meta-training).
+/// meta-training); and whether the method pre-trained.
 fn fresh_learner(
     method: &'static MethodSpec,
     spec: &RunSpec,
     inputs: &RunInputs,
     run: &Path,
     progress: bool,
-) -> anyhow::Result<MetaLearner> {
+) -> anyhow::Result<(MetaLearner, bool)> {
     let mut learner =
         MetaLearner::new(method, &spec.config, inputs.layout, &mut stream(spec.seed, &["train", "init"]));
     let bar = if progress { ProgressBar::new(0) } else { ProgressBar::hidden() };
@@ -463,6 +561,15 @@ fn fresh_learner(
         },
     );
     bar.finish_and_clear();
+    if method.pretrains == stages.is_empty() {
+        bail!(
+            "method `{}` is registered with pretrains = {} but its pre-training ran {} stages; its MethodSpec \
+             must say whether it pre-trains",
+            method.name,
+            method.pretrains,
+            stages.len()
+        );
+    }
     for s in &stages {
         let measures: String = s.measures.iter().map(|(k, v)| format!(", {k} {v:.4}")).collect();
         let line = format!(
@@ -481,7 +588,7 @@ fn fresh_learner(
         write_atomic(&path, serde_json::to_string_pretty(&report)?.as_bytes())
             .with_context(|| format!("writing {}", path.display()))?;
     }
-    Ok(learner)
+    Ok((learner, !stages.is_empty()))
 }
 
 /// An indicatif bar over training steps, hidden when not wanted.

@@ -47,6 +47,7 @@ pub const SPEC: MethodSpec = MethodSpec {
     description: "BOReL (no reward relabelling): GRU belief VAE pre-trained on contiguous sequences, frozen; per-step belief; online protocol",
     section: "docs/methods.md §4.4",
     default_protocol: Protocol::Online,
+    pretrains: true,
     sections: &[SectionSpec::of::<BorelConfig>()],
     logs: &[],
     configure,
