@@ -64,5 +64,11 @@ pub struct FamilyReference {
 pub const LOCOMOTION_EVAL: EvalBudget =
     EvalBudget { num_steps_per_eval: 600, num_exp_traj_eval: 2, max_path_length: 200 };
 
-/// IDAQ on the 600-step locomotion budget: K = 5, two exploration trajectories and the final z*.
+/// Ant-Goal's budget (`configs/ant-goal.json`): 800 steps, z re-inferred after 2 trajectories
+/// of 200, so 4 trajectories (docs/configs.md §5.2).
+pub const ANT_GOAL_EVAL: EvalBudget =
+    EvalBudget { num_steps_per_eval: 800, num_exp_traj_eval: 2, max_path_length: 200 };
+
+/// IDAQ on the locomotion budgets (600 steps; Ant-Goal's 800 too): K = 5, two exploration
+/// trajectories and the final z*.
 pub const LOCOMOTION_IDAQ: IdaqReference = IdaqReference { candidates: 5, exploration_trajectories: 2 };

@@ -1,7 +1,7 @@
 //! The registry of task families by name.
 
 use crate::TaskFamily;
-use crate::locomotion::{CheetahVel, RandParams};
+use crate::locomotion::{AntGoal, CheetahVel, HumanoidDir, RandParams};
 use crate::point_robot::{PointRobot, SparseMode};
 
 /// A family name the registry does not know; the message lists the known names.
@@ -24,6 +24,8 @@ pub fn families() -> Vec<Box<dyn TaskFamily>> {
         Box::new(PointRobot::idaq_setting_b()),
         Box::new(PointRobot::idaq_setting_c()),
         Box::new(CheetahVel::default()),
+        Box::new(AntGoal::default()),
+        Box::new(HumanoidDir::default()),
         Box::new(RandParams::hopper()),
         Box::new(RandParams::walker()),
     ]

@@ -5,14 +5,16 @@
 #![cfg(feature = "mujoco")]
 
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 use omrl_kernels::math;
 use omrl_sim::Env;
 use omrl_sim::locomotion::rand_params::Robot;
-use omrl_sim::locomotion::{Backend, CheetahVel, LocoEnv, Profile, RandParams};
+use omrl_sim::locomotion::{AntGoal, Backend, CheetahVel, HumanoidDir, LocoEnv, Profile, RandParams};
 use omrl_sim::model::inertia::compile_inertials;
 use omrl_sim::model::mujoco_sim::{MujocoSim, mujoco_version};
 use omrl_sim::model::robots;
+use omrl_sim::model::{PhysParams, Physics, kinematics};
 use omrl_sim::seeding::stream;
 use rand::Rng;
 
@@ -65,7 +67,8 @@ fn compiled_masses_and_inertias_equal() {
     if !mujoco_ready() {
         return;
     }
-    for m in [robots::half_cheetah(), robots::hopper(), robots::walker2d()] {
+    for m in [robots::half_cheetah(), robots::hopper(), robots::walker2d(), robots::ant(), robots::humanoid()]
+    {
         let (mass, inertia) = MujocoSim::compiled_inertia(&m).unwrap();
         let ours = compile_inertials(&m);
         // Same formulas in f64: agreement to rounding (relative 1e-9).
@@ -147,8 +150,10 @@ fn rest_pose_after_one_second_of_zero_action() {
 /// termination, over `steps` seeded random-action steps with resets.
 fn occupancy(env: &mut LocoEnv, steps: usize) -> (Vec<f64>, usize) {
     let model = env.physics().model().clone();
+    // (qpos address, range): the address equals the joint index on planar robots, not under a
+    // free root.
     let ranges: Vec<(usize, [f64; 2])> =
-        model.joints().enumerate().filter_map(|(d, (_, j))| j.range.map(|r| (d, r))).collect();
+        model.joint_addresses().filter_map(|a| a.joint.range.map(|r| (a.qpos, r))).collect();
     let mut rng = stream(11, &["occupancy"]);
     let mut sums = vec![0.0; ranges.len()];
     let mut terminations = 0;
@@ -226,4 +231,220 @@ fn open_loop_gait_return_over_one_second() {
         let tol = (0.35 * rr.abs().max(rm.abs())).max(3.0);
         assert!((rr - rm).abs() < tol, "{name} {profile:?}: return {rr} vs {rm}");
     });
+}
+
+/// The ant (free root, welded legs) on MuJoCo and on one rapier profile, task `task`.
+fn ants(task: usize, profile: Profile) -> (LocoEnv, LocoEnv) {
+    (AntGoal::new(profile).env(task), AntGoal::new(Backend::Mujoco).env(task))
+}
+
+#[test]
+fn ant_observations_and_rewards_from_identical_states_equal() {
+    if !mujoco_ready() {
+        return;
+    }
+    let (mut r, mut m) = ants(7, Profile::Reference);
+    // A tilted, yawed, moving torso away from the origin, every joint inside its range, and an
+    // unnormalised quaternion (a reset's): MuJoCo reports it as given until it steps.
+    let mut qpos = vec![0.4, -0.7, 0.62, 0.97, 0.08, -0.05, 0.21];
+    qpos.extend([0.2, 0.9, -0.3, -0.8, 0.1, -1.1, -0.4, 0.6]);
+    let qvel: Vec<f64> = (0..14).map(|i| 0.3 * math::sin(i as f64 + 0.5)).collect();
+    let (or, om) = (r.set_state(&qpos, &qvel), m.set_state(&qpos, &qvel));
+    // f32 state in rapier: 1e-5 (positions up to ~1 m, velocities up to 0.3 rad/s and m/s).
+    for (i, (a, b)) in or.iter().zip(&om).enumerate() {
+        assert!((a - b).abs() < 1e-5, "ant obs[{i}]: rapier {a} vs MuJoCo {b}");
+    }
+    // The torso frame and a welded leg body's frame (its position reads the torso's).
+    for body in [1, 2, 4] {
+        let (a, b) = (r.physics().xpos(body), m.physics().xpos(body));
+        assert!((0..3).all(|k| (a[k] - b[k]).abs() < 1e-5), "ant xpos[{body}]: {a:?} vs {b:?}");
+    }
+    let action = vec![0.4; 8];
+    let before = r.physics().qpos().to_vec();
+    let (rr, tr) = r.rules().reward_and_termination(&before, r.physics(), &action);
+    let (rm, tm) = m.rules().reward_and_termination(&before, m.physics(), &action);
+    // The reward reads positions only: 1e-5.
+    assert!((rr - rm).abs() < 1e-5 && !tr && !tm, "ant reward {rr} vs {rm}");
+}
+
+#[test]
+fn ant_rest_pose_after_one_second_of_zero_action() {
+    if !mujoco_ready() {
+        return;
+    }
+    let rest = |env: &mut LocoEnv| {
+        let model = env.physics().model().clone();
+        // The model pose, ankles clamped onto their ±30° limits (as every reset does).
+        env.set_state(&model.qpos0(), &vec![0.0; model.nv()]);
+        for _ in 0..steps_per_second(env) {
+            env.step(&[0.0; 8]);
+        }
+        env.physics().qpos().to_vec()
+    };
+    let qm = rest(&mut ants(0, Profile::Reference).1);
+    for profile in PROFILES {
+        let qr = rest(&mut ants(0, profile).0);
+        eprintln!("ant: rapier-{} {qr:.4?}\nant: MuJoCo {qm:.4?}", profile.name());
+        // Height within 3 cm: the ant lands from 0.75 m on feet splayed at the ankle limits and
+        // MuJoCo's soft contacts and limits hold it higher (measured 0.3626 reference, 0.3621
+        // fast, MuJoCo 0.3825; docs/physics.md §2.3).
+        assert!((qr[2] - qm[2]).abs() < 0.03, "ant {profile:?} height {} vs {}", qr[2], qm[2]);
+        // It lands upright near the start on both: xy within 3 cm (measured ≤ 5 mm reference,
+        // 18 mm fast: rapier's solver order breaks the symmetry a little), w of the quaternion
+        // above 0.9998 (tilt and yaw below 0.02 rad; measured w ≥ 0.9999).
+        assert!(qr[0].abs() < 0.03 && qr[1].abs() < 0.03 && qm[0].abs() < 0.03 && qm[1].abs() < 0.03);
+        assert!(qr[3] > 0.9998 && qm[3] > 0.9998, "ant {profile:?} orientation");
+        // Joints within 0.05 rad (measured ≤ 0.004 reference, ≤ 0.016 fast: the hips stay near 0
+        // and the ankles rest on their limits on both engines).
+        for j in 7..15 {
+            assert!((qr[j] - qm[j]).abs() < 0.05, "ant {profile:?} joint {j}: {} vs {}", qr[j], qm[j]);
+        }
+    }
+}
+
+/// A humanoid state away from the model pose: torso moved, tilted, yawed and moving, every joint
+/// inside its range and moving, the quaternion unnormalised (as a reset leaves it).
+fn humanoid_state() -> (Vec<f64>, Vec<f64>) {
+    let m = robots::humanoid();
+    let mut qpos = vec![0.3, -0.2, 1.25, 0.95, 0.1, -0.2, 0.15];
+    for (i, (_, j)) in m.joints().skip(1).enumerate() {
+        let [lo, hi] = j.range.unwrap();
+        qpos.push(lo + (hi - lo) * (0.2 + 0.6 * ((i as f64) * 0.37).fract()));
+    }
+    let qvel = (0..m.nv()).map(|i| 0.5 * math::sin(1.7 * i as f64 + 0.3)).collect();
+    (qpos, qvel)
+}
+
+#[test]
+fn humanoid_cinert_cvel_and_com_equal_mujocos_from_identical_states() {
+    if !mujoco_ready() {
+        return;
+    }
+    let model = Arc::new(robots::humanoid());
+    let ins = compile_inertials(&model);
+    let mut mj = MujocoSim::new(model.clone(), &PhysParams::nominal(&model)).unwrap();
+    let (qpos, qvel) = humanoid_state();
+    mj.set_state(&qpos, &qvel);
+    // omrl's kinematics of MuJoCo's own state against MuJoCo's mj_forward: the same formulas in
+    // f64, 1e-10 absolute (values up to ~10).
+    let k = kinematics::forward(&model, &ins, mj.qpos());
+    let com = kinematics::subtree_com(&model, &ins, &k);
+    let ours = |rows: Vec<Vec<f64>>| rows.into_iter().flatten().collect::<Vec<f64>>();
+    let checks = [
+        ("xpos", ours(k.xpos.iter().map(|x| x.to_vec()).collect())),
+        ("xipos", ours(k.xipos.iter().map(|x| x.to_vec()).collect())),
+        ("subtree_com", ours(com.iter().map(|x| x.to_vec()).collect())),
+        ("cinert", ours(kinematics::cinert(&model, &ins, &k, &com).iter().map(|r| r.to_vec()).collect())),
+        ("cvel", ours(kinematics::cvel(&model, &k, mj.qvel(), &com).iter().map(|r| r.to_vec()).collect())),
+    ];
+    for (name, ours) in checks {
+        let theirs = mj.data(name).unwrap();
+        assert_eq!(ours.len(), theirs.len(), "{name}");
+        for (i, (a, b)) in ours.iter().zip(&theirs).enumerate() {
+            assert!((a - b).abs() < 1e-10, "{name}[{i}]: omrl {a} vs MuJoCo {b}");
+        }
+    }
+    // qfrc_actuator after a step is gear · ctrl on each motor's DOF; cfrc_ext stays zero in
+    // MuJoCo 4 too (mj_step does not run mj_rnePostConstraint without sensors that need it).
+    let ctrl: Vec<f64> = (0..17).map(|i| 0.5 * math::sin(i as f64)).collect();
+    mj.step(&ctrl);
+    let qfrc = mj.data("qfrc_actuator").unwrap();
+    let dofs = model.motor_dofs();
+    for (i, q) in qfrc.iter().enumerate() {
+        let expect = dofs
+            .iter()
+            .position(|&d| d == i)
+            .map_or(0.0, |a| model.motors[a].gear * ctrl[a].clamp(-0.4, 0.4));
+        assert!((q - expect).abs() < 1e-12, "qfrc_actuator[{i}]: {q} vs {expect}");
+    }
+    let cfrc = mj.data("cfrc_ext").unwrap();
+    eprintln!(
+        "humanoid: MuJoCo max |cfrc_ext| after a step {}",
+        cfrc.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+    );
+}
+
+#[test]
+fn humanoid_observations_and_rewards_from_identical_states_equal() {
+    if !mujoco_ready() {
+        return;
+    }
+    let (r_fam, m_fam) = (HumanoidDir::new(Profile::Reference), HumanoidDir::new(Backend::Mujoco));
+    let (mut r, mut m) = (r_fam.env(13), m_fam.env(13));
+    let (qpos, qvel) = humanoid_state();
+    let (or, om) = (r.set_state(&qpos, &qvel), m.set_state(&qpos, &qvel));
+    assert_eq!((or.len(), om.len()), (376, 376));
+    // rapier's f32 state, amplified in cinert/cvel by masses up to 8 kg and lever arms up to
+    // 1 m: 1e-4.
+    for (i, (a, b)) in or.iter().zip(&om).enumerate() {
+        assert!((a - b).abs() < 1e-4, "humanoid obs[{i}]: rapier {a} vs MuJoCo {b}");
+    }
+    let action = vec![0.3; 17];
+    let mut before = r.physics().qpos().to_vec();
+    before[0] -= 0.01;
+    let (rr, tr) = r.rules().reward_and_termination(&before, r.physics(), &action);
+    let (rm, tm) = m.rules().reward_and_termination(&before, m.physics(), &action);
+    // The velocity term divides a centre-of-mass shift by 0.003: 1e-3.
+    assert!((rr - rm).abs() < 1e-3 && tr == tm, "humanoid reward {rr} vs {rm}, done {tr} vs {tm}");
+}
+
+#[test]
+fn humanoid_fall_under_zero_action() {
+    if !mujoco_ready() {
+        return;
+    }
+    // (torso height after 0.3 s, env step of the fall) from the clamped model pose.
+    let fall = |env: &mut LocoEnv| {
+        let model = env.physics().model().clone();
+        env.set_state(&model.qpos0(), &vec![0.0; model.nv()]);
+        let (mut z20, mut fell) = (0.0, None);
+        for t in 0..200usize {
+            let s = env.step(&[0.0; 17]);
+            if t == 19 {
+                z20 = env.physics().qpos()[2];
+            }
+            if s.terminated {
+                fell = Some(t);
+                break;
+            }
+        }
+        (z20, fell)
+    };
+    let (zm, fm) = fall(&mut HumanoidDir::new(Backend::Mujoco).env(0));
+    for profile in PROFILES {
+        let (zr, fr) = fall(&mut HumanoidDir::new(profile).env(0));
+        eprintln!(
+            "humanoid: rapier-{} z(0.3 s) {zr:.4}, fall step {fr:?}; MuJoCo {zm:.4}, {fm:?}",
+            profile.name()
+        );
+        // Both sag from 1.4 m on knees held at their −2° limit and fall within the episode: the
+        // fall within 5 env steps of MuJoCo's and the height after 0.3 s within 2 cm (measured:
+        // the same step, the 42nd, on both profiles; heights 1.2809 reference, 1.2810 fast,
+        // MuJoCo 1.2821).
+        let (fr, fm) = (fr.expect("rapier falls"), fm.expect("MuJoCo falls"));
+        assert!(fr.abs_diff(fm) <= 5, "humanoid {profile:?}: fall {fr} vs {fm}");
+        assert!((zr - zm).abs() < 0.02, "humanoid {profile:?}: z {zr} vs {zm}");
+    }
+}
+
+#[test]
+fn humanoid_joint_range_occupancy_and_fall_rate() {
+    if !mujoco_ready() {
+        return;
+    }
+    let (om, tm) = occupancy(&mut HumanoidDir::new(Backend::Mujoco).env(9), 3000);
+    for profile in PROFILES {
+        let (or, tr) = occupancy(&mut HumanoidDir::new(profile).env(9), 3000);
+        eprintln!("humanoid: rapier-{} falls {tr}, MuJoCo {tm}", profile.name());
+        let gaps: Vec<f64> = or.iter().zip(&om).map(|(a, b)| (a - b).abs()).collect();
+        eprintln!("humanoid: rapier-{} occupancy gaps {gaps:.3?}", profile.name());
+        // Mean joint positions within 0.08 of the range (measured ≤ 0.030 reference, ≤ 0.024
+        // fast) and falls per 3000 steps within a factor 1.5, as for the planar walkers
+        // (measured 127 reference, 125 fast, MuJoCo 120: episodes of about 24 steps).
+        for (j, (a, b)) in or.iter().zip(&om).enumerate() {
+            assert!((a - b).abs() < 0.08, "humanoid {profile:?} joint {j}: {a:.3} vs {b:.3}");
+        }
+        let (tr, tm) = (tr as f64, tm as f64);
+        assert!(tr <= 1.5 * tm + 1.0 && tm <= 1.5 * tr + 1.0, "humanoid {profile:?}: {tr} vs {tm}");
+    }
 }

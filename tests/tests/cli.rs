@@ -109,17 +109,20 @@ fn bad_input_gets_one_clear_error() {
 
 #[test]
 fn locomotion_families_collect_with_the_same_command() {
-    let dir = tempfile::tempdir().unwrap();
-    let s = dir.path().to_str().unwrap();
-    let o =
-        omrl(&["collect", "hopper-rand-params", "--profile", "ci", "--tasks", "1", "--quiet", "--out", s]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let o = omrl(&["dataset", "verify", s]);
-    assert!(
-        o.status.success() && stdout(&o).contains("1 `hopper-rand-params` task file(s)"),
-        "{}",
-        stdout(&o)
-    );
+    for family in ["hopper-rand-params", "humanoid-dir"] {
+        let dir = tempfile::tempdir().unwrap();
+        let s = dir.path().to_str().unwrap();
+        let o = omrl(&["collect", family, "--profile", "ci", "--tasks", "1", "--quiet", "--out", s]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let o = omrl(&["dataset", "verify", s]);
+        assert!(
+            o.status.success() && stdout(&o).contains(&format!("1 `{family}` task file(s)")),
+            "{}",
+            stdout(&o)
+        );
+        let o = omrl(&["dataset", "inspect", s]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
 }
 
 #[test]

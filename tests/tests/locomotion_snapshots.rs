@@ -37,3 +37,13 @@ fn hopper_rand_params_first_steps() {
 fn walker_rand_params_first_steps() {
     insta::assert_json_snapshot!(first_steps("walker-rand-params"));
 }
+
+#[test]
+fn ant_goal_first_steps() {
+    insta::assert_json_snapshot!(first_steps("ant-goal"));
+}
+
+#[test]
+fn humanoid_dir_first_steps() {
+    insta::assert_json_snapshot!(first_steps("humanoid-dir"));
+}

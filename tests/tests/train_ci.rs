@@ -154,3 +154,31 @@ fn ci_cheetah_run_with_brac_trains_and_evaluates() {
     assert_eq!(eval.np.per_task.len(), 10);
     assert!(eval.offline.average_return.is_finite());
 }
+
+#[test]
+fn ci_ant_goal_run_snapshot_and_evaluation() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = store(dir.path(), "ant-goal");
+    let run = dir.path().join("run");
+    let report = train(&options(&data, &run, 0)).unwrap();
+    insta::assert_json_snapshot!("ci_ant_goal_csro_run", snapshot_of(&report.records));
+    // The family's reference config reached the run where the ci profile does not shrink it.
+    let spec = RunSpec::read(&run).unwrap();
+    let saved: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(run.join("run.json")).unwrap()).unwrap();
+    assert_eq!(saved["config"]["csro"]["club_loss_weight"].as_f64(), Some(50.0));
+    let eval = report.records.last().unwrap().eval.as_ref().unwrap();
+    assert_eq!(eval.np.per_task.len(), 10);
+    let inputs = reopen(&spec, None).unwrap();
+    let (learner, _) = load_checkpoint(&run, &spec).unwrap().unwrap();
+    let r = evaluate_protocol(
+        &learner.eval_policy(),
+        &inputs,
+        &spec,
+        TestProtocol::Reference(Protocol::Offline),
+        &inputs.data.test_tasks,
+        5,
+    )
+    .unwrap();
+    assert!(r.average_return.is_finite() && r.average_return < 0.0, "{}", r.average_return);
+}

@@ -1,19 +1,25 @@
-//! MuJoCo-family locomotion tasks on rapier3d (docs/families.md §1.2, §1.5–§1.7; issue 5).
+//! MuJoCo-family locomotion tasks on rapier3d (docs/families.md §1.2–§1.7; issue 5).
 //!
 //! - [`cheetah_vel`]: `cheetah-vel`, target velocities `linspace(1, 3, 40)`.
+//! - [`ant_goal`]: `ant-goal`, goals on the radius-2 circle at angles `kπ/20` (§1.3).
+//! - [`humanoid_dir`]: `humanoid-dir`, running directions `kπ/20` (§1.4).
 //! - [`rand_params`]: `hopper-rand-params` and `walker-rand-params`, one machinery for both.
 //! - [`env`]: the shared [`LocoEnv`] and the [`TaskRules`] a family supplies.
 //! - [`speed`]: seeded rollouts to rows and env-steps/s measurement (for `omrl env …`/`bench`).
 
+pub mod ant_goal;
 pub mod cheetah_vel;
 pub mod env;
+pub mod humanoid_dir;
 pub mod rand_params;
 pub mod speed;
 
 use std::sync::Arc;
 
+pub use ant_goal::AntGoal;
 pub use cheetah_vel::CheetahVel;
 pub use env::{LocoEnv, TaskRules};
+pub use humanoid_dir::HumanoidDir;
 pub use rand_params::RandParams;
 
 use crate::model::{ModelDesc, PhysParams, Physics, RapierSim, SimConfig};

@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use rand::Rng;
 
-use super::{Backend, CheetahVel, Profile, RandParams, rand_params::Robot};
+use super::{AntGoal, Backend, CheetahVel, HumanoidDir, Profile, RandParams, rand_params::Robot};
 use crate::seeding::stream;
 use crate::{Env, TaskFamily};
 
@@ -135,8 +135,10 @@ pub fn bench_families() -> Vec<(String, Box<dyn TaskFamily>)> {
     let backends = rapier.into_iter().chain(available_mujoco());
     let mut out: Vec<(String, Box<dyn TaskFamily>)> = Vec::new();
     for b in backends {
-        let fams: [Box<dyn TaskFamily>; 3] = [
+        let fams: [Box<dyn TaskFamily>; 5] = [
             Box::new(CheetahVel::new(b)),
+            Box::new(AntGoal::new(b)),
+            Box::new(HumanoidDir::new(b)),
             Box::new(RandParams::new(Robot::Hopper, b)),
             Box::new(RandParams::new(Robot::Walker, b)),
         ];
@@ -163,6 +165,8 @@ pub fn mujoco_anchor(family: &str) -> Option<f64> {
         "cheetah-vel" => Some(26_847.0),
         "hopper-rand-params" => Some(11_045.0),
         "walker-rand-params" => Some(9_547.0),
+        "ant-goal" => Some(4_834.0),
+        "humanoid-dir" => Some(4_348.0),
         _ => None,
     }
 }

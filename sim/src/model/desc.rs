@@ -56,6 +56,9 @@ pub enum Integrator {
 pub struct MjOptions {
     /// `<option integrator>`.
     pub integrator: Integrator,
+    /// `<option solver="PGS" iterations=…>` (the humanoid's); `None` is MuJoCo's default Newton
+    /// solver with its default iterations.
+    pub pgs_iterations: Option<usize>,
     /// Default geom `solimp`.
     pub geom_solimp: [f64; 3],
     /// Default geom `solref`.
@@ -73,6 +76,7 @@ impl MjOptions {
     pub fn defaults(integrator: Integrator) -> Self {
         Self {
             integrator,
+            pgs_iterations: None,
             geom_solimp: [0.9, 0.95, 0.001],
             geom_solref: [0.02, 1.0],
             geom_margin: 0.0,
@@ -108,16 +112,39 @@ pub struct BodyDesc {
     pub geoms: Vec<GeomDesc>,
 }
 
-/// Joint type (only the kinds the planar walkers use; free and ball roots come with Ant).
+/// Joint type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum JointKind {
     /// Prismatic joint along `axis` (one DOF).
     Slide,
     /// Revolute joint about `axis` through `pos` (one DOF).
     Hinge,
+    /// MuJoCo's free joint (the ant's root): 7 qpos, the body frame's world position and its
+    /// orientation quaternion `(w, x, y, z)`, and 6 qvel, the body origin's linear velocity in
+    /// the world frame and the angular velocity in the body frame (docs/physics.md §2.2). Only
+    /// on a body whose parent is the world; `axis`, `pos`, `range`, springs and `ref` are unused.
+    Free,
 }
 
-/// A one-DOF joint with MuJoCo's passive parameters.
+impl JointKind {
+    /// Generalized coordinates of this kind (MuJoCo's `nq` contribution).
+    pub fn nq(self) -> usize {
+        match self {
+            Self::Free => 7,
+            Self::Slide | Self::Hinge => 1,
+        }
+    }
+
+    /// Degrees of freedom of this kind (MuJoCo's `nv` contribution).
+    pub fn nv(self) -> usize {
+        match self {
+            Self::Free => 6,
+            Self::Slide | Self::Hinge => 1,
+        }
+    }
+}
+
+/// A joint with MuJoCo's passive parameters (one DOF, or six for a free joint).
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointDesc {
     /// MuJoCo joint name.
@@ -244,6 +271,19 @@ impl GeomDesc {
     }
 }
 
+/// Where a joint's state lives: its body and its first `qpos` and `qvel` indices.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointAddress<'a> {
+    /// Body id (1-based; 0 is the world).
+    pub body: usize,
+    /// The joint.
+    pub joint: &'a JointDesc,
+    /// First `qpos` index (MuJoCo `jnt_qposadr`).
+    pub qpos: usize,
+    /// First `qvel` index (MuJoCo `jnt_dofadr`).
+    pub dof: usize,
+}
+
 /// A motor actuator: `force = gear · clip(ctrl, ctrlrange)` on one joint.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MotorDesc {
@@ -289,9 +329,26 @@ impl ModelDesc {
         1 + self.bodies.iter().map(|b| b.geoms.len()).sum::<usize>()
     }
 
-    /// Number of DOFs (= `nq` for these one-DOF joints; MuJoCo's `nv`).
+    /// Number of DOFs (MuJoCo's `nv`; a free joint has 6).
     pub fn nv(&self) -> usize {
-        self.bodies.iter().map(|b| b.joints.len()).sum()
+        self.joints().map(|(_, j)| j.kind.nv()).sum()
+    }
+
+    /// Number of generalized coordinates (MuJoCo's `nq`; a free joint has 7, so `nq = nv + 1` per
+    /// free joint).
+    pub fn nq(&self) -> usize {
+        self.joints().map(|(_, j)| j.kind.nq()).sum()
+    }
+
+    /// Every joint with its body id and its first `qpos` and `qvel` addresses (MuJoCo's
+    /// `jnt_qposadr`, `jnt_dofadr`), in joint order.
+    pub fn joint_addresses(&self) -> impl Iterator<Item = JointAddress<'_>> {
+        self.joints().scan((0, 0), |(q, d), (body, joint)| {
+            let a = JointAddress { body, joint, qpos: *q, dof: *d };
+            *q += joint.kind.nq();
+            *d += joint.kind.nv();
+            Some(a)
+        })
     }
 
     /// Env dt: `timestep · frame_skip`.
@@ -309,14 +366,40 @@ impl ModelDesc {
         self.bodies.iter().enumerate().flat_map(|(k, b)| b.geoms.iter().map(move |g| (k + 1, g)))
     }
 
-    /// The DOF index of joint `name`.
+    /// The (first) DOF index of joint `name`: its `qvel` address.
     pub fn dof_of(&self, name: &str) -> Option<usize> {
-        self.joints().position(|(_, j)| j.name == name)
+        self.joint_addresses().find(|a| a.joint.name == name).map(|a| a.dof)
     }
 
-    /// MuJoCo's `qpos0`: every joint's `ref`, in DOF order.
+    /// The (first) `qpos` address of joint `name`.
+    pub fn qpos_of(&self, name: &str) -> Option<usize> {
+        self.joint_addresses().find(|a| a.joint.name == name).map(|a| a.qpos)
+    }
+
+    /// MuJoCo's `qpos0` (length nq): every slide's and hinge's `ref`, and for a free joint the
+    /// body's model position and orientation (its `pos` and `quat` in the world).
     pub fn qpos0(&self) -> Vec<f64> {
-        self.joints().map(|(_, j)| j.reference).collect()
+        let mut q = Vec::with_capacity(self.nq());
+        for (b, j) in self.joints() {
+            match j.kind {
+                JointKind::Free => {
+                    let body = &self.bodies[b - 1];
+                    q.extend_from_slice(&body.pos);
+                    q.extend_from_slice(&body.quat);
+                }
+                JointKind::Slide | JointKind::Hinge => q.push(j.reference),
+            }
+        }
+        q
+    }
+
+    /// MuJoCo's `body_weldid`: the nearest body at or above `b` that has a joint (0, the world,
+    /// if none). A jointless body is welded to it and moves with it.
+    pub fn weld_root(&self, mut b: usize) -> usize {
+        while b != 0 && self.bodies[b - 1].joints.is_empty() {
+            b = self.bodies[b - 1].parent;
+        }
+        b
     }
 
     /// The DOF each motor drives, in actuator order.
@@ -357,14 +440,16 @@ impl ModelDesc {
 
     /// Whether MuJoCo would collide geoms `g1` and `g2` (ids, floor = 0): the contype/conaffinity
     /// OR-rule, never within one body, and never between a body and its parent unless the parent
-    /// is the world (MuJoCo's default `filterparent`).
+    /// is the world (MuJoCo's default `filterparent`). As in MuJoCo, bodies count by their weld
+    /// ([`ModelDesc::weld_root`]): jointless bodies belong to the body they are welded to.
     pub fn geoms_collide(&self, g1: usize, g2: usize) -> bool {
         let ((b1, c1), (b2, c2)) = (self.geom_contact(g1), self.geom_contact(g2));
-        if b1 == b2 {
+        let (w1, w2) = (self.weld_root(b1), self.weld_root(b2));
+        if w1 == w2 {
             return false;
         }
-        let parent = |b: usize| if b == 0 { 0 } else { self.bodies[b - 1].parent };
-        let adjacent = (b1 != 0 && b2 != 0) && (parent(b1) == b2 || parent(b2) == b1);
+        let parent = |w: usize| if w == 0 { 0 } else { self.weld_root(self.bodies[w - 1].parent) };
+        let adjacent = (w1 != 0 && w2 != 0) && (parent(w1) == w2 || parent(w2) == w1);
         let affinity = (c1.contype & c2.conaffinity) != 0 || (c2.contype & c1.conaffinity) != 0;
         affinity && !adjacent
     }

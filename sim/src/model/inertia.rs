@@ -70,36 +70,64 @@ pub fn body_inertial(geoms: &[GeomDesc]) -> Inertial {
             let (mass, inertia) = geom_mass_inertia(g);
             Inertial { mass, ipos: g.pos, iquat: g.quat, inertia }
         }
-        _ => {
-            let parts: Vec<(f64, Vec3, Matrix3<f64>)> = geoms
+        _ => combine(
+            geoms
                 .iter()
                 .map(|g| {
                     let (m, i) = geom_mass_inertia(g);
                     let r = rot(g.quat);
                     (m, g.pos, r * Matrix3::from_diagonal(&Vector3::from(i)) * r.transpose())
                 })
-                .collect();
-            let mass: f64 = parts.iter().map(|p| p.0).sum();
-            let com = parts.iter().fold(Vector3::zeros(), |acc, p| acc + Vector3::from(p.1) * p.0) / mass;
-            let tensor = parts.iter().fold(Matrix3::zeros(), |acc, (m, p, i)| {
-                let d = Vector3::from(*p) - com;
-                acc + i + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * *m
-            });
-            let eig = SymmetricEigen::new(tensor);
-            let mut order = [0usize, 1, 2];
-            order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-            let mut axes = Matrix3::from_columns(&order.map(|k| eig.eigenvectors.column(k).into_owned()));
-            if axes.determinant() < 0.0 {
-                axes.set_column(2, &(-axes.column(2)));
-            }
-            Inertial {
-                mass,
-                ipos: com.into(),
-                iquat: quat_of(axes),
-                inertia: order.map(|k| eig.eigenvalues[k]),
-            }
-        }
+                .collect(),
+        ),
     }
+}
+
+/// Masses at centres `p` with inertia tensors about them, in one frame, combined into one
+/// inertial frame: the tensor about the common centre of mass, diagonalised, principal moments in
+/// decreasing order (MuJoCo's compiler).
+fn combine(parts: Vec<(f64, Vec3, Matrix3<f64>)>) -> Inertial {
+    let mass: f64 = parts.iter().map(|p| p.0).sum();
+    let com = parts.iter().fold(Vector3::zeros(), |acc, p| acc + Vector3::from(p.1) * p.0) / mass;
+    let tensor = parts.iter().fold(Matrix3::zeros(), |acc, (m, p, i)| {
+        let d = Vector3::from(*p) - com;
+        acc + i + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * *m
+    });
+    let eig = SymmetricEigen::new(tensor);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let mut axes = Matrix3::from_columns(&order.map(|k| eig.eigenvectors.column(k).into_owned()));
+    if axes.determinant() < 0.0 {
+        axes.set_column(2, &(-axes.column(2)));
+    }
+    Inertial { mass, ipos: com.into(), iquat: quat_of(axes), inertia: order.map(|k| eig.eigenvalues[k]) }
+}
+
+/// The inertial frame of several bodies rigidly welded together: each body's inertial frame with
+/// the pose `(pos, quat)` of that body in a common frame, combined in that frame. This is what a
+/// jointless body adds to the body it is welded to (docs/physics.md §2.3).
+pub fn weld_inertials(parts: &[(Inertial, Vec3, Quat)]) -> Inertial {
+    if let [(one, pos, quat)] = parts
+        && *pos == [0.0; 3]
+        && *quat == [1.0, 0.0, 0.0, 0.0]
+    {
+        return *one;
+    }
+    combine(
+        parts
+            .iter()
+            .filter(|(i, _, _)| i.mass > 0.0)
+            .map(|(i, pos, quat)| {
+                let r = rot(*quat);
+                let com = Vector3::from(*pos) + r * Vector3::from(i.ipos);
+                let t = inertia_tensor(i);
+                let t = Matrix3::new(
+                    t[0][0], t[0][1], t[0][2], t[1][0], t[1][1], t[1][2], t[2][0], t[2][1], t[2][2],
+                );
+                (i.mass, com.into(), r * t * r.transpose())
+            })
+            .collect(),
+    )
 }
 
 /// Every body's inertial frame, indexed by MuJoCo body id (0 = world), with `settotalmass`
@@ -186,5 +214,70 @@ mod tests {
         let q = ins[4].iquat;
         assert!((q[0] - h).abs() < 1e-15 && (q[2] + h).abs() < 1e-15, "foot iquat {q:?}");
         assert_eq!(ins[2].ipos, [0.0, 0.0, -0.225]);
+    }
+
+    #[test]
+    fn ant_matches_hand_computed_and_mujoco_compiled_inertia() {
+        // By hand from the XML: density 5. Torso sphere r = 0.25: m = 5·(4/3)π·0.25³,
+        // I = (2/5)·m·r². Capsules r = 0.08 from (0, 0, 0) to (±0.2, ±0.2, 0) (h = 0.2√2) or to
+        // (±0.4, ±0.4, 0) (h = 0.4√2): a cylinder m_c = 5πr²h plus two hemispheres m_s = 5·(4/3)πr³,
+        // axial m_c·r²/2 + (2/5)·m_s·r², perpendicular m_c(3r² + h²)/12 + m_s(2r²/5 + h²/4 + 3hr/8).
+        let ins = compile_inertials(&robots::ant());
+        let sphere_m = 5.0 * 4.0 / 3.0 * PI * (0.25 * 0.25 * 0.25);
+        let capsule = |h: f64| {
+            let r = 0.08f64;
+            let (mc, ms) = (5.0 * PI * r * r * h, 5.0 * 4.0 / 3.0 * PI * r * r * r);
+            let perp = mc * (3.0 * r * r + h * h) / 12.0
+                + ms * (2.0 * r * r / 5.0 + h * h / 4.0 + 3.0 * h * r / 8.0);
+            (mc + ms, perp, mc * r * r / 2.0 + 2.0 * ms * r * r / 5.0)
+        };
+        assert!(close(ins[1].mass, sphere_m, 1e-14));
+        assert!(ins[1].inertia.iter().all(|&i| close(i, 0.4 * sphere_m * 0.0625, 1e-14)));
+        let (short, long) = (capsule(0.2 * 2f64.sqrt()), capsule(0.4 * 2f64.sqrt()));
+        for leg in 0..4 {
+            for (b, (m, perp, axial)) in [(2 + 3 * leg, short), (3 + 3 * leg, short), (4 + 3 * leg, long)] {
+                assert!(close(ins[b].mass, m, 1e-13), "body {b}");
+                let i = ins[b].inertia;
+                assert!(close(i[0], perp, 1e-13) && close(i[1], perp, 1e-13) && close(i[2], axial, 1e-13));
+            }
+        }
+        // MuJoCo 4.0.1's compiled values of the reference ant.xml (torso, front_left_leg, its foot),
+        // and its frames: the capsule's midpoint, z along the capsule.
+        let mujoco = [
+            (1, 0.32724923474893675, [0.008181230868723419; 3]),
+            (2, 0.03915775372846671, [0.0005679660831928001, 0.0005679660831928001, 0.00011844189805957145]),
+            (4, 0.06759220453268026, [0.0026747906600381815, 0.0026747906600381815, 0.00020943214063305483]),
+        ];
+        for (b, m, i) in mujoco {
+            assert!(close(ins[b].mass, m, 1e-12), "body {b}");
+            assert!(ins[b].inertia.iter().zip(i).all(|(a, e)| close(*a, e, 1e-12)), "body {b}");
+        }
+        assert_eq!(ins[4].ipos, [0.2, 0.2, 0.0]);
+        let q = ins[2].iquat;
+        assert!((q[0] - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-15 && (q[1] - 0.5).abs() < 1e-15);
+        assert!((q[2] + 0.5).abs() < 1e-15 && q[3].abs() < 1e-15);
+    }
+
+    #[test]
+    fn welding_combines_about_the_common_centre_of_mass() {
+        // The torso and its four welded `*_leg` capsules: 0.4839 kg centred on the torso, with the
+        // capsules' tensors rotated and shifted (parallel axes) into the torso frame.
+        let ant = robots::ant();
+        let ins = compile_inertials(&ant);
+        let parts: Vec<_> =
+            [1, 2, 5, 8, 11].iter().map(|&b| (ins[b], [0.0; 3], [1.0, 0.0, 0.0, 0.0])).collect();
+        let w = weld_inertials(&parts);
+        assert!(close(w.mass, ins[1].mass + 4.0 * ins[2].mass, 1e-14));
+        assert!(w.ipos.iter().all(|x| x.abs() < 1e-15), "{:?}", w.ipos);
+        // About z each capsule adds its perpendicular moment plus m·d² with d = |(0.1, 0.1)|.
+        let (m, i) = (ins[2].mass, ins[2].inertia);
+        let izz = ins[1].inertia[2] + 4.0 * (i[0] + m * 0.02);
+        let t = inertia_tensor(&w);
+        assert!(close(t[2][2], izz, 1e-12), "{} vs {izz}", t[2][2]);
+        // About x: half perpendicular, half axial (the capsules lie along the diagonals), plus m·0.01.
+        let ixx = ins[1].inertia[0] + 4.0 * ((i[0] + i[2]) / 2.0 + m * 0.01);
+        assert!(close(t[0][0], ixx, 1e-12) && close(t[1][1], ixx, 1e-12) && t[0][1].abs() < 1e-15);
+        // A single body at the identity is itself.
+        assert_eq!(weld_inertials(&parts[..1]), ins[1]);
     }
 }

@@ -8,7 +8,7 @@
 
 use std::fmt::Write;
 
-use super::desc::{Integrator, ModelDesc, Quat, Shape, Vec3};
+use super::desc::{Integrator, JointKind, ModelDesc, Quat, Shape, Vec3};
 use super::inertia::body_inertial;
 
 fn v(x: Vec3) -> String {
@@ -36,9 +36,10 @@ pub fn to_mjcf(model: &ModelDesc) -> String {
     let mut x = String::new();
     let _ = writeln!(x, "<mujoco model=\"{}\">", model.name);
     let _ = writeln!(x, "  <compiler angle=\"radian\" inertiafromgeom=\"true\"/>");
+    let solver = o.pgs_iterations.map_or(String::new(), |n| format!(" solver=\"PGS\" iterations=\"{n}\""));
     let _ = writeln!(
         x,
-        "  <option timestep=\"{}\" gravity=\"{}\" integrator=\"{integrator}\"/>",
+        "  <option timestep=\"{}\" gravity=\"{}\" integrator=\"{integrator}\"{solver}/>",
         model.timestep,
         v(model.gravity)
     );
@@ -84,8 +85,17 @@ fn write_children(model: &ModelDesc, parent: usize, depth: usize, density_scale:
         let _ = writeln!(x, "{pad}<body name=\"{}\" pos=\"{}\" quat=\"{}\">", b.name, v(b.pos), q(b.quat));
         for j in &b.joints {
             let kind = match j.kind {
-                super::desc::JointKind::Slide => "slide",
-                super::desc::JointKind::Hinge => "hinge",
+                JointKind::Slide => "slide",
+                JointKind::Hinge => "hinge",
+                JointKind::Free => {
+                    // A free joint has no axis, range, spring or ref; qpos0 is the body's pose.
+                    let _ = writeln!(
+                        x,
+                        "{pad}  <joint name=\"{}\" type=\"free\" damping=\"{}\" armature=\"{}\"/>",
+                        j.name, j.damping, j.armature
+                    );
+                    continue;
+                }
             };
             let range = j.range.map_or(" limited=\"false\"".to_owned(), |[lo, hi]| {
                 format!(" limited=\"true\" range=\"{lo} {hi}\"")
@@ -136,11 +146,13 @@ mod tests {
 
     #[test]
     fn mjcf_nests_bodies_and_lists_every_element() {
-        for m in [robots::half_cheetah(), robots::hopper(), robots::walker2d()] {
+        for m in
+            [robots::half_cheetah(), robots::hopper(), robots::walker2d(), robots::ant(), robots::humanoid()]
+        {
             let x = to_mjcf(&m);
             assert_eq!(x.matches("<body ").count(), m.bodies.len());
             assert_eq!(x.matches("</body>").count(), m.bodies.len());
-            assert_eq!(x.matches("<joint name").count(), m.nv());
+            assert_eq!(x.matches("<joint name").count(), m.joints().count());
             assert_eq!(x.matches("<geom name").count(), m.ngeom());
             assert_eq!(x.matches("<motor ").count(), m.motors.len());
         }
@@ -153,6 +165,12 @@ mod tests {
         );
         assert!(t < l && l < f);
         assert!(x.contains("integrator=\"RK4\"") && x.contains("timestep=\"0.004\""));
+        let x = to_mjcf(&robots::ant());
+        assert!(x.contains("<joint name=\"root\" type=\"free\" damping=\"0\" armature=\"0\"/>"));
+        assert!(x.contains("margin=\"0.01\"") && !x.contains("solver="));
+        let x = to_mjcf(&robots::humanoid());
+        assert!(x.contains("integrator=\"RK4\" solver=\"PGS\" iterations=\"50\""));
+        assert_eq!(x.matches("<joint name=\"right_hip_").count(), 3);
     }
 
     #[test]

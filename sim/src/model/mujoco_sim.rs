@@ -59,6 +59,7 @@ pub struct MujocoSim {
     qpos: Vec<f64>,
     qvel: Vec<f64>,
     xpos: Vec<Vec3>,
+    ctrl: Vec<f64>,
 }
 
 /// `obj.attr[:] = value` (numpy array assignment from a list).
@@ -83,6 +84,7 @@ impl MujocoSim {
                 qpos: Vec::new(),
                 qvel: Vec::new(),
                 xpos: Vec::new(),
+                ctrl: vec![0.0; model.motors.len()],
                 model: model.clone(),
                 mj: mj.into_any().unbind(),
                 m: m.unbind(),
@@ -108,6 +110,16 @@ impl MujocoSim {
             Ok((mass, inertia.iter().map(|i| [i[0], i[1], i[2]]).collect()))
         })
         .map_err(|e| e.to_string())
+    }
+
+    /// The `MjData` array `name` (`cinert`, `cvel`, `xipos`, `subtree_com`, `qfrc_actuator`,
+    /// `cfrc_ext`, …) flattened in row-major order, as MuJoCo last computed it (for the
+    /// cross-checks).
+    pub fn data(&self, name: &str) -> Result<Vec<f64>, String> {
+        Python::attach(|py| -> PyResult<Vec<f64>> {
+            self.d.bind(py).getattr(name)?.call_method0("flatten")?.call_method0("tolist")?.extract()
+        })
+        .map_err(|e| format!("MjData.{name}: {e}"))
     }
 
     fn read(&mut self, py: Python<'_>) -> PyResult<()> {
@@ -136,9 +148,12 @@ impl Physics for MujocoSim {
             self.read(py)
         })
         .unwrap_or_else(|e| panic!("MuJoCo set_state failed: {e}"));
+        // mj_resetData zeroed MuJoCo's ctrl.
+        self.ctrl.fill(0.0);
     }
 
     fn step(&mut self, ctrl: &[f64]) {
+        self.ctrl = ctrl.to_vec();
         let nstep = self.model.frame_skip;
         Python::attach(|py| -> PyResult<()> {
             let (mj, m, d) = (self.mj.bind(py), self.m.bind(py), self.d.bind(py));
@@ -155,6 +170,10 @@ impl Physics for MujocoSim {
 
     fn qvel(&self) -> &[f64] {
         &self.qvel
+    }
+
+    fn ctrl(&self) -> &[f64] {
+        &self.ctrl
     }
 
     fn xpos(&self, body: usize) -> Vec3 {
@@ -174,6 +193,7 @@ impl Physics for MujocoSim {
             qpos: self.qpos.clone(),
             qvel: self.qvel.clone(),
             xpos: self.xpos.clone(),
+            ctrl: self.ctrl.clone(),
         })
     }
 }

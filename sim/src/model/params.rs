@@ -30,7 +30,10 @@ impl PhysParams {
         Self {
             body_mass: inertials.iter().map(|i| i.mass).collect(),
             body_inertia: inertials.iter().map(|i| i.inertia).collect(),
-            dof_damping: model.joints().map(|(_, j)| j.damping).collect(),
+            dof_damping: model
+                .joints()
+                .flat_map(|(_, j)| std::iter::repeat_n(j.damping, j.kind.nv()))
+                .collect(),
             geom_friction: std::iter::once(model.floor.contact.friction)
                 .chain(model.geoms().map(|(_, g)| g.contact.friction))
                 .collect(),

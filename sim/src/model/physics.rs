@@ -6,7 +6,8 @@ use super::desc::{ModelDesc, Vec3};
 /// A physics backend running one [`ModelDesc`] with one [`super::PhysParams`].
 ///
 /// `qpos`/`qvel` are in MuJoCo's order and sign conventions (joint order of the description;
-/// slides in metres from the model pose plus `ref`, hinges in radians).
+/// slides in metres from the model pose plus `ref`, hinges in radians; a free joint as MuJoCo
+/// lays it out, [`super::desc::JointKind::Free`]).
 pub trait Physics: Send {
     /// The description being simulated.
     fn model(&self) -> &ModelDesc;
@@ -16,12 +17,18 @@ pub trait Physics: Send {
     /// Holds `ctrl` (one entry per motor, clipped to its control range) for one env step of
     /// `frame_skip · timestep` seconds.
     fn step(&mut self, ctrl: &[f64]);
-    /// Generalized positions (length nq).
+    /// Generalized positions (length nq). Right after [`Physics::set_state`] a free joint's
+    /// quaternion is the one given, unnormalised, as MuJoCo keeps it until the next step.
     fn qpos(&self) -> &[f64];
     /// Generalized velocities (length nv).
     fn qvel(&self) -> &[f64];
     /// World position of body `body`'s frame origin (MuJoCo `xpos`; id 0 is the world).
     fn xpos(&self, body: usize) -> Vec3;
+    /// The control held during the last [`Physics::step`], as given (MuJoCo `ctrl`, which the
+    /// actuators clip); zeros after [`Physics::set_state`]. The default is empty (unknown).
+    fn ctrl(&self) -> &[f64] {
+        &[]
+    }
     /// A boxed copy with the same state.
     fn clone_box(&self) -> Box<dyn Physics>;
 }
@@ -32,14 +39,13 @@ impl Clone for Box<dyn Physics> {
     }
 }
 
-/// `qpos` with every limited joint clamped into its range.
+/// `qpos` with every limited joint clamped into its range (free joints have none).
 pub fn clamp_to_limits(model: &ModelDesc, qpos: &[f64]) -> Vec<f64> {
-    model
-        .joints()
-        .zip(qpos)
-        .map(|((_, j), &q)| match j.range {
-            Some([lo, hi]) => q.clamp(lo, hi),
-            None => q,
-        })
-        .collect()
+    let mut out = qpos.to_vec();
+    for a in model.joint_addresses() {
+        if let Some([lo, hi]) = a.joint.range {
+            out[a.qpos] = out[a.qpos].clamp(lo, hi);
+        }
+    }
+    out
 }

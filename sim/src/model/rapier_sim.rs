@@ -3,8 +3,15 @@
 //!
 //! - Planar root: a fixed, colliderless anchor at the origin; anchor → torso is a generic joint
 //!   with only `LIN_X`, `LIN_Z`, `ANG_Y` free, which is exactly MuJoCo's rootx/rootz/rooty.
+//! - Free root (the ant): the torso is the multibody's root link, which rapier gives 6 free DOFs
+//!   (linear velocity of the link's frame origin and angular velocity, both in the world frame).
+//!   The link's frame is put at the weld's centre of mass, and state is converted to MuJoCo's
+//!   free-joint layout on the way in and out (docs/physics.md §2.2).
+//! - Jointless bodies are welded: their colliders and mass join the rapier body of the body they
+//!   hang from (MuJoCo's weld, [`ModelDesc::weld_root`]); masses combine in f64.
 //! - Hinges: `LOCKED_REVOLUTE_AXES` with the MuJoCo axis rotated onto the joint frame's x axis,
 //!   so angle sign and zero match MuJoCo. Parent–child contacts are disabled on every joint.
+//!   Several hinges in one body (the humanoid) chain through massless intermediate links.
 //! - Per DOF: rapier's default 0.1 angular damping zeroed, then MuJoCo's damping, armature and
 //!   implicit spring (`stiffness`, `springref`).
 //! - Mass: colliders have density 0; each body gets the compiled inertial frame exactly.
@@ -18,9 +25,13 @@ use std::sync::Arc;
 use rapier3d::prelude::*;
 
 use super::desc::{JointKind, ModelDesc, Quat, Shape, Vec3};
-use super::inertia::compile_inertials;
+use super::inertia::{compile_inertials, weld_inertials};
 use super::params::PhysParams;
 use super::physics::{Physics, clamp_to_limits};
+use super::pose::{Pose64, add, conj, cross, quat_mul, rotate};
+
+mod joints;
+use joints::{body_joints, check_structure};
 
 /// How an env step is split into rapier steps and solver iterations (docs/physics.md §2.3 Table A).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -102,25 +113,49 @@ struct World {
     soft_bodies: SoftBodySet,
 }
 
-/// One DOF's place in rapier: the link's body, its spatial axis and its generalized index.
+/// A one-DOF joint's place in rapier: the MuJoCo body and the joint's place among its joints,
+/// the rapier link it moves and the link before it, its spatial axis and place within the link's
+/// joint, its generalized index, and its `qpos`/`qvel` addresses.
 #[derive(Debug, Clone, Copy)]
 struct DofSlot {
     body: usize,
+    joint: usize,
+    link: RigidBodyHandle,
+    parent_link: RigidBodyHandle,
     axis: usize,
+    within_link: usize,
     index: usize,
+    qpos: usize,
+    dof: usize,
 }
 
-/// A motor's link, parent and joint axis (in the child's frame).
+/// A free joint: the MuJoCo body (the multibody's root link), its first generalized index and its
+/// `qpos`/`qvel` addresses.
+#[derive(Debug, Clone, Copy)]
+struct FreeSlot {
+    body: usize,
+    index: usize,
+    qpos: usize,
+    dof: usize,
+}
+
+/// A motor's rapier link, the link before it and the joint axis (in the child's frame).
 #[derive(Debug, Clone, Copy)]
 struct MotorSlot {
-    child: usize,
-    parent: usize,
+    child: RigidBodyHandle,
+    parent: RigidBodyHandle,
     axis: Vector,
     gear: f64,
     ctrlrange: [f64; 2],
 }
 
 /// A [`ModelDesc`] built into a rapier3d world, with MuJoCo-layout state.
+///
+/// One rapier body per *weld*: a body with joints and the jointless bodies welded to it
+/// ([`ModelDesc::weld_root`]) share one rigid body carrying all their colliders and their combined
+/// mass. `handles` and `frames` are indexed by MuJoCo body id (0 = the fixed anchor): the rapier
+/// body, and the MuJoCo body frame within it when that differs from the rapier body's own frame
+/// (welded bodies; a free root, whose rapier frame sits at its weld's centre of mass).
 pub struct RapierSim {
     model: Arc<ModelDesc>,
     initial: World,
@@ -131,11 +166,15 @@ pub struct RapierSim {
     substeps: usize,
     hooks: Arc<ContactFilter>,
     handles: Vec<RigidBodyHandle>,
+    frames: Vec<Option<Pose>>,
+    links: Vec<RigidBodyHandle>,
     dofs: Vec<DofSlot>,
+    free: Vec<FreeSlot>,
     motors: Vec<MotorSlot>,
     qpos0: Vec<f64>,
     qpos: Vec<f64>,
     qvel: Vec<f64>,
+    ctrl: Vec<f64>,
 }
 
 /// A description this builder cannot express yet (the message names the body).
@@ -143,17 +182,51 @@ pub struct RapierSim {
 #[error("unsupported model structure: {0}")]
 pub struct UnsupportedModel(pub String);
 
+/// `frame · pose`, with `None` the identity (kept exact: no multiplication at all).
+fn in_frame(frame: Option<Pose>, pose: Pose) -> Pose {
+    frame.map_or(pose, |f| f * pose)
+}
+
+fn f64s(v: Vector) -> Vec3 {
+    [f64::from(v.x), f64::from(v.y), f64::from(v.z)]
+}
+
+fn quat64(r: Rotation) -> Quat {
+    [f64::from(r.w), f64::from(r.x), f64::from(r.y), f64::from(r.z)]
+}
+
 impl RapierSim {
     /// Builds `model` with `params` under `config`, at the model pose (`qpos0`, zero velocity).
     ///
-    /// Supported structure: one planar-root body under the world (joints slide x, slide z,
-    /// hinge y) and one hinge per other body.
+    /// Supported structure: one body under the world, the root, with either a planar root (joints
+    /// slide x, slide z, hinge y) or a free joint; one or more hinges in every other body that has
+    /// joints (several become a chain of massless links, `joints`); and jointless bodies, welded
+    /// to the body they hang from.
     pub fn new(
         model: Arc<ModelDesc>,
         params: &PhysParams,
         config: SimConfig,
     ) -> Result<Self, UnsupportedModel> {
+        check_structure(&model)?;
         let inertials = compile_inertials(&model);
+        let nbody = model.nbody();
+        // Each body's pose in its weld root's frame, in f64 (the root's own is the identity).
+        let mut in_weld = vec![Pose64::IDENTITY; nbody];
+        for (k, b) in model.bodies.iter().enumerate() {
+            if b.joints.is_empty() {
+                in_weld[k + 1] = in_weld[b.parent].then(b.pos, b.quat);
+            }
+        }
+        let weld_inertial = |root: usize| {
+            let members: Vec<_> = (root..nbody)
+                .filter(|&b| model.weld_root(b) == root)
+                .map(|b| (params.inertial(&inertials[b], b), in_weld[b].pos, in_weld[b].quat))
+                .collect();
+            match members.as_slice() {
+                [(one, _, _)] => *one,
+                _ => weld_inertials(&members),
+            }
+        };
         let mut w = World {
             bodies: RigidBodySet::new(),
             colliders: ColliderSet::new(),
@@ -178,25 +251,49 @@ impl RapierSim {
         );
         let anchor = w.bodies.insert(RigidBodyBuilder::fixed());
         let mut handles = vec![anchor];
+        let mut frames: Vec<Option<Pose>> = vec![None];
+        let mut links = Vec::new();
         let mut world_poses = vec![Pose::IDENTITY];
         let mut dofs = Vec::with_capacity(model.nv());
-        let mut joint_axes = Vec::with_capacity(model.nv());
+        let mut free = Vec::new();
+        let mut hinge_axes = vec![Vector::ZERO; model.nv()];
+        let addresses: Vec<_> = model.joint_addresses().collect();
         let mut geom_id = 1u128;
         for (k, b) in model.bodies.iter().enumerate() {
             let id = k + 1;
             let in_parent = pose(b.pos, b.quat);
             let world_pose = world_poses[b.parent] * in_parent;
-            let handle = w.bodies.insert(RigidBodyBuilder::dynamic().pose(world_pose).can_sleep(false));
-            let ins = params.inertial(&inertials[id], id);
-            w.bodies[handle].set_additional_mass_properties(
-                MassProperties::with_principal_inertia_frame(
-                    v3(ins.ipos),
-                    ins.mass as f32,
-                    v3(ins.inertia),
-                    q4(ins.iquat),
-                ),
-                true,
-            );
+            let is_free = b.joints.first().is_some_and(|j| j.kind == JointKind::Free);
+            let handle = if b.joints.is_empty() {
+                // Welded: the parent's rapier body, this body's frame placed within it.
+                frames.push(Some(in_frame(frames[b.parent], in_parent)));
+                handles[b.parent]
+            } else {
+                let ins = weld_inertial(id);
+                // A free root's rapier frame sits at its centre of mass: rapier integrates the
+                // root frame's origin with the generalized linear velocity, which its dynamics
+                // treat as the centre of mass's.
+                let (frame, ipos) = if is_free {
+                    let c = ins.ipos;
+                    (Some(Pose::from_translation(-v3(c))), [0.0; 3])
+                } else {
+                    (None, ins.ipos)
+                };
+                frames.push(frame);
+                let rapier_pose = frame.map_or(world_pose, |f| world_pose * f.inverse());
+                let handle = w.bodies.insert(RigidBodyBuilder::dynamic().pose(rapier_pose).can_sleep(false));
+                w.bodies[handle].set_additional_mass_properties(
+                    MassProperties::with_principal_inertia_frame(
+                        v3(ipos),
+                        ins.mass as f32,
+                        v3(ins.inertia),
+                        q4(ins.iquat),
+                    ),
+                    true,
+                );
+                links.push(handle);
+                handle
+            };
             for g in &b.geoms {
                 let shape = match g.shape {
                     Shape::Capsule { radius, half_length } => {
@@ -214,7 +311,7 @@ impl RapierSim {
                 w.colliders.insert_with_parent(
                     shape
                         .density(0.0)
-                        .position(pose(g.pos, g.quat))
+                        .position(in_frame(frames[id], pose(g.pos, g.quat)))
                         .friction(friction)
                         .friction_combine_rule(CoefficientCombineRule::Max)
                         .user_data(geom_id)
@@ -224,53 +321,96 @@ impl RapierSim {
                 );
                 geom_id += 1;
             }
-            let joint = body_joint(&model, k, in_parent)?;
-            let parent = handles[b.parent];
-            w.multibody_joints
-                .insert(parent, handle, joint.data, true)
-                .ok_or_else(|| UnsupportedModel(format!("body {} closes a loop", b.name)))?;
-            for (axis, x) in joint.dof_axes.iter().zip(joint.axes_in_body) {
-                dofs.push(DofSlot { body: id, axis: *axis, index: 0 });
-                joint_axes.push(x);
+            let first = addresses.iter().find(|a| a.body == id);
+            if is_free {
+                let a = first.expect("a free body has a joint");
+                free.push(FreeSlot { body: id, index: 0, qpos: a.qpos, dof: a.dof });
+            } else if let Some(a) = first {
+                let joints = body_joints(&model, k, in_frame(frames[b.parent], in_parent))?;
+                let n = joints.len();
+                let (mut parent_link, mut joint_in_body) = (handles[b.parent], 0);
+                for (i, joint) in joints.into_iter().enumerate() {
+                    // Every link but the last is a massless, colliderless intermediate at the body
+                    // frame (docs/physics.md §2.2).
+                    let link = if i + 1 == n {
+                        handle
+                    } else {
+                        let h =
+                            w.bodies.insert(RigidBodyBuilder::dynamic().pose(world_pose).can_sleep(false));
+                        links.push(h);
+                        h
+                    };
+                    w.multibody_joints
+                        .insert(parent_link, link, joint.data, true)
+                        .ok_or_else(|| UnsupportedModel(format!("body {} closes a loop", b.name)))?;
+                    for (within, (axis, x)) in joint.dof_axes.iter().zip(joint.axes_in_body).enumerate() {
+                        dofs.push(DofSlot {
+                            body: id,
+                            joint: joint_in_body,
+                            link,
+                            parent_link,
+                            axis: *axis,
+                            within_link: within,
+                            index: 0,
+                            qpos: a.qpos + joint_in_body,
+                            dof: a.dof + joint_in_body,
+                        });
+                        hinge_axes[a.dof + joint_in_body] = x;
+                        joint_in_body += 1;
+                    }
+                    parent_link = link;
+                }
             }
             handles.push(handle);
             world_poses.push(world_pose);
         }
-        for h in &handles[1..] {
+        for h in &links {
             w.bodies[*h].recompute_mass_properties_from_colliders(&w.colliders);
         }
+        let root = MultibodyJointHandle(handles[1].0);
         {
-            let (mb, _) = w.multibody_joints.get_mut(MultibodyJointHandle(handles[1].0)).expect("root link");
+            let (mb, _) = w.multibody_joints.get_mut(root).ok_or_else(|| {
+                UnsupportedModel(format!("root body {} has no jointed child", model.bodies[0].name))
+            })?;
             mb.forward_kinematics(&w.bodies, true);
             mb.update_rigid_bodies(&mut w.bodies, true);
             mb.damping_mut().fill(0.0);
         }
         let qpos0 = model.qpos0();
-        for (d, ((_, j), slot)) in model.joints().zip(dofs.iter_mut()).enumerate() {
-            let (mb, link_id) =
-                w.multibody_joints.get_mut(MultibodyJointHandle(handles[slot.body].0)).expect("link");
-            let first = mb.link(link_id).expect("link").assembly_id();
-            let within = dofs_before(&model, d);
-            slot.index = first + within;
-            mb.damping_mut()[slot.index] = params.dof_damping[d] as f32;
+        for slot in &mut dofs {
+            let j = &model.bodies[slot.body - 1].joints[slot.joint];
+            let (mb, link_id) = w.multibody_joints.get_mut(MultibodyJointHandle(slot.link.0)).expect("link");
+            slot.index = mb.link(link_id).expect("link").assembly_id() + slot.within_link;
+            mb.damping_mut()[slot.index] = params.dof_damping[slot.dof] as f32;
             mb.armature_mut()[slot.index] = j.armature as f32;
             if j.stiffness != 0.0 {
                 let link = mb.link_mut(link_id).expect("link");
-                link.joint.set_spring(slot.axis, j.stiffness as f32, (j.springref - qpos0[d]) as f32);
+                link.joint.set_spring(slot.axis, j.stiffness as f32, (j.springref - qpos0[slot.qpos]) as f32);
             }
         }
-        let motors = model
-            .motor_dofs()
-            .into_iter()
-            .zip(&model.motors)
-            .map(|(d, m)| MotorSlot {
-                child: dofs[d].body,
-                parent: model.bodies[dofs[d].body - 1].parent,
-                axis: joint_axes[d],
+        for slot in &mut free {
+            let j = &model.bodies[slot.body - 1].joints[0];
+            let (mb, link_id) =
+                w.multibody_joints.get_mut(MultibodyJointHandle(handles[slot.body].0)).expect("link");
+            slot.index = mb.link(link_id).expect("link").assembly_id();
+            for i in 0..6 {
+                mb.damping_mut()[slot.index + i] = params.dof_damping[slot.dof + i] as f32;
+                mb.armature_mut()[slot.index + i] = j.armature as f32;
+            }
+        }
+        let mut motors = Vec::with_capacity(model.motors.len());
+        for (d, m) in model.motor_dofs().into_iter().zip(&model.motors) {
+            let slot = dofs.iter().find(|s| s.dof == d).ok_or_else(|| {
+                UnsupportedModel(format!("motor on joint {} is not a hinge or slide", m.joint))
+            })?;
+            motors.push(MotorSlot {
+                child: slot.link,
+                parent: slot.parent_link,
+                axis: hinge_axes[d],
                 gear: m.gear,
                 ctrlrange: m.ctrlrange,
-            })
-            .collect();
+            });
+        }
         let ngeom = model.ngeom();
         let allowed = (0..ngeom * ngeom).map(|i| model.geoms_collide(i / ngeom, i % ngeom)).collect();
         let frictionless =
@@ -289,10 +429,14 @@ impl RapierSim {
             substeps: config.substeps,
             hooks: Arc::new(ContactFilter { ngeom, allowed, frictionless }),
             handles,
+            frames,
+            links,
             dofs,
+            free,
             motors,
             qpos: qpos0.clone(),
             qvel: vec![0.0; model.nv()],
+            ctrl: vec![0.0; model.motors.len()],
             qpos0,
             model,
         };
@@ -302,83 +446,46 @@ impl RapierSim {
 
     fn read_state(&mut self) {
         let w = &self.world;
-        for (d, slot) in self.dofs.iter().enumerate() {
-            let (mb, link_id) =
-                w.multibody_joints.get(MultibodyJointHandle(self.handles[slot.body].0)).expect("link");
+        for slot in &self.dofs {
+            let (mb, link_id) = w.multibody_joints.get(MultibodyJointHandle(slot.link.0)).expect("link");
             let coords = mb.link(link_id).expect("link").joint().coords();
-            self.qpos[d] = f64::from(coords[slot.axis]) + self.qpos0[d];
-            self.qvel[d] = f64::from(mb.generalized_velocity()[slot.index]);
+            self.qpos[slot.qpos] = f64::from(coords[slot.axis]) + self.qpos0[slot.qpos];
+            self.qvel[slot.dof] = f64::from(mb.generalized_velocity()[slot.index]);
+        }
+        for slot in &self.free {
+            let (mb, _) =
+                w.multibody_joints.get(MultibodyJointHandle(self.handles[slot.body].0)).expect("link");
+            let gv = mb.generalized_velocity();
+            let g = |i: usize| f64::from(gv[slot.index + i]);
+            let (v_com, omega) = ([g(0), g(1), g(2)], [g(3), g(4), g(5)]);
+            let p = *w.bodies[self.handles[slot.body]].position();
+            let f = self.frames[slot.body].unwrap_or(Pose::IDENTITY);
+            let (r, t) = (quat64(p.rotation), f64s(p.translation));
+            // The MuJoCo body frame: its origin sits at `p · f.t`, its orientation is `p.r · f.r`.
+            let offset = rotate(r, f64s(f.translation));
+            let origin = add(t, offset);
+            let q = quat_mul(r, quat64(f.rotation));
+            self.qpos[slot.qpos..slot.qpos + 3].copy_from_slice(&origin);
+            self.qpos[slot.qpos + 3..slot.qpos + 7].copy_from_slice(&q);
+            // MuJoCo: the origin's velocity in the world frame, the angular velocity in the body's.
+            let v_origin = add(v_com, cross(omega, offset));
+            self.qvel[slot.dof..slot.dof + 3].copy_from_slice(&v_origin);
+            self.qvel[slot.dof + 3..slot.dof + 6].copy_from_slice(&rotate(conj(q), omega));
         }
     }
 
     fn apply_motors(&mut self, ctrl: &[f64]) {
-        for h in &self.handles[1..] {
+        for h in &self.links {
             self.world.bodies[*h].reset_torques(false);
         }
         for (m, &c) in self.motors.iter().zip(ctrl) {
             let tau = (m.gear * c.clamp(m.ctrlrange[0], m.ctrlrange[1])) as f32;
-            let child = &mut self.world.bodies[self.handles[m.child]];
+            let child = &mut self.world.bodies[m.child];
             let t = *child.rotation() * m.axis * tau;
             child.add_torque(t, false);
-            self.world.bodies[self.handles[m.parent]].add_torque(-t, false);
+            self.world.bodies[m.parent].add_torque(-t, false);
         }
     }
-}
-
-/// The rapier joint of body `k`, the spatial axes of its DOFs in MuJoCo order, and each DOF's
-/// rotation axis in the body frame (zero for slides).
-struct BodyJoint {
-    data: GenericJoint,
-    dof_axes: Vec<usize>,
-    axes_in_body: Vec<Vector>,
-}
-
-fn body_joint(model: &ModelDesc, k: usize, in_parent: Pose) -> Result<BodyJoint, UnsupportedModel> {
-    let b = &model.bodies[k];
-    let is = |i: usize, kind: JointKind, axis: Vec3| {
-        b.joints.get(i).is_some_and(|j| j.kind == kind && j.axis == axis && j.range.is_none())
-    };
-    let planar = b.parent == 0
-        && b.joints.len() == 3
-        && is(0, JointKind::Slide, [1.0, 0.0, 0.0])
-        && is(1, JointKind::Slide, [0.0, 0.0, 1.0])
-        && is(2, JointKind::Hinge, [0.0, 1.0, 0.0]);
-    if planar {
-        let frame2 = Pose::from_translation(v3(b.joints[2].pos));
-        let mask = JointAxesMask::LOCKED_FIXED_AXES
-            - (JointAxesMask::LIN_X | JointAxesMask::LIN_Z | JointAxesMask::ANG_Y);
-        let data = GenericJointBuilder::new(mask)
-            .local_frame1(in_parent * frame2)
-            .local_frame2(frame2)
-            .contacts_enabled(false)
-            .build();
-        return Ok(BodyJoint {
-            data,
-            dof_axes: vec![0, 2, 4],
-            axes_in_body: vec![Vector::ZERO, Vector::ZERO, Vector::Y],
-        });
-    }
-    match b.joints.as_slice() {
-        [j] if j.kind == JointKind::Hinge && b.parent != 0 => {
-            let axis = v3(j.axis).normalize();
-            let frame2 = Pose::from_parts(v3(j.pos), Rotation::from_rotation_arc(Vector::X, axis));
-            let mut builder = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
-                .local_frame1(in_parent * frame2)
-                .local_frame2(frame2)
-                .contacts_enabled(false);
-            if let Some([lo, hi]) = j.range {
-                builder = builder.limits(JointAxis::AngX, [lo as f32, hi as f32]);
-            }
-            Ok(BodyJoint { data: builder.build(), dof_axes: vec![3], axes_in_body: vec![axis] })
-        }
-        _ => Err(UnsupportedModel(format!("body {} needs a planar root or a single hinge", b.name))),
-    }
-}
-
-/// How many DOFs of the same body precede DOF `d`.
-fn dofs_before(model: &ModelDesc, d: usize) -> usize {
-    let bodies: Vec<usize> = model.joints().map(|(b, _)| b).collect();
-    bodies[..d].iter().filter(|&&b| b == bodies[d]).count()
 }
 
 impl Clone for RapierSim {
@@ -393,11 +500,15 @@ impl Clone for RapierSim {
             substeps: self.substeps,
             hooks: self.hooks.clone(),
             handles: self.handles.clone(),
+            frames: self.frames.clone(),
+            links: self.links.clone(),
             dofs: self.dofs.clone(),
+            free: self.free.clone(),
             motors: self.motors.clone(),
             qpos0: self.qpos0.clone(),
             qpos: self.qpos.clone(),
             qvel: self.qvel.clone(),
+            ctrl: self.ctrl.clone(),
         }
     }
 }
@@ -410,22 +521,49 @@ impl Physics for RapierSim {
     fn set_state(&mut self, qpos: &[f64], qvel: &[f64]) {
         self.world = self.initial.clone();
         let qpos = clamp_to_limits(&self.model, qpos);
-        let mut disp = vec![0.0f32; self.dofs.len()];
-        for (d, slot) in self.dofs.iter().enumerate() {
-            disp[slot.index] = (qpos[d] - self.qpos0[d]) as f32;
-        }
         let w = &mut self.world;
+        for slot in &self.free {
+            // The rapier body is the MuJoCo body moved by its frame's inverse; its velocity is
+            // the centre of mass's, with the angular velocity in the world frame.
+            let norm = qpos[slot.qpos + 3..slot.qpos + 7].iter().map(|x| x * x).sum::<f64>().sqrt();
+            let q: Quat = std::array::from_fn(|i| qpos[slot.qpos + 3 + i] / norm);
+            let origin = [qpos[slot.qpos], qpos[slot.qpos + 1], qpos[slot.qpos + 2]];
+            let f = self.frames[slot.body].unwrap_or(Pose::IDENTITY);
+            let r = quat_mul(q, conj(quat64(f.rotation)));
+            let offset = rotate(r, f64s(f.translation));
+            let t = [origin[0] - offset[0], origin[1] - offset[1], origin[2] - offset[2]];
+            w.bodies[self.handles[slot.body]].set_position(pose(t, r), false);
+            let omega = rotate(q, [qvel[slot.dof + 3], qvel[slot.dof + 4], qvel[slot.dof + 5]]);
+            let v_origin = [qvel[slot.dof], qvel[slot.dof + 1], qvel[slot.dof + 2]];
+            let v_com = add(v_origin, cross(omega, [-offset[0], -offset[1], -offset[2]]));
+            let (mb, _) = w.multibody_joints.get_mut(MultibodyJointHandle(self.handles[1].0)).expect("root");
+            for (i, v) in v_com.iter().chain(&omega).enumerate() {
+                mb.generalized_velocity_mut()[slot.index + i] = *v as f32;
+            }
+        }
+        let mut disp = vec![0.0f32; self.model.nv()];
+        for slot in &self.dofs {
+            disp[slot.index] = (qpos[slot.qpos] - self.qpos0[slot.qpos]) as f32;
+        }
         let (mb, _) = w.multibody_joints.get_mut(MultibodyJointHandle(self.handles[1].0)).expect("root link");
         mb.apply_displacements(&disp);
-        for (slot, &v) in self.dofs.iter().zip(qvel) {
-            mb.generalized_velocity_mut()[slot.index] = v as f32;
+        for slot in &self.dofs {
+            mb.generalized_velocity_mut()[slot.index] = qvel[slot.dof] as f32;
         }
-        mb.forward_kinematics(&w.bodies, false);
+        // With a free root, the root link takes the rigid body's pose set above.
+        mb.forward_kinematics(&w.bodies, !self.free.is_empty());
         mb.update_rigid_bodies(&mut w.bodies, true);
         self.read_state();
+        self.ctrl.fill(0.0);
+        // MuJoCo keeps the quaternion as given (unnormalised) until the next step normalises it.
+        for slot in &self.free {
+            self.qpos[slot.qpos + 3..slot.qpos + 7].copy_from_slice(&qpos[slot.qpos + 3..slot.qpos + 7]);
+        }
     }
 
     fn step(&mut self, ctrl: &[f64]) {
+        self.ctrl.clear();
+        self.ctrl.extend_from_slice(ctrl);
         let hooks = self.hooks.clone();
         for _ in 0..self.substeps {
             self.apply_motors(ctrl);
@@ -457,12 +595,19 @@ impl Physics for RapierSim {
         &self.qvel
     }
 
+    fn ctrl(&self) -> &[f64] {
+        &self.ctrl
+    }
+
     fn xpos(&self, body: usize) -> Vec3 {
         if body == 0 {
             return [0.0; 3];
         }
-        let t = self.world.bodies[self.handles[body]].translation();
-        [f64::from(t.x), f64::from(t.y), f64::from(t.z)]
+        let p = self.world.bodies[self.handles[body]].position();
+        match self.frames[body] {
+            None => f64s(p.translation),
+            Some(f) => add(f64s(p.translation), rotate(quat64(p.rotation), f64s(f.translation))),
+        }
     }
 
     fn clone_box(&self) -> Box<dyn Physics> {

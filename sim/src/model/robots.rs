@@ -1,5 +1,6 @@
-//! The three planar robots of the reference, written from the MuJoCo models the CSRO runs used
-//! (the models as docs/physics.md §1.2 lists them; docs/families.md §1.2, §1.5, §1.6; docs/physics.md §1.4).
+//! The robots of the reference, written from the MuJoCo models the CSRO runs used (the models as
+//! docs/physics.md §1.2 lists them; docs/families.md §1.2, §1.3, §1.5, §1.6; docs/physics.md §1.4):
+//! the three planar walkers, the ant and (in `humanoid`) the humanoid.
 //!
 //! Hopper and walker come from rand_param_envs' XMLs, which use `coordinate="global"`; here they
 //! are converted to local coordinates. Global coordinates leave body frame origins free, so each is
@@ -8,8 +9,11 @@
 
 use super::desc::{
     BodyDesc, Contact, Floor, GeomDesc, Integrator, JointDesc, JointKind, MjOptions, ModelDesc, MotorDesc,
-    QUAT_IDENTITY, Vec3,
+    QUAT_IDENTITY, Shape, Vec3,
 };
+
+mod humanoid;
+pub use humanoid::humanoid;
 
 const Y: Vec3 = [0.0, 1.0, 0.0];
 const MINUS_Y: Vec3 = [0.0, -1.0, 0.0];
@@ -284,6 +288,126 @@ pub fn walker2d() -> ModelDesc {
     }
 }
 
+/// One ant leg: its welded, hip and foot bodies, its hip and ankle joints, its three capsules,
+/// the ankle's axis and range (degrees), and the xy signs of the diagonal it points along.
+struct AntLeg {
+    bodies: [&'static str; 3],
+    joints: [&'static str; 2],
+    geoms: [&'static str; 3],
+    ankle_axis: Vec3,
+    ankle_range: [f64; 2],
+    direction: [f64; 2],
+}
+
+/// The ant of the CSRO repository (`rlkit/envs/mujoco/assets/ant.xml`, gym's ant with two visual
+/// sites; docs/families.md §1.3, docs/physics.md §1.4): a sphere torso on a free joint and four
+/// legs. Each leg is a jointless `*_leg` body welded to the torso (its capsule sticks out
+/// diagonally), an `aux_k` body with the hip hinge (about z, ±30°) and a foot body with the ankle
+/// hinge (about a horizontal diagonal, 30..70° or −70..−30°). The XML leaves the foot bodies
+/// unnamed; here they are `*_foot`.
+///
+/// Defaults of the XML: joints armature 1, damping 1, limited; geoms density 5, friction
+/// (1, 0.5, 0.5), condim 3, contype 1, conaffinity 0 (so body geoms touch only the floor, whose
+/// conaffinity is 1 and which inherits the same friction), margin 0.01. The root joint has no
+/// armature or damping. Timestep 0.01 with RK4, frame skip 5; 8 motors of gear 150 in the XML's
+/// order hip_4, ankle_4, hip_1, ankle_1, hip_2, ankle_2, hip_3, ankle_3. Angles in radians.
+pub fn ant() -> ModelDesc {
+    let c = Contact { friction: [1.0, 0.5, 0.5], contype: 1, conaffinity: 0, condim: 3 };
+    let deg = std::f64::consts::PI / 180.0;
+    let hinge = |name, axis: Vec3, range_deg: [f64; 2]| JointDesc {
+        range: Some([range_deg[0] * deg, range_deg[1] * deg]),
+        damping: 1.0,
+        armature: 1.0,
+        ..JointDesc::new(name, JointKind::Hinge, axis)
+    };
+    let capsule =
+        |name, to: Vec3| GeomDesc { density: 5.0, ..GeomDesc::capsule_fromto(name, [0.0; 3], to, 0.08, c) };
+    let legs = [
+        AntLeg {
+            bodies: ["front_left_leg", "aux_1", "front_left_foot"],
+            joints: ["hip_1", "ankle_1"],
+            geoms: ["aux_1_geom", "left_leg_geom", "left_ankle_geom"],
+            ankle_axis: [-1.0, 1.0, 0.0],
+            ankle_range: [30.0, 70.0],
+            direction: [1.0, 1.0],
+        },
+        AntLeg {
+            bodies: ["front_right_leg", "aux_2", "front_right_foot"],
+            joints: ["hip_2", "ankle_2"],
+            geoms: ["aux_2_geom", "right_leg_geom", "right_ankle_geom"],
+            ankle_axis: [1.0, 1.0, 0.0],
+            ankle_range: [-70.0, -30.0],
+            direction: [-1.0, 1.0],
+        },
+        AntLeg {
+            bodies: ["back_leg", "aux_3", "back_foot"],
+            joints: ["hip_3", "ankle_3"],
+            geoms: ["aux_3_geom", "back_leg_geom", "third_ankle_geom"],
+            ankle_axis: [-1.0, 1.0, 0.0],
+            ankle_range: [-70.0, -30.0],
+            direction: [-1.0, -1.0],
+        },
+        AntLeg {
+            bodies: ["right_back_leg", "aux_4", "right_back_foot"],
+            joints: ["hip_4", "ankle_4"],
+            geoms: ["aux_4_geom", "rightback_leg_geom", "fourth_ankle_geom"],
+            ankle_axis: [1.0, 1.0, 0.0],
+            ankle_range: [30.0, 70.0],
+            direction: [1.0, -1.0],
+        },
+    ];
+    let torso = BodyDesc {
+        name: "torso",
+        parent: 0,
+        pos: [0.0, 0.0, 0.75],
+        quat: QUAT_IDENTITY,
+        joints: vec![JointDesc::new("root", JointKind::Free, [0.0, 0.0, 1.0])],
+        geoms: vec![GeomDesc {
+            name: "torso_geom",
+            shape: Shape::Sphere { radius: 0.25 },
+            pos: [0.0; 3],
+            quat: QUAT_IDENTITY,
+            density: 5.0,
+            contact: c,
+        }],
+    };
+    let mut bodies = vec![torso];
+    for leg in &legs {
+        let first = bodies.len() + 1;
+        let [sx, sy] = leg.direction;
+        let d = |l: f64| [sx * l, sy * l, 0.0];
+        bodies.push(body(leg.bodies[0], 1, [0.0; 3], vec![], vec![capsule(leg.geoms[0], d(0.2))]));
+        bodies.push(body(
+            leg.bodies[1],
+            first,
+            d(0.2),
+            vec![hinge(leg.joints[0], [0.0, 0.0, 1.0], [-30.0, 30.0])],
+            vec![capsule(leg.geoms[1], d(0.2))],
+        ));
+        bodies.push(body(
+            leg.bodies[2],
+            first + 1,
+            d(0.2),
+            vec![hinge(leg.joints[1], leg.ankle_axis, leg.ankle_range)],
+            vec![capsule(leg.geoms[2], d(0.4))],
+        ));
+    }
+    ModelDesc {
+        name: "ant",
+        timestep: 0.01,
+        frame_skip: 5,
+        gravity: [0.0, 0.0, -9.81],
+        floor: Floor { name: "floor", contact: Contact { conaffinity: 1, ..c } },
+        bodies,
+        motors: motors(
+            &["hip_4", "ankle_4", "hip_1", "ankle_1", "hip_2", "ankle_2", "hip_3", "ankle_3"],
+            &[150.0; 8],
+        ),
+        total_mass: None,
+        mujoco: MjOptions { geom_margin: 0.01, ..MjOptions::defaults(Integrator::Rk4) },
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -299,6 +423,51 @@ mod tests {
         }
         assert!((hopper().dt() - 0.016).abs() < 1e-15 && (half_cheetah().dt() - 0.05).abs() < 1e-15);
         assert_eq!(hopper().qpos0(), vec![0.0, 1.25, 0.0, 0.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn ant_sizes_addresses_and_welds_match_the_reference_model() {
+        // docs/families.md §1.3: nq 15, nv 14, 14 bodies and 14 geoms with the world and floor.
+        let m = ant();
+        assert_eq!((m.nbody(), m.ngeom(), m.nq(), m.nv(), m.motors.len()), (14, 14, 15, 14, 8));
+        assert!((m.dt() - 0.05).abs() < 1e-15);
+        let mut qpos0 = vec![0.0, 0.0, 0.75, 1.0, 0.0, 0.0, 0.0];
+        qpos0.extend([0.0; 8]);
+        assert_eq!(m.qpos0(), qpos0);
+        // Actuator order hip_4, ankle_4, hip_1, …: MuJoCo's actuator_trnid 7, 8, 1, …, 6 are
+        // joints; as DOFs (after the root's 6) and as qpos addresses (after its 7):
+        assert_eq!(m.motor_dofs(), vec![12, 13, 6, 7, 8, 9, 10, 11]);
+        assert_eq!(
+            (m.qpos_of("hip_1"), m.qpos_of("ankle_4"), m.dof_of("root")),
+            (Some(7), Some(14), Some(0))
+        );
+        // MuJoCo's body_weldid: the `*_leg` bodies (2, 5, 8, 11) are welded to the torso.
+        let welds: Vec<usize> = (0..m.nbody()).map(|b| m.weld_root(b)).collect();
+        assert_eq!(welds, vec![0, 1, 1, 3, 4, 1, 6, 7, 1, 9, 10, 1, 12, 13]);
+        // Masses from the geoms at density 5: 0.9109 kg in all.
+        let total: f64 = crate::model::inertia::compile_inertials(&m).iter().map(|i| i.mass).sum();
+        assert!((total - 0.9108800827073915).abs() < 1e-12, "{total}");
+    }
+
+    #[test]
+    fn ant_geoms_touch_only_the_floor() {
+        let m = ant();
+        for g in 1..m.ngeom() {
+            assert!(m.geoms_collide(0, g) && m.geoms_collide(g, 0), "floor–{g}");
+            for h in 1..m.ngeom() {
+                assert!(!m.geoms_collide(g, h), "{g}–{h}");
+            }
+        }
+        // With every conaffinity set, the weld rule would still keep the torso's geoms, its welded
+        // `*_leg` capsules and the hip bodies (children of the weld) apart, as MuJoCo does.
+        let mut all = m.clone();
+        for b in &mut all.bodies {
+            for g in &mut b.geoms {
+                g.contact.conaffinity = 1;
+            }
+        }
+        assert!(!all.geoms_collide(1, 2) && !all.geoms_collide(2, 5) && !all.geoms_collide(2, 3));
+        assert!(!all.geoms_collide(1, 3) && all.geoms_collide(1, 4) && all.geoms_collide(4, 7));
     }
 
     #[test]
