@@ -51,6 +51,7 @@ registry! {
     offpearl: SPEC, DETERMINISTIC;
     corro: SPEC, REWARD_RANDOMIZE;
     borel: SPEC;
+    unicorn: SPEC, SUP;
     focal_pull: SPEC;
 }
 

@@ -42,6 +42,21 @@ pub fn fanin_weight(in_features: usize, out_features: usize, rng: &mut impl Rng)
     uniform(in_features * out_features, 1.0 / (out_features as f64).sqrt(), rng)
 }
 
+/// `n` draws of `N(0, std²)` truncated to `±2·std`, each draw outside redrawn until it falls
+/// inside: mbrl-lib's `truncated_normal_` (the init of its Gaussian MLPs, docs/methods.md §10.2).
+pub fn truncated_normal(n: usize, std: f64, rng: &mut impl Rng) -> Vec<f32> {
+    (0..n)
+        .map(|_| {
+            loop {
+                let x = standard_normal(rng);
+                if x.abs() <= 2.0 {
+                    break (x * std) as f32;
+                }
+            }
+        })
+        .collect()
+}
+
 /// A (semi-)orthogonal weight with gain 1, as PyTorch's `nn.init.orthogonal_` builds it for the
 /// pytorch_sac `weight_init` (docs/dataset.md §2.2): draw a Gaussian matrix of shape
 /// `[max(out, in), min(out, in)]`, take the Q factor of its QR decomposition with the signs
@@ -137,6 +152,15 @@ mod tests {
         let c = orthogonal_weight(8, 5, &mut stream(4, &["w"]));
         assert_eq!(a, b);
         assert_ne!(a, c);
+    }
+
+    #[test]
+    fn truncated_normal_stays_within_two_deviations() {
+        let w = truncated_normal(4000, 0.25, &mut stream(0, &["truncated"]));
+        assert!(w.iter().all(|x| x.abs() <= 0.5));
+        let var = w.iter().map(|&x| f64::from(x) * f64::from(x)).sum::<f64>() / w.len() as f64;
+        // A standard normal truncated at ±2 has variance 0.774, so std 0.25 gives 0.0484.
+        assert!((var - 0.0484).abs() < 0.004, "variance {var}");
     }
 
     #[test]

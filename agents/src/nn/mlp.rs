@@ -49,6 +49,10 @@ pub enum MlpInit {
     /// PyTorch's `nn.Linear` default on every layer: weight and bias `U(±1/√in_features)`
     /// (VariBAD's and BOReL's embeddings, heads and decoders, docs/methods.md §4.1–§4.2).
     Torch,
+    /// mbrl-lib's `truncated_normal_init` on every layer (its `GaussianMLP`, docs/methods.md
+    /// §10.2): weights `N(0, (1/(2√in_features))²)` truncated to ±2σ ([`init::truncated_normal`]),
+    /// biases 0.
+    TruncatedNormal,
 }
 
 impl MlpInit {
@@ -67,6 +71,10 @@ impl MlpInit {
             Self::Torch => {
                 let bound = 1.0 / (inp as f64).sqrt();
                 (init::uniform(inp * out, bound, rng), init::uniform(out, bound, rng))
+            }
+            Self::TruncatedNormal => {
+                let std = 0.5 / (inp as f64).sqrt();
+                (init::truncated_normal(inp * out, std, rng), vec![0.0; out])
             }
         }
     }

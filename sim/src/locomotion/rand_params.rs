@@ -223,7 +223,8 @@ fn flatten(rows: &[[f64; 3]]) -> Vec<f64> {
 }
 
 /// `configs/hopper-rand-params.json`: s' in the context, BRAC's α from 50 up to 10⁴, CORRO's
-/// larger CVAE and BOReL decoding s' (the dynamics vary).
+/// larger CVAE and BOReL decoding s' (the dynamics vary); UNICORN's β and decoder width from its
+/// authors' hopper config (walker's β is its own, docs/methods.md §10.2).
 const RAND_PARAMS_OVERRIDES: &str = r#"
 use_next_obs_in_context = true
 brac.alpha_init = 50.0
@@ -232,6 +233,8 @@ csro.club_loss_weight = 25.0
 corro.cvae_hidden = 128
 corro.cvae_latent = 64
 borel.decode_state = true
+unicorn.beta = 1.5
+unicorn.decoder_hidden = 128
 "#;
 
 impl TaskFamily for RandParams {
@@ -239,7 +242,7 @@ impl TaskFamily for RandParams {
     fn reference(&self) -> FamilyReference {
         let meta_overrides: &'static [&'static str] = match self.robot {
             Robot::Hopper => &[RAND_PARAMS_OVERRIDES],
-            Robot::Walker => &[RAND_PARAMS_OVERRIDES, "latent_size = 40"],
+            Robot::Walker => &[RAND_PARAMS_OVERRIDES, "latent_size = 40\nunicorn.beta = 0.7"],
         };
         FamilyReference {
             group: FamilyGroup::Locomotion,
