@@ -127,7 +127,9 @@ fn a_sweep_on_a_real_slurm_cluster_gives_the_local_bytes() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let file = write(dir.path(), "sweep.toml", &format!("{SWEEP}\n[slurm.train]\ncpus_per_task = 1\n"));
+    // 2 methods × 3 seeds, as a user's comparison.
+    let text = SWEEP.replace("seeds = 2", "seeds = 3");
+    let file = write(dir.path(), "sweep.toml", &format!("{text}\n[slurm.train]\ncpus_per_task = 1\n"));
     let (local, cluster) = (dir.path().join("local"), dir.path().join("cluster"));
     let o = omrl(&["sweep", "run", &file, "--out", local.to_str().unwrap(), "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -135,7 +137,7 @@ fn a_sweep_on_a_real_slurm_cluster_gives_the_local_bytes() {
     let o = omrl(&["sweep", "run", &file, "--out", c, "--backend", "slurm"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains("Train: 4 units") && cluster.join("slurm/train.sbatch").is_file(),
+        stderr(&o).contains("Train: 6 units") && cluster.join("slurm/train.sbatch").is_file(),
         "{}",
         stderr(&o)
     );
@@ -156,6 +158,12 @@ fn a_sweep_on_a_real_slurm_cluster_gives_the_local_bytes() {
     for f in ["point-robot/aggregates.csv", "point-robot/shift.csv", "tables.csv", "paper-tables.csv"] {
         assert!(fs::read(local.join(f)).unwrap() == fs::read(cluster.join(f)).unwrap(), "{f} differs");
     }
+    // The cluster's tables carry the aggregate metrics over 3 seeds × 10 test tasks.
+    let md = fs::read_to_string(cluster.join("tables.md")).unwrap();
+    assert!(md.contains("IQM") && md.contains("| P(focal > method) |"), "{md}");
+    let rows: serde_json::Value =
+        serde_json::from_slice(&fs::read(cluster.join("point-robot/aggregates.json")).unwrap()).unwrap();
+    assert!(rows.as_array().unwrap().iter().all(|r| r["seeds"] == 3 && r["tasks"] == 10), "{rows}");
     // Everything is done: submitting again submits nothing.
     let o = omrl(&["sweep", "run", &file, "--out", c, "--backend", "slurm"]);
     assert!(o.status.success() && !stderr(&o).contains("units"), "{}", stderr(&o));
