@@ -368,7 +368,7 @@ fn a_requeued_training_unit_resumes_from_its_sigterm_checkpoint_with_the_same_by
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let (file, local, cluster) = long_sweep(dir.path(), "requeued", 4);
+    let (file, local, cluster) = long_sweep(dir.path(), "requeued", 6);
     let o = omrl(&["sweep", "run", &file, "--out", local.to_str().unwrap(), "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let c = cluster.to_str().unwrap();
@@ -384,13 +384,15 @@ fn a_requeued_training_unit_resumes_from_its_sigterm_checkpoint_with_the_same_by
             .args(["-h", "-r", "-t", "RUNNING", "-n", "omrl-requeued-train", "-o", "%i"])
             .output();
         let first = String::from_utf8_lossy(&running.unwrap().stdout).lines().next().map(str::to_owned);
-        if let (true, Some(job)) = (started, first) {
+        // The element may end between squeue and the requeue: then try the next one.
+        if let (true, Some(job)) = (started, first)
+            && Command::new("scontrol").args(["requeue", &job]).status().unwrap().success()
+        {
             break job;
         }
-        assert!(std::time::Instant::now() < deadline, "no training started");
+        assert!(std::time::Instant::now() < deadline, "no training element could be requeued");
         std::thread::sleep(std::time::Duration::from_millis(50));
     };
-    assert!(Command::new("scontrol").args(["requeue", &job]).status().unwrap().success());
     // A requeued job waits a while before it may start again; let it start now.
     let _ = Command::new("scontrol").args(["update", &format!("JobId={job}"), "StartTime=now"]).status();
     wait_for("omrl-requeued-tables");
