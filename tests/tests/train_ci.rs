@@ -181,4 +181,13 @@ fn ci_ant_goal_run_snapshot_and_evaluation() {
     )
     .unwrap();
     assert!(r.average_return.is_finite() && r.average_return < 0.0, "{}", r.average_return);
+    // Every other method trains on the same store, each with its snapshot.
+    for method in omrl_agents::methods::REGISTRY.iter().filter(|m| m.name != "csro") {
+        let out = dir.path().join(method.name);
+        let report = train(&TrainOptions { method: method.name.into(), ..options(&data, &out, 0) }).unwrap();
+        insta::assert_json_snapshot!(
+            format!("ci_ant_goal_{}_run", method.name),
+            snapshot_of(&report.records)
+        );
+    }
 }
