@@ -474,7 +474,7 @@ pub const KINDS: [UnitKind; 5] =
 pub fn status(out: &Path) -> anyhow::Result<Status> {
     let spec = read_copy(out)?;
     let plan = spec.plan();
-    let (queued, queue) = slurm::queued(out);
+    let (queued, queue) = slurm::queued(out, &spec.name);
     let mut kinds = Vec::new();
     let mut units = Vec::new();
     for kind in KINDS {

@@ -105,6 +105,11 @@ fn name(kind: UnitKind) -> &'static str {
     }
 }
 
+/// The Slurm job name of `kind`'s arrays of the sweep `sweep`: `omrl-SWEEP-KIND`.
+fn job_name(sweep: &str, kind: UnitKind) -> String {
+    format!("omrl-{sweep}-{}", name(kind))
+}
+
 /// The log of unit `index` of `kind`: `OUT/logs/KIND-INDEX.log`.
 pub fn log_file(out: &Path, kind: UnitKind, index: usize) -> PathBuf {
     out.join("logs").join(format!("{}-{index}.log", name(kind)))
@@ -119,7 +124,7 @@ pub fn script(spec: &SweepSpec, out: &Path, omrl: &Path, kind: UnitKind, indices
     let mut opt = |line: String| {
         let _ = writeln!(text, "#SBATCH {line}");
     };
-    opt(format!("--job-name=omrl-{}-{}", spec.name, name(kind)));
+    opt(format!("--job-name={}", job_name(&spec.name, kind)));
     opt(format!("--array={}", list.join(",")));
     opt(format!("--output={}", out.join("logs").join(format!("{}-%a.log", name(kind))).display()));
     opt("--requeue".to_owned());
@@ -181,7 +186,7 @@ pub fn submit(file: &Path, out: &Path, dry_run: bool) -> anyhow::Result<Vec<Subm
 pub fn submit_prepared(spec: SweepSpec, out: &Path, dry_run: bool) -> anyhow::Result<Vec<Submitted>> {
     let out = std::path::absolute(out).with_context(|| format!("resolving {}", out.display()))?;
     let omrl = std::env::current_exe().context("finding the omrl binary")?;
-    let (queued, _) = queued(&out);
+    let (queued, _) = queued(&out, &spec.name);
     if !queued.is_empty() && !dry_run {
         bail!(
             "{} units of the sweep in {} are still queued or running (omrl sweep status {}); wait for them or \
@@ -261,9 +266,9 @@ fn sbatch(script: &Path, after: &[String]) -> anyhow::Result<String> {
     Ok(String::from_utf8_lossy(&o.stdout).trim().split(';').next().unwrap_or("").to_owned())
 }
 
-/// The units of the sweep in `out` that Slurm still holds, as `squeue` reports the jobs of
-/// `OUT/slurm/jobs.json` (one line per array element), and a note of what was asked.
-pub fn queued(out: &Path) -> (BTreeMap<(UnitKind, usize), UnitState>, String) {
+/// The units of the sweep `sweep` in `out` that Slurm still holds, as `squeue` reports the jobs
+/// of `OUT/slurm/jobs.json` (one line per array element), and a note of what was asked.
+pub fn queued(out: &Path, sweep: &str) -> (BTreeMap<(UnitKind, usize), UnitState>, String) {
     let file = out.join("slurm").join(JOBS_FILE);
     let Ok(text) = std::fs::read_to_string(&file) else {
         return (BTreeMap::new(), "not submitted to Slurm".into());
@@ -277,16 +282,9 @@ pub fn queued(out: &Path) -> (BTreeMap<(UnitKind, usize), UnitState>, String) {
         return (BTreeMap::new(), "no job submitted".into());
     }
     // By job name: `squeue -j` fails outright once one of the ids has left slurmctld's memory.
-    let names: Vec<String> = {
-        let spec_name = |a: &Submitted| {
-            let text = std::fs::read_to_string(&a.script).unwrap_or_default();
-            text.lines().find_map(|l| l.strip_prefix("#SBATCH --job-name=").map(str::to_owned))
-        };
-        let mut n: Vec<String> = arrays.iter().filter_map(spec_name).collect();
-        n.sort();
-        n.dedup();
-        n
-    };
+    let mut names: Vec<String> = kinds.values().map(|&k| job_name(sweep, k)).collect();
+    names.sort();
+    names.dedup();
     let o = Command::new("squeue").args(["-h", "-r", "-o", "%F|%K|%T", "-n", &names.join(",")]).output();
     let o = match o {
         Ok(o) if o.status.success() => o,

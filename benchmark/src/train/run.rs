@@ -429,8 +429,8 @@ pub fn train_until(opts: &TrainOptions, stop: &mut dyn FnMut(u64) -> bool) -> an
     let (mut learner, mut records, mut partial) = match saved {
         Some((learner, state)) => (learner, state.records, state.partial),
         None => {
-            let (learner, pretrained) = fresh_learner(method, &spec, &inputs, run, opts.progress)?;
-            if pretrained {
+            let learner = fresh_learner(method, &spec, &inputs, run, opts.progress)?;
+            if method.pretrains {
                 save_checkpoint(run, &learner, &[], None)?;
             }
             (learner, Vec::new(), None)
@@ -530,14 +530,14 @@ fn lock_run(run: &Path, resume: bool) -> anyhow::Result<DirLock> {
 /// A new learner (weights from `train/init`) after the method's pre-training on the train tasks
 /// (stream `train/pretrain`; nothing for most methods), whose stage summaries and wall time go to
 /// `pretrain.json` in the run directory (docs/methods.md §8: reported apart from
-/// meta-training); and whether the method pre-trained.
+/// meta-training). A method whose `pretrains` says otherwise than its stages is refused.
 fn fresh_learner(
     method: &'static MethodSpec,
     spec: &RunSpec,
     inputs: &RunInputs,
     run: &Path,
     progress: bool,
-) -> anyhow::Result<(MetaLearner, bool)> {
+) -> anyhow::Result<MetaLearner> {
     let mut learner =
         MetaLearner::new(method, &spec.config, inputs.layout, &mut stream(spec.seed, &["train", "init"]));
     let bar = if progress { ProgressBar::new(0) } else { ProgressBar::hidden() };
@@ -588,7 +588,7 @@ fn fresh_learner(
         write_atomic(&path, serde_json::to_string_pretty(&report)?.as_bytes())
             .with_context(|| format!("writing {}", path.display()))?;
     }
-    Ok((learner, !stages.is_empty()))
+    Ok(learner)
 }
 
 /// An indicatif bar over training steps, hidden when not wanted.
