@@ -1,11 +1,11 @@
-//! `omrl collect`: train one SAC behaviour policy per task and store its checkpoint dumps
-//! (docs/dataset.md §2.1–§2.3), in parallel over tasks, resumable per task. SIGTERM or Ctrl-C
+//! `omrl collect`: train one SAC behaviour policy per task and store its checkpoint dumps and
+//! actors (docs/dataset.md §2.1–§2.4), in parallel over tasks, resumable per task. SIGTERM or Ctrl-C
 //! stops it at the next episode boundary: finished tasks stay written, the ones in flight are
 //! dropped (docs/robustness.md §Interruption).
 
 use std::collections::VecDeque;
 use std::ops::ControlFlow;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -16,7 +16,7 @@ use omrl_agents::sac::{BehaviourConfig, BehaviourProgress, BehaviourRun, train_b
 use omrl_sim::TaskFamily;
 
 use crate::progress::milestone;
-use crate::store::{Generator, StoreWriter, TaskData};
+use crate::store::{CheckpointPolicy, Generator, Store, StoreWriter, TaskData};
 
 /// What to collect.
 #[derive(Debug, Clone)]
@@ -100,10 +100,64 @@ fn task_data(family: &dyn TaskFamily, run: &BehaviourRun) -> TaskData {
     data
 }
 
+/// Checks that `data` equals task `task` of `original`, if there is one ([`upgrade`]).
+fn same_as_original(original: Option<&Store>, task: usize, data: &TaskData) -> anyhow::Result<()> {
+    let Some(original) = original else { return Ok(()) };
+    if original.load_task(task)? == *data {
+        return Ok(());
+    }
+    bail!(
+        "task {task}: the data this omrl regenerates differs from {}'s, so that store was made by a build whose \
+         behaviour learner computes otherwise and cannot be upgraded; collect a new store",
+        original.dir().display()
+    )
+}
+
+/// The actor of every checkpoint of one behaviour run (docs/dataset.md §2.4 "Policy files").
+fn task_policies(run: &BehaviourRun) -> Vec<CheckpointPolicy> {
+    run.checkpoints
+        .iter()
+        .map(|c| CheckpointPolicy { label: c.label as u32, layers: c.actor.clone() })
+        .collect()
+}
+
 /// Runs a collection: skips tasks already finished (and verified) in `out`, trains the others up
 /// to `jobs` at a time, and writes each finished task atomically. A signal stops it with an
 /// error naming the tasks dropped.
 pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
+    collect_checked(opts, None)
+}
+
+/// `omrl dataset upgrade OLD --out NEW` (docs/dataset.md §2.4 "Versions"): regenerates the
+/// schema-1 store `old` into a schema-2 store at `out`, with its behaviour-policy files, by
+/// collecting again with `old`'s generator (family, profile name, seed, config). Every task's
+/// regenerated data must equal the stored data column for column, else nothing of that task is
+/// written and the error says why; the new manifest records `old`'s checksum, so the runs trained
+/// on `old` accept `out`. Resumable as a collection is.
+pub fn upgrade(old: &Path, out: &Path, jobs: usize, progress: bool) -> anyhow::Result<CollectReport> {
+    let store = Store::open(old)?;
+    let m = store.manifest();
+    if m.schema_version >= 2 {
+        bail!("{} already has schema {}: there is nothing to upgrade", old.display(), m.schema_version);
+    }
+    let config: BehaviourConfig = serde_json::from_value(m.generator.config.clone())
+        .with_context(|| format!("{}: field `generator.config` is not a behaviour config", old.display()))?;
+    let opts = CollectOptions {
+        family: m.family.clone(),
+        out: out.to_path_buf(),
+        profile_name: m.generator.profile.clone(),
+        config,
+        tasks: Some(store.tasks()),
+        jobs,
+        seed: m.generator.seed,
+        progress,
+    };
+    collect_checked(&opts, Some(&store))
+}
+
+/// [`collect`]; with `original`, every task's data must equal that store's before it is written
+/// ([`upgrade`]).
+fn collect_checked(opts: &CollectOptions, original: Option<&Store>) -> anyhow::Result<CollectReport> {
     let _catching = crate::interrupt::catch().context("catching SIGTERM and SIGINT")?;
     let started = Instant::now();
     let family = omrl_sim::family_by_name(&opts.family)?;
@@ -114,6 +168,9 @@ pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
         config: serde_json::to_value(&opts.config).expect("serialisable config"),
     };
     let mut writer = StoreWriter::create_or_resume(&opts.out, family.as_ref(), generator)?;
+    if let Some(original) = original {
+        writer.set_upgraded_from(&original.manifest().checksum)?;
+    }
     let mut skipped = Vec::new();
     let mut todo = VecDeque::new();
     for &t in &tasks {
@@ -172,7 +229,11 @@ pub fn collect(opts: &CollectOptions) -> anyhow::Result<CollectReport> {
                         ))
                     } else {
                         let data = task_data(family.as_ref(), &run);
-                        writer.lock().expect("unpoisoned").write_task(task, &data).map_err(anyhow::Error::from)
+                        let policies = task_policies(&run);
+                        same_as_original(original, task, &data).and_then(|()| {
+                            let mut writer = writer.lock().expect("unpoisoned");
+                            writer.write_task(task, &data, &policies).map_err(anyhow::Error::from)
+                        })
                     };
                     bar.finish_and_clear();
                     match result {

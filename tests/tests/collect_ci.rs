@@ -98,3 +98,89 @@ fn collected_data_follows_the_reference_schedule() {
     assert!(data.actions.iter().all(|a| (-1.0..=1.0).contains(a)));
     assert!(data.truncated.iter().filter(|&&t| t).count() == data.num_episodes());
 }
+
+/// Rewrites the store in `dir` as schema 1 wrote it: no policy files, schema-1 headers and
+/// manifest. With `nudge_task`, that task's first reward is changed first (a store made by a
+/// build that computes otherwise).
+fn as_schema_1(dir: &Path, nudge_task: Option<usize>) {
+    use omrl_bench::store::{TaskFileMeta, sha256_hex};
+    let store = Store::open(dir).unwrap();
+    let mut m = store.manifest().clone();
+    m.schema_version = 1;
+    let fingerprint = m.generator.fingerprint();
+    for f in &mut m.files {
+        fs::remove_file(dir.join(f.policy.take().unwrap().file)).unwrap();
+        let mut data = store.load_task(f.task).unwrap();
+        if nudge_task == Some(f.task) {
+            data.rewards[0] += 0.25;
+        }
+        let meta = TaskFileMeta {
+            schema_version: 1,
+            family: m.family.clone(),
+            task: f.task,
+            generator_sha256: fingerprint.clone(),
+        };
+        let bytes = data.to_safetensors(&meta);
+        (f.sha256, f.bytes) = (sha256_hex(&bytes), bytes.len() as u64);
+        fs::write(dir.join(&f.file), bytes).unwrap();
+    }
+    fs::write(dir.join(MANIFEST), m.to_json()).unwrap();
+}
+
+#[test]
+fn a_schema_1_store_upgrades_to_the_same_data_with_policies_and_its_runs_accept_it() {
+    use omrl_bench::train::{TestProtocol, TrainOptions, evaluate_protocol, load_checkpoint, reopen, train};
+    let dir = tempfile::tempdir().unwrap();
+    let (old, new) = (dir.path().join("old"), dir.path().join("new"));
+    omrl_tests::ci_store(&old, "point-robot");
+    as_schema_1(&old, None);
+    let run = dir.path().join("run");
+    let options = |data: &Path, resume| TrainOptions {
+        data: data.to_path_buf(),
+        family: None,
+        method: "csro".into(),
+        seed: 0,
+        profile: "ci".into(),
+        out: run.clone(),
+        resume,
+        max_iterations: None,
+        progress: false,
+    };
+    train(&options(&old, false)).unwrap();
+    let spec = omrl_bench::train::RunSpec::read(&run).unwrap();
+    let (learner, _) = load_checkpoint(&run, &spec).unwrap().unwrap();
+    let ood = |data: Option<&Path>| {
+        let inputs = reopen(&spec, data)?;
+        evaluate_protocol(&learner.eval_policy(), &inputs, &spec, TestProtocol::OodBehaviour, &[2, 5], 3)
+    };
+    let e = format!("{:#}", ood(None).unwrap_err());
+    assert!(
+        e.contains("old/manifest.json") && e.contains("schema 1") && e.contains("collect it again"),
+        "{e}"
+    );
+
+    omrl_bench::collect::upgrade(&old, &new, 2, false).unwrap();
+    let (a, b) = (Store::open(&old).unwrap(), Store::open(&new).unwrap());
+    assert_eq!(b.manifest().schema_version, 2);
+    assert_eq!(b.manifest().upgraded_from.as_deref(), Some(a.manifest().checksum.as_str()));
+    assert_eq!(b.verify().unwrap(), a.verify().unwrap(), "the same data, task for task");
+    assert_eq!(b.load_policies(7).unwrap().len(), 3);
+    // The run trained on the old store accepts the new one: scored, and resumed.
+    let result = ood(Some(&new)).unwrap();
+    assert_eq!(result.context_sources.len(), 120);
+    train(&options(&new, true)).unwrap();
+    assert!(
+        format!("{:#}", omrl_bench::collect::upgrade(&new, &dir.path().join("x"), 1, false).unwrap_err())
+            .contains("nothing to upgrade")
+    );
+
+    // A store whose data this build does not regenerate is not upgraded.
+    let other = dir.path().join("other");
+    omrl_tests::ci_store(&other, "point-robot");
+    as_schema_1(&other, Some(3));
+    let e = format!(
+        "{:#}",
+        omrl_bench::collect::upgrade(&other, &dir.path().join("other2"), 2, false).unwrap_err()
+    );
+    assert!(e.contains("task 3") && e.contains("cannot be upgraded"), "{e}");
+}

@@ -11,6 +11,7 @@ fn ci_reproduction_fills_every_paper_table_and_resumes() {
     let opts = ReproduceOptions {
         suite: "point-robot".into(),
         tables: None,
+        methods: None,
         profile: "ci".into(),
         seeds: 1,
         jobs: 2,
@@ -23,14 +24,22 @@ fn ci_reproduction_fills_every_paper_table_and_resumes() {
     let cells = reproduce(&opts).unwrap();
     let studies = Suite::named("point-robot", None).unwrap().studies();
     let runs: usize = studies.iter().map(|s| s.methods.len()).sum();
-    assert_eq!(cells.len(), runs * 4, "every run under every protocol");
+    let scored: usize = studies.iter().map(|s| s.methods.len() * s.protocols.len()).sum();
+    assert_eq!(cells.len(), scored, "every run under every protocol of its study");
+    assert_eq!(studies[0].protocols.len(), 5, "Point-Robot's runs are scored under ood-behaviour too");
     assert!(cells.iter().all(|c| c.per_seed.len() == 1 && c.per_seed[0].is_finite()));
     let csro_np =
         cells.iter().find(|c| c.family == "point-robot" && c.method == "csro" && c.protocol == "np");
     assert_eq!(csro_np.unwrap().paper.map(|p| (p.0, p.1)), Some((-6.4, 0.8)));
     let md = std::fs::read_to_string(opts.out.join("tables.md")).unwrap();
-    for heading in ["## Table 1", "## Table 2", "## Ablations", "## Table 7", "## IDAQ on Sparse-Point-Robot"]
-    {
+    for heading in [
+        "## Table 1",
+        "## Table 2",
+        "## Ablations",
+        "## Table 7",
+        "## IDAQ on Sparse-Point-Robot",
+        "## IID vs OOD-behaviour context, point-robot",
+    ] {
         assert!(md.contains(heading), "{heading} missing:\n{md}");
     }
     assert!(
@@ -42,9 +51,25 @@ fn ci_reproduction_fills_every_paper_table_and_resumes() {
     assert!(md.contains("## Context shift") && md.contains("linear-probe task accuracy"), "{md}");
     // The provenance sums what every run recorded of its own making.
     assert!(md.contains(&format!("time the {runs} runs recorded making themselves")), "{md}");
+    // UNICORN's comparison: every method with both contexts, from every stored checkpoint of
+    // every task (3 × 40 sources at ci) on each of the 10 test tasks.
+    for m in ["csro", "unicorn", "corro-rr"] {
+        assert!(
+            md.contains(&format!("| {m}, OOD-behaviour context | `{m}` @ ood-behaviour |")),
+            "{m}:\n{md}"
+        );
+    }
+    let ood: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(opts.run_dir("point-robot", "unicorn", 0).join("eval/ood-behaviour-test.json"))
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(ood["context_sources"].as_array().unwrap().len(), 120);
+    assert_eq!(ood["context_sources"][0], "task 0 @ 200");
+    assert_eq!(ood["tasks"][0]["runs"].as_array().unwrap().len(), 120);
     let shift: serde_json::Value =
         serde_json::from_slice(&std::fs::read(opts.out.join("point-robot/shift.json")).unwrap()).unwrap();
-    assert_eq!(shift["cells"].as_array().unwrap().len(), studies[0].methods.len() * 5);
+    assert_eq!(shift["cells"].as_array().unwrap().len(), studies[0].methods.len() * 6);
     let accuracy = &shift["cells"][0]["summary"]["probe_accuracy"]["mean"];
     assert!(accuracy.as_f64().is_some_and(|a| (0.0..=1.0).contains(&a)), "{accuracy}");
     // The aggregate metrics of every method under every protocol, over seeds × test tasks.
@@ -56,7 +81,7 @@ fn ci_reproduction_fills_every_paper_table_and_resumes() {
         serde_json::from_slice(&std::fs::read(opts.out.join("point-robot/aggregates.json")).unwrap())
             .unwrap();
     let rows = aggregates.as_array().unwrap();
-    assert_eq!(rows.len(), studies[0].methods.len() * 4);
+    assert_eq!(rows.len(), studies[0].methods.len() * 5);
     assert!(rows.iter().all(|r| r["seeds"] == 1 && r["tasks"] == 10), "{aggregates}");
     assert!(rows[0]["first_improves"].is_null() && rows[1]["first_improves"]["point"].is_f64());
     let plot = std::fs::read_to_string(opts.out.join("point-robot/iqm-np.svg")).unwrap();

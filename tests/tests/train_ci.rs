@@ -143,6 +143,22 @@ fn a_run_stopped_inside_an_iteration_resumes_to_the_same_bits() {
     assert_eq!(timeless(&resumed.records), timeless(&straight.records));
 }
 
+/// The run's test-task returns with an IID context (the offline protocol) and with
+/// OOD-behaviour contexts (docs/protocols.md §4.8), after checking that the latter came from
+/// the last checkpoint of each of the 40 tasks (the ci profile's locomotion setting).
+fn iid_and_ood(run: &Path) -> (f64, f64) {
+    let spec = RunSpec::read(run).unwrap();
+    let inputs = reopen(&spec, None).unwrap();
+    let (learner, _) = load_checkpoint(run, &spec).unwrap().unwrap();
+    let score =
+        |p| evaluate_protocol(&learner.eval_policy(), &inputs, &spec, p, &inputs.data.test_tasks, 5).unwrap();
+    let ood = score(TestProtocol::OodBehaviour);
+    assert_eq!(ood.context_sources.len(), 40);
+    assert_eq!(ood.context_sources[39], "task 39 @ 800");
+    assert!(ood.tasks.iter().all(|t| t.runs.len() == 40 && t.runs.iter().all(|r| r.trajectories.len() == 1)));
+    (score(TestProtocol::Reference(Protocol::Offline)).average_return, ood.average_return)
+}
+
 #[test]
 fn ci_cheetah_run_with_brac_trains_and_evaluates() {
     let dir = tempfile::tempdir().unwrap();
@@ -153,6 +169,8 @@ fn ci_cheetah_run_with_brac_trains_and_evaluates() {
     let eval = last.eval.as_ref().unwrap();
     assert_eq!(eval.np.per_task.len(), 10);
     assert!(eval.offline.average_return.is_finite());
+    let (iid, ood) = iid_and_ood(&dir.path().join("run"));
+    assert!(iid.is_finite() && ood.is_finite() && iid != ood, "{iid} {ood}");
 }
 
 #[test]
@@ -189,5 +207,10 @@ fn ci_ant_goal_run_snapshot_and_evaluation() {
             format!("ci_ant_goal_{}_run", method.name),
             snapshot_of(&report.records)
         );
+    }
+    // UNICORN against CSRO with IID and OOD-behaviour contexts (docs/protocols.md §4.8).
+    for r in [run, dir.path().join("unicorn")] {
+        let (iid, ood) = iid_and_ood(&r);
+        assert!(iid.is_finite() && ood.is_finite() && iid != ood, "{}: {iid} {ood}", r.display());
     }
 }

@@ -138,6 +138,73 @@ impl MlpConfig {
     }
 }
 
+/// One linear layer's parameters on the host, as a behaviour checkpoint stores them
+/// (docs/dataset.md §2.4 "Policy files"): `weight` row-major `[input, output]`, `bias` `[output]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LayerWeights {
+    /// Input width.
+    pub input: usize,
+    /// Output width.
+    pub output: usize,
+    /// `[input, output]`, row-major.
+    pub weight: Vec<f32>,
+    /// `[output]`.
+    pub bias: Vec<f32>,
+}
+
+impl MlpConfig {
+    /// The network of this shape with the given parameters, on `device` (docs/dataset.md §2.3
+    /// (c): a stored behaviour actor). Errors, naming the layer: another layer count, a layer of
+    /// another shape, or a value that is not finite.
+    pub fn from_weights(&self, layers: &[LayerWeights], device: &Device) -> Result<Mlp, String> {
+        let widths: Vec<usize> =
+            std::iter::once(self.input).chain(self.hidden.iter().copied()).chain([self.output]).collect();
+        if layers.len() + 1 != widths.len() {
+            return Err(format!(
+                "{} layers given for a network of {} layers",
+                layers.len(),
+                widths.len() - 1
+            ));
+        }
+        let layers = layers
+            .iter()
+            .zip(widths.windows(2))
+            .enumerate()
+            .map(|(i, (l, w))| {
+                let fits = (l.input, l.output) == (w[0], w[1])
+                    && l.weight.len() == w[0] * w[1]
+                    && l.bias.len() == w[1];
+                if !fits {
+                    return Err(format!(
+                        "layer {i} is {}×{} ({} weights, {} biases), the network needs {}×{}",
+                        l.input,
+                        l.output,
+                        l.weight.len(),
+                        l.bias.len(),
+                        w[0],
+                        w[1]
+                    ));
+                }
+                if l.weight.iter().chain(&l.bias).any(|v| !v.is_finite()) {
+                    return Err(format!("layer {i} has a non-finite value"));
+                }
+                let data = |values: &[f32], dims: &[usize]| {
+                    burn::tensor::TensorData::new(values.to_vec(), dims.to_vec())
+                };
+                Ok(Linear {
+                    weight: burn::module::Param::from_data(data(&l.weight, &[w[0], w[1]]), device),
+                    bias: Some(burn::module::Param::from_data(data(&l.bias, &[w[1]]), device)),
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Mlp {
+            layers,
+            hidden_activation: self.hidden_activation,
+            output_activation: self.output_activation,
+        })
+    }
+}
+
 /// A multilayer perceptron `x → act(x·W₁ + b₁) → … → out_act(h·Wₙ + bₙ)` (
 /// docs/dataset.md §2.2 `utils.mlp`, docs/backbone.md §3.2 rlkit `Mlp`). Build it with [`MlpConfig::init`].
 #[derive(Module, Debug)]
@@ -173,6 +240,19 @@ impl Mlp {
     pub fn layers(&self) -> &[Linear] {
         &self.layers
     }
+
+    /// Every layer's parameters on the host, input side first ([`MlpConfig::from_weights`]
+    /// rebuilds the network from them).
+    pub fn host_weights(&self) -> Vec<LayerWeights> {
+        self.layers
+            .iter()
+            .map(|l| {
+                let [input, output] = l.weight.shape().dims::<2>();
+                let bias = l.bias.as_ref().map_or_else(|| vec![0.0; output], |b| super::host(b.val()));
+                LayerWeights { input, output, weight: super::host(l.weight.val()), bias }
+            })
+            .collect()
+    }
 }
 
 #[cfg(test)]
@@ -202,6 +282,30 @@ mod tests {
             assert!((y[o] - expect).abs() < 1e-5, "{} vs {expect}", y[o]);
         }
         assert_eq!((net.input_dim(), net.output_dim()), (3, 2));
+    }
+
+    #[test]
+    fn host_weights_rebuild_the_same_network_and_other_shapes_are_refused() {
+        let cfg = MlpConfig::new(3, &[5, 4], 2).with_output_activation(Activation::Tanh);
+        let net = cfg.init(MlpInit::RLKIT, &mut stream(9, &["m"]), &Device::flex());
+        let weights = net.host_weights();
+        assert_eq!(weights.iter().map(|l| (l.input, l.output)).collect::<Vec<_>>(), [(3, 5), (5, 4), (4, 2)]);
+        let back = cfg.from_weights(&weights, &Device::flex()).unwrap();
+        let x = || {
+            Tensor::from_data(
+                TensorData::new(vec![0.2f32, -0.9, 1.4, 3.0, 0.0, -2.0], [2, 3]),
+                &Device::flex(),
+            )
+        };
+        assert_eq!(values(back.forward(x())), values(net.forward(x())));
+        let e = MlpConfig::new(3, &[5, 5], 2).from_weights(&weights, &Device::flex()).unwrap_err();
+        assert!(e.contains("layer 1 is 5×4"), "{e}");
+        assert!(
+            MlpConfig::new(3, &[5], 2)
+                .from_weights(&weights, &Device::flex())
+                .unwrap_err()
+                .contains("3 layers")
+        );
     }
 
     #[test]

@@ -19,7 +19,7 @@ mod tanh_gaussian;
 mod target;
 mod tensor;
 
-pub use mlp::{Activation, Mlp, MlpConfig, MlpInit};
+pub use mlp::{Activation, LayerWeights, Mlp, MlpConfig, MlpInit};
 pub use store::{WeightsError, load_weights, save_weights};
 pub use tanh_gaussian::{LogStdBound, TanhCorrection, TanhGaussian, TanhSample, tanh_log_det_jacobian};
 pub use target::{soft_update, target_copy};

@@ -17,7 +17,7 @@ fn run(
 ) -> EpisodeLog {
     let cfg = ProtocolConfig::reference("point-robot").unwrap();
     let mut env = PointRobot::dense().make_env(2);
-    c.run(p, env.as_mut(), offline, &cfg, &mut stream(0, &["belief-test"])).unwrap()
+    c.run(p, env.as_mut(), offline, &cfg, &mut stream(0, &["belief-test"]), 0).unwrap()
 }
 
 /// The z rows of the deterministic (reported-trajectory) act calls.

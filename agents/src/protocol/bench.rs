@@ -38,10 +38,10 @@ pub fn bench_eval_steps(
     let policy = learner.eval_policy();
     let mut env = family.make_env(0);
     let mut rng = stream(0, &["bench", "eval"]);
-    OnlineCollector.run(&policy, env.as_mut(), None, protocol, &mut rng)?;
+    OnlineCollector.run(&policy, env.as_mut(), None, protocol, &mut rng, 0)?;
     let (mut steps, start) = (0, Instant::now());
     for _ in 0..runs {
-        let log = OnlineCollector.run(&policy, env.as_mut(), None, protocol, &mut rng)?;
+        let log = OnlineCollector.run(&policy, env.as_mut(), None, protocol, &mut rng, 0)?;
         steps += log.trajectories.iter().map(|t| t.len).sum::<usize>();
     }
     Ok(EvalStepBench { env_steps: steps, per_step_s: start.elapsed().as_secs_f64() / steps.max(1) as f64 })

@@ -23,10 +23,16 @@ pub trait ContextCollector: Sync {
     /// The name used in RNG stream labels and results (`offline`, `online`, `np`, …).
     fn name(&self) -> &str;
 
-    /// Runs one evaluation on `env`. `offline` is the task's offline buffer, for collectors that
-    /// read one; every random draw (env resets, random actions, policy noise, offline sampling)
-    /// comes from `rng`. Errors: an invalid `cfg`, or an env or buffer that does not fit the
-    /// policy's context layout.
+    /// How many runs each task gets: `cfg.num_evals` repeats (docs/protocols.md §4.5), unless
+    /// the collector's runs differ by what they read (the OOD-behaviour sources, §4.8).
+    fn runs_per_task(&self, cfg: &ProtocolConfig) -> usize {
+        cfg.num_evals
+    }
+
+    /// Runs evaluation `index` (`0..runs_per_task`) on `env`. `offline` is the task's offline
+    /// buffer, for collectors that read one; every random draw (env resets, random actions,
+    /// policy noise, offline sampling) comes from `rng`. Errors: an invalid `cfg`, or an env or
+    /// buffer that does not fit the policy's context layout.
     fn run(
         &self,
         policy: &dyn MetaPolicy,
@@ -34,15 +40,16 @@ pub trait ContextCollector: Sync {
         offline: Option<&TaskBuffer>,
         cfg: &ProtocolConfig,
         rng: &mut dyn RngCore,
+        index: usize,
     ) -> Result<EpisodeLog, ProtocolError>;
 }
 
 /// The context and the z of one run (docs/protocols.md §4.1): starts empty with the prior. For a policy with a
 /// [`BeliefFilter`] the filter's state follows the context row by row and z is always the belief
 /// over the whole context (no posterior threshold, docs/methods.md §4.4).
-struct RunState<'p> {
+pub(super) struct RunState<'p> {
     policy: &'p dyn MetaPolicy,
-    layout: ContextLayout,
+    pub(super) layout: ContextLayout,
     context: Vec<f32>,
     z: Vec<f32>,
     z_context: Option<usize>,
@@ -51,7 +58,7 @@ struct RunState<'p> {
 
 impl<'p> RunState<'p> {
     /// Checks `cfg` and that `env` fits the policy's context layout, and starts from the prior.
-    fn new(
+    pub(super) fn new(
         policy: &'p dyn MetaPolicy,
         env: &dyn Env,
         cfg: &ProtocolConfig,
@@ -68,7 +75,7 @@ impl<'p> RunState<'p> {
 
     /// Appends context rows that do not come from a rollout (the offline protocol's), feeding
     /// them to the belief filter if there is one.
-    fn extend_context(&mut self, rows: &[f32]) {
+    pub(super) fn extend_context(&mut self, rows: &[f32]) {
         if let (Some(filter), Some(state)) = (self.policy.belief_filter(), self.belief.as_mut()) {
             for row in rows.chunks(self.layout.width()) {
                 filter.update(state, row);
@@ -78,7 +85,7 @@ impl<'p> RunState<'p> {
     }
 
     /// `infer_posterior` on the whole accumulated context (docs/protocols.md §4.1); the filter's z for a belief.
-    fn reinfer(&mut self, rng: &mut dyn RngCore) {
+    pub(super) fn reinfer(&mut self, rng: &mut dyn RngCore) {
         self.z = match (self.policy.belief_filter(), &self.belief) {
             (Some(filter), Some(state)) => filter.z(state),
             _ => self.policy.infer(&self.context, rng),
@@ -128,7 +135,7 @@ impl<'p> RunState<'p> {
 
     /// One reported trajectory of the deterministic policy under the current z (docs/protocols.md §4.1), its
     /// transitions joining the context when `accumulate`, recorded with the `exploration` before it.
-    fn reported_trajectory(
+    pub(super) fn reported_trajectory(
         &mut self,
         env: &mut dyn Env,
         max_len: usize,
@@ -291,6 +298,7 @@ impl ContextCollector for OnlineCollector {
         _offline: Option<&TaskBuffer>,
         cfg: &ProtocolConfig,
         rng: &mut dyn RngCore,
+        _index: usize,
     ) -> Result<EpisodeLog, ProtocolError> {
         let mut st = RunState::new(policy, env, cfg, rng)?;
         Ok(report_until_budget(cfg, |total| {
@@ -324,6 +332,7 @@ impl ContextCollector for NpCollector {
         _offline: Option<&TaskBuffer>,
         cfg: &ProtocolConfig,
         rng: &mut dyn RngCore,
+        _index: usize,
     ) -> Result<EpisodeLog, ProtocolError> {
         let mut st = RunState::new(policy, env, cfg, rng)?;
         let (threshold, action_dim) = (cfg.random_step_threshold(), st.layout.action_dim);
@@ -382,6 +391,7 @@ impl ContextCollector for OfflineCollector {
         offline: Option<&TaskBuffer>,
         cfg: &ProtocolConfig,
         mut rng: &mut dyn RngCore,
+        _index: usize,
     ) -> Result<EpisodeLog, ProtocolError> {
         let mut st = RunState::new(policy, env, cfg, rng)?;
         let buffer = offline.ok_or(ProtocolError::MissingOffline)?;

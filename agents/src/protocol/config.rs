@@ -35,6 +35,11 @@ pub struct ProtocolConfig {
     /// `embedding_batch_size`.
     #[serde(default)]
     pub idaq_pool_context: Option<usize>,
+    /// The OOD-behaviour protocol's sources per task (docs/protocols.md §4.8): the last this many
+    /// behaviour checkpoints of every task. `None` (the default) means all of them, the rule of
+    /// UNICORN's reference lists.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ood_checkpoints_per_task: Option<usize>,
 }
 
 fn default_num_evals() -> usize {
@@ -58,6 +63,7 @@ impl ProtocolConfig {
             num_evals: default_num_evals(),
             random_steps: None,
             idaq_pool_context: MetaConfig::reference(family).map(|c| c.embedding_batch_size),
+            ood_checkpoints_per_task: None,
         })
     }
 
@@ -87,6 +93,9 @@ impl ProtocolConfig {
         }
         if let Some(n) = self.idaq_pool_context {
             r.count("idaq_pool_context", n, MAX_BATCH)?;
+        }
+        if let Some(n) = self.ood_checkpoints_per_task {
+            r.count("ood_checkpoints_per_task", n, MAX_STEPS)?;
         }
         if self.posterior_threshold() > self.num_steps_per_eval {
             return Err(ProtocolError::Config(format!(
@@ -221,6 +230,7 @@ mod tests {
             (ProtocolConfig { max_path_length: 0, ..ok.clone() }, "max_path_length"),
             (ProtocolConfig { num_evals: 0, ..ok.clone() }, "num_evals"),
             (ProtocolConfig { idaq_pool_context: Some(0), ..ok.clone() }, "idaq_pool_context"),
+            (ProtocolConfig { ood_checkpoints_per_task: Some(0), ..ok.clone() }, "ood_checkpoints_per_task"),
             (ProtocolConfig { num_exp_traj_eval: 21, ..ok.clone() }, "num_exp_traj_eval"),
         ] {
             let e = bad.validate().unwrap_err().to_string();
@@ -230,8 +240,11 @@ mod tests {
 
     #[test]
     fn every_number_has_a_rule() {
-        let cfg =
-            ProtocolConfig { random_steps: Some(3), ..ProtocolConfig::reference("point-robot").unwrap() };
+        let cfg = ProtocolConfig {
+            random_steps: Some(3),
+            ood_checkpoints_per_task: Some(2),
+            ..ProtocolConfig::reference("point-robot").unwrap()
+        };
         let value = toml::Value::try_from(&cfg).unwrap();
         for (key, bad) in crate::validate::tests::mutations(&value) {
             let c: ProtocolConfig = bad.try_into().unwrap();

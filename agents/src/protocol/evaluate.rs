@@ -61,10 +61,15 @@ pub struct ProtocolResult {
     /// Mean over the tasks of `all_returns`, truncated to the shortest task's curve (docs/protocols.md §4.5
     /// `avg_test_*_all_return`; the reference stacks curves of equal length only).
     pub average_curve: Vec<f64>,
+    /// What each of a task's runs read, by run index, where runs differ by their input: the
+    /// OOD-behaviour protocol's sources (docs/protocols.md §4.8). Empty for repeats.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub context_sources: Vec<String>,
 }
 
-/// Runs `collector` on each of `tasks` of `family`, `cfg.num_evals` times each, and aggregates
-/// (docs/protocols.md §4.1, §4.5).
+/// Runs `collector` on each of `tasks` of `family`, [`ContextCollector::runs_per_task`] times each
+/// (`cfg.num_evals` repeats, or one run per OOD source), and aggregates (docs/protocols.md §4.1,
+/// §4.5, §4.8).
 ///
 /// Every run gets a fresh env (`family.make_env(task)`) and its own RNG stream
 /// `stream(seed, &["eval", collector.name(), task, repeat])` (task and repeat in decimal), so the
@@ -90,23 +95,24 @@ pub fn evaluate(
     if let Some(&task) = tasks.iter().find(|&&t| t >= num_tasks) {
         return Err(ProtocolError::TaskOutOfRange { task, num_tasks });
     }
+    let runs = collector.runs_per_task(cfg);
     let jobs: Vec<(usize, usize)> =
-        tasks.iter().flat_map(|&task| (0..cfg.num_evals).map(move |repeat| (task, repeat))).collect();
+        tasks.iter().flat_map(|&task| (0..runs).map(move |repeat| (task, repeat))).collect();
     let logs: Vec<Result<EpisodeLog, ProtocolError>> = jobs
         .par_iter()
         .map(|&(task, repeat)| {
             let mut rng = stream(seed, &["eval", collector.name(), &task.to_string(), &repeat.to_string()]);
             let mut env = family.make_env(task);
             collector
-                .run(policy, env.as_mut(), offline(task), cfg, &mut rng)
+                .run(policy, env.as_mut(), offline(task), cfg, &mut rng, repeat)
                 .map_err(|e| ProtocolError::Run { task, repeat, source: Box::new(e) })
         })
         .collect();
     let mut logs = logs.into_iter();
     let mut results = Vec::with_capacity(tasks.len());
     for &task in tasks {
-        let runs = logs.by_ref().take(cfg.num_evals).collect::<Result<Vec<_>, _>>()?;
-        results.push(TaskResult::from_runs(task, runs));
+        let task_runs = logs.by_ref().take(runs).collect::<Result<Vec<_>, _>>()?;
+        results.push(TaskResult::from_runs(task, task_runs));
     }
     Ok(aggregate(collector.name(), seed, cfg, results))
 }
@@ -130,5 +136,6 @@ pub(super) fn aggregate(
         tasks,
         average_return,
         average_curve,
+        context_sources: Vec::new(),
     }
 }

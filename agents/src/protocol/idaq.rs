@@ -365,6 +365,7 @@ impl ContextCollector for IdaqCollector {
         _offline: Option<&TaskBuffer>,
         cfg: &ProtocolConfig,
         rng: &mut dyn RngCore,
+        _index: usize,
     ) -> Result<EpisodeLog, ProtocolError> {
         let layout = check_run(policy, env, cfg)?;
         check_width("the idaq candidate pool's z", policy.latent_dim(), self.pool[0].len())?;

@@ -121,7 +121,7 @@ fn run_idaq(c: &IdaqCollector, bonus: f32, horizon: usize, family: &str) -> Epis
 
 fn run_with(c: &IdaqCollector, bonus: f32, env: &mut ActionEnv, family: &str) -> EpisodeLog {
     let cfg = ProtocolConfig::reference(family).unwrap();
-    c.run(&ScorePolicy::new(bonus), env, None, &cfg, &mut stream(0, &["idaq-test"])).unwrap()
+    c.run(&ScorePolicy::new(bonus), env, None, &cfg, &mut stream(0, &["idaq-test"]), 0).unwrap()
 }
 
 fn sources(log: &EpisodeLog) -> Vec<ZSource> {
@@ -293,7 +293,8 @@ fn posterior_passes_of_a_sampling_policy_run_the_farthest_of_k_draws() {
     let c = reference_collector("point-robot");
     let cfg = ProtocolConfig::reference("point-robot").unwrap();
     let (plain, sampled) = (ScorePolicy::new(0.01), ScorePolicy { sampling: true, ..ScorePolicy::new(0.01) });
-    let run = |p: &ScorePolicy| c.run(p, &mut ActionEnv::new(20), None, &cfg, &mut stream(0, &["idaq-test"]));
+    let run =
+        |p: &ScorePolicy| c.run(p, &mut ActionEnv::new(20), None, &cfg, &mut stream(0, &["idaq-test"]), 0);
     // Inferences: one per new best trajectory (the belief after it), one at pass 11 (from the
     // best's updated context), and for the sampling policy K per posterior pass.
     let expected = |log: &EpisodeLog, per_pass: usize| {
@@ -319,7 +320,7 @@ fn a_budget_of_one_trajectory_keeps_the_exploration_z() {
     let c = IdaqCollector::from_pool(pool(), 5).unwrap();
     let cfg = ProtocolConfig { num_steps_per_eval: 20, ..ProtocolConfig::reference("point-robot").unwrap() };
     let mut env = ActionEnv::new(20);
-    let log = c.run(&ScorePolicy::new(0.0), &mut env, None, &cfg, &mut stream(0, &["idaq-test"])).unwrap();
+    let log = c.run(&ScorePolicy::new(0.0), &mut env, None, &cfg, &mut stream(0, &["idaq-test"]), 0).unwrap();
     let index = expected_exploration(&pool(), 5, 1)[0];
     assert_eq!(sources(&log), vec![ZSource::TrainTask { index }]);
 }
@@ -385,7 +386,7 @@ fn bad_input_is_an_error() {
     let cfg = ProtocolConfig::reference("point-robot").unwrap();
     let go = |c: &IdaqCollector, cfg: &ProtocolConfig| {
         let mut env = PointRobot::dense().make_env(2);
-        c.run(&p, env.as_mut(), None, cfg, &mut stream(0, &["t"])).unwrap_err().to_string()
+        c.run(&p, env.as_mut(), None, cfg, &mut stream(0, &["t"]), 0).unwrap_err().to_string()
     };
     let c = IdaqCollector::from_pool(vec![vec![0.0; 2]], 5).unwrap();
     assert!(go(&c.clone().with_exploration_trajectories(0), &cfg).contains("exploration_trajectories"));

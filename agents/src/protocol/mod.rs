@@ -8,7 +8,8 @@
 //! The reference's three protocols are [`Protocol::Online`] ([`OnlineCollector`], §4.2),
 //! [`Protocol::Np`] ([`NpCollector`], §4.3) and [`Protocol::Offline`] ([`OfflineCollector`],
 //! §4.4). IDAQ's return-based procedure (docs/methods.md §5.2–§5.3) is [`IdaqCollector`], built per
-//! evaluation from the train tasks' buffers:
+//! evaluation from the train tasks' buffers. UNICORN's OOD-behaviour test (§4.8) is
+//! [`OodBehaviourCollector`], whose runs take their contexts from stored behaviour policies:
 //!
 //! ```text
 //! let cfg = ProtocolConfig::reference(family.name())?;
@@ -29,6 +30,9 @@ mod collect;
 mod config;
 mod evaluate;
 mod idaq;
+mod ood;
+#[cfg(test)]
+mod ood_tests;
 mod record;
 mod shift;
 #[cfg(test)]
@@ -41,6 +45,7 @@ pub use collect::{ContextCollector, NpCollector, OfflineCollector, OnlineCollect
 pub use config::{ProtocolConfig, ProtocolError};
 pub use evaluate::{OfflineLookup, ProtocolResult, TaskResult, evaluate};
 pub use idaq::IdaqCollector;
+pub use ood::{ContextSource, OodBehaviourCollector};
 pub use record::{EpisodeLog, ExplorationRecord, TrajectoryRecord, ZSource};
 pub use shift::{
     ContextShift, OfflineReference, ShiftConfig, TaskLatents, TaskShift, context_shift, final_latents,

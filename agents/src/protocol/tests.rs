@@ -29,7 +29,7 @@ fn run_with(
     offline: Option<&TaskBuffer>,
     cfg: &ProtocolConfig,
 ) -> EpisodeLog {
-    c.run(p, env, offline, cfg, &mut stream(0, &["test"])).unwrap()
+    c.run(p, env, offline, cfg, &mut stream(0, &["test"]), 0).unwrap()
 }
 
 /// An 800-step budget on the locomotion horizon (Ant-Goal's, docs/protocols.md §4.1).
@@ -216,7 +216,7 @@ fn collectors_reject_missing_or_mismatched_data() {
     let p = CountingPolicy::new(2, 2);
     let mut rng = stream(0, &["test"]);
     let mut go = |c: &dyn ContextCollector, p: &CountingPolicy, b: Option<&TaskBuffer>| {
-        c.run(p, point_env().as_mut(), b, &cfg, &mut rng).unwrap_err()
+        c.run(p, point_env().as_mut(), b, &cfg, &mut rng, 0).unwrap_err()
     };
     assert_eq!(go(&OfflineCollector, &p, None), ProtocolError::MissingOffline);
     assert_eq!(go(&OfflineCollector, &p, Some(&TaskBuffer::new(2, 2))), ProtocolError::EmptyOffline);
@@ -225,7 +225,8 @@ fn collectors_reject_missing_or_mismatched_data() {
     let e = go(&NpCollector, &CountingPolicy::new(3, 2), None).to_string();
     assert!(e.contains("env's observation is 2 wide"), "{e}");
     let zero = ProtocolConfig { max_path_length: 0, ..cfg.clone() };
-    let e = OnlineCollector.run(&p, point_env().as_mut(), None, &zero, &mut stream(0, &["t"])).unwrap_err();
+    let e =
+        OnlineCollector.run(&p, point_env().as_mut(), None, &zero, &mut stream(0, &["t"]), 0).unwrap_err();
     assert!(e.to_string().contains("max_path_length"), "{e}");
 }
 
@@ -266,7 +267,7 @@ fn evaluate_derives_each_run_stream_from_protocol_task_and_repeat() {
     let cfg = ProtocolConfig::reference("point-robot").unwrap();
     let mut env = PointRobot::dense().make_env(6);
     let mut rng = stream(7, &["eval", "np", "6", "1"]);
-    let alone = NpCollector.run(&CountingPolicy::new(2, 2), env.as_mut(), None, &cfg, &mut rng).unwrap();
+    let alone = NpCollector.run(&CountingPolicy::new(2, 2), env.as_mut(), None, &cfg, &mut rng, 0).unwrap();
     assert_eq!(result.tasks[1].runs[1], alone);
     assert_ne!(result.tasks[1].runs[0], alone, "repeats draw from different streams");
 }

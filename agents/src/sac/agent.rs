@@ -7,9 +7,12 @@ use burn::tensor::{Device, Tensor};
 use omrl_kernels::math;
 use rand::Rng;
 
+use super::actor::actor_actions;
 use super::buffer::{Batch, ReplayBuffer};
 use super::config::{ADAM_EPS, SacConfig};
-use crate::nn::{Mlp, MlpConfig, MlpInit, TanhGaussian, f32_tensor, normal_noise, soft_update, target_copy};
+use crate::nn::{
+    LayerWeights, Mlp, MlpConfig, MlpInit, TanhGaussian, f32_tensor, normal_noise, soft_update, target_copy,
+};
 
 /// Twin Q networks on `[s, a]` (pytorch_sac's `DoubleQCritic`, docs/dataset.md §2.2).
 #[derive(Module, Debug)]
@@ -180,12 +183,13 @@ impl SacAgent {
     /// [`SacAgent::act`] for `n` observations at once (row-major `[n, obs_dim]`), one forward
     /// pass; ε is drawn row by row. Returns `[n, action_dim]`.
     pub fn act_batch(&self, obs: &[f64], deterministic: bool, rng: &mut impl Rng) -> Vec<f64> {
-        assert_eq!(obs.len() % self.obs_dim, 0, "observations must be [n, obs_dim]");
-        let n = obs.len() / self.obs_dim;
-        let device = self.device.clone().inner();
-        let x = f32_tensor(obs.iter().map(|&v| v as f32).collect(), [n, self.obs_dim], &device);
-        let dist = TanhGaussian::from_output(self.actor.valid().forward(x), self.cfg.log_std_bound());
-        dist.host_actions(deterministic, rng)
+        actor_actions(&self.actor.valid(), self.cfg.log_std_bound(), self.obs_dim, obs, deterministic, rng)
+    }
+
+    /// The actor's parameters on the host, as a behaviour checkpoint stores them
+    /// (docs/dataset.md §2.3 (c)); [`super::BehaviourActor`] acts from them as this agent does now.
+    pub fn actor_weights(&self) -> Vec<LayerWeights> {
+        self.actor.host_weights()
     }
 
     /// One SAC update on a minibatch of `batch_size` transitions from `buffer` (docs/dataset.md §2.2): critic

@@ -5,14 +5,17 @@
 //! - [`ReplayBuffer`]: uniform replay with time-limit bootstrapping.
 //! - [`train_behaviour`] with [`BehaviourConfig`] = [`SacConfig`] + [`ScheduleConfig`]: one SAC
 //!   run on one task and its checkpoint trajectories, the offline datasets' source.
+//! - [`BehaviourActor`]: a checkpoint's stored actor, acting again (the OOD-behaviour contexts).
 //! - [`bench_update`]: update timing for benchmarks.
 
+mod actor;
 mod agent;
 mod bench;
 mod buffer;
 mod config;
 mod schedule;
 
+pub use actor::BehaviourActor;
 pub use agent::{DoubleQ, SacAgent, UpdateStats};
 pub use bench::{UpdateBench, bench_update, update_flops};
 pub use buffer::{Batch, ReplayBuffer};

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use super::agent::SacAgent;
 use super::buffer::ReplayBuffer;
 use super::config::SacConfig;
+use crate::nn::LayerWeights;
 use crate::validate::{InvalidValue, MAX_STEPS, Rules, f32_bytes, fits_in_memory};
 
 /// The schedule of one behaviour run (docs/dataset.md §2.3 table). Read from TOML profiles: every field must be
@@ -145,6 +146,9 @@ pub struct Checkpoint {
     pub deterministic: Vec<Trajectory>,
     /// `num_eval_sample_episodes` episodes with sampled actions.
     pub stochastic: Vec<Trajectory>,
+    /// The actor's weights at the checkpoint (docs/dataset.md §2.3 (c)), taken before its
+    /// episodes; they act as the episodes' policy did.
+    pub actor: Vec<LayerWeights>,
 }
 
 impl Checkpoint {
@@ -245,6 +249,7 @@ pub fn train_behaviour(
                 checkpoints.push(Checkpoint {
                     label,
                     step,
+                    actor: agent.actor_weights(),
                     deterministic: eval(true, schedule.num_eval_episodes, &mut eval_rng, &mut eval_env_rng),
                     stochastic: eval(
                         false,

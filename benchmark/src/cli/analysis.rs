@@ -18,7 +18,8 @@ use crate::train::{EVAL_DIR, TestProtocol};
 pub struct ShiftArgs {
     /// Run directory written by `omrl train`.
     pub run: PathBuf,
-    /// Protocols to measure, comma-separated (default: np, online, offline, idaq). Test-task
+    /// Protocols to measure, comma-separated (default: np, online, offline, idaq; also
+    /// ood-behaviour, docs/protocols.md §4.8). Test-task
     /// results missing from RUN/eval/ are evaluated and saved first, as `omrl eval` would.
     #[arg(long = "protocol", value_delimiter = ',')]
     pub protocols: Vec<TestProtocol>,
@@ -33,7 +34,7 @@ pub fn run(a: ShiftArgs) -> anyhow::Result<()> {
     let mut run = LoadedRun::open(&a.run)?;
     let _lock = crate::lock::DirLock::acquire(&a.run, "the run directory")
         .with_context(|| format!("locking {}", a.run.display()))?;
-    let protocols = if a.protocols.is_empty() { PROTOCOLS.map(|(p, _)| p).to_vec() } else { a.protocols };
+    let protocols = if a.protocols.is_empty() { PROTOCOLS.to_vec() } else { a.protocols };
     let results = protocols.iter().map(|&p| run.test_result(p, None)).collect::<anyhow::Result<Vec<_>>>()?;
     let shift = run_shift(&mut run, &results)?;
     println!(

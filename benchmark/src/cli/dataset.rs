@@ -1,4 +1,4 @@
-//! `omrl dataset inspect|verify|export`.
+//! `omrl dataset inspect|verify|upgrade|export`.
 
 use std::path::PathBuf;
 
@@ -28,6 +28,24 @@ pub enum DatasetCommand {
     Verify {
         /// Store directory.
         dir: PathBuf,
+    },
+    /// Regenerate a schema-1 store (written before stores kept behaviour-policy weights) as a
+    /// schema-2 store in --out: the same collection again, each task checked to give the stored
+    /// data exactly, now with its policy files (the ood-behaviour protocol needs them). Runs
+    /// trained on the old store accept the new one; move it into the old one's place or pass
+    /// `omrl eval --data`.
+    Upgrade {
+        /// The schema-1 store.
+        dir: PathBuf,
+        /// Where the schema-2 store goes (a new or empty directory, or an interrupted upgrade).
+        #[arg(long)]
+        out: PathBuf,
+        /// Tasks regenerated at once.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// No progress bars.
+        #[arg(long)]
+        quiet: bool,
     },
     /// Export every task as NumPy: OUT/task_NN.npz (np.load, no pickle needed).
     Export {
@@ -178,6 +196,18 @@ pub fn run(cmd: DatasetCommand) -> anyhow::Result<()> {
                     );
                 }
             }
+            Ok(())
+        }
+        DatasetCommand::Upgrade { dir, out, jobs, quiet } => {
+            let report = crate::collect::upgrade(&dir, &out, jobs, !quiet)?;
+            println!(
+                "{}: schema-2 copy of {} written ({} task(s) regenerated and checked, {} already done) in {:.0} s",
+                out.display(),
+                dir.display(),
+                report.collected.len(),
+                report.skipped.len(),
+                report.wall.as_secs_f64()
+            );
             Ok(())
         }
         DatasetCommand::Verify { dir } => {

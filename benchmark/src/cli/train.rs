@@ -92,8 +92,10 @@ pub struct EvalArgs {
     /// Run directory written by `omrl train`.
     pub run: PathBuf,
     /// Test protocol: offline (context from the task's offline data, docs/protocols.md §4.4), online (prior z and
-    /// the agent's own trajectories, §4.2), np (CSRO's non-prior collection, §4.3) or idaq
-    /// (IDAQ's return-based selection among train-task representations, docs/methods.md §5.2).
+    /// the agent's own trajectories, §4.2), np (CSRO's non-prior collection, §4.3), idaq
+    /// (IDAQ's return-based selection among train-task representations, docs/methods.md §5.2) or
+    /// ood-behaviour (a context from each stored behaviour checkpoint of every task, the OOD test
+    /// of UNICORN, §4.8; needs a schema-2 store).
     #[arg(long)]
     pub protocol: TestProtocol,
     /// Tasks to evaluate.
@@ -162,17 +164,22 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
 #[derive(Debug, Args)]
 pub struct ReproduceArgs {
     /// `point-robot`: the paper's Point-Robot material (Tables 1, 2, 7, the Figure 6 ablations,
-    /// the IDAQ settings table; five datasets). Any other family name: its Tables 1 and 2.
+    /// the IDAQ settings table; five datasets) and UNICORN's IID vs OOD-behaviour comparison. Any
+    /// other family name: its Tables 1 and 2 and the IID vs OOD comparison.
     pub suite: String,
     /// Profile for the datasets and the training runs: faithful (the budget that reproduces the
     /// paper's Point-Robot tables, docs/reproducing.md), fast (a quick look that does not), paper,
     /// ci, or a TOML file.
     #[arg(long, default_value = "faithful")]
     pub profile: String,
-    /// Only these tables (comma-separated ids: table1, table2, ablation, table7, idaq-settings);
-    /// only the datasets and runs they need are made.
+    /// Only these tables (comma-separated ids: table1, table2, ablation, table7, idaq-settings,
+    /// iid-ood); only the datasets and runs they need are made.
     #[arg(long, value_delimiter = ',')]
     pub tables: Option<Vec<String>>,
+    /// Only these methods' rows of those tables (comma-separated registered names): only their
+    /// runs are made, e.g. to report the methods whose runs are done.
+    #[arg(long, value_delimiter = ',')]
+    pub methods: Option<Vec<String>>,
     /// Seeds 0..K of every method.
     #[arg(long, default_value_t = 3, value_parser = super::seeds_flag)]
     pub seeds: u64,
@@ -205,6 +212,10 @@ pub struct ReproduceArgs {
 pub fn run_reproduce(a: ReproduceArgs) -> anyhow::Result<()> {
     use crate::reproduce::{ReproduceOptions, default_out, reproduce};
     if a.backend == super::sweep::Backend::Slurm {
+        anyhow::ensure!(
+            a.methods.is_none(),
+            "--methods selects rows of a local reproduction; on Slurm, write a sweep with `families` and `methods`"
+        );
         let out = a.out.unwrap_or_else(|| default_out(&a.suite, &a.profile));
         let spec = crate::sweep::SweepSpec {
             name: a.suite.clone(),
@@ -226,6 +237,7 @@ pub fn run_reproduce(a: ReproduceArgs) -> anyhow::Result<()> {
         out: a.out.unwrap_or_else(|| default_out(&a.suite, &a.profile)),
         suite: a.suite,
         tables: a.tables,
+        methods: a.methods,
         profile: a.profile,
         seeds: a.seeds,
         jobs: a.jobs,

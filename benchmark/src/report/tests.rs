@@ -100,6 +100,7 @@ fn write_eval(dir: &Path, protocol: Protocol, tasks: &str, average_return: f64, 
         }],
         average_return,
         average_curve: curve,
+        context_sources: Vec::new(),
     };
     std::fs::create_dir_all(dir.join(EVAL_DIR)).unwrap();
     let path = dir.join(EVAL_DIR).join(format!("{protocol}-{tasks}.json"));

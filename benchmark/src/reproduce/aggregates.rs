@@ -11,7 +11,7 @@ use omrl_sim::seeding::stream;
 use rand::RngCore;
 use serde::Serialize;
 
-use super::{PROTOCOLS, Scores, Study};
+use super::{Scores, Study, protocol_label};
 use crate::report::aggregate::{Interval, ScoreMatrix, improvement_interval, interval, iqm, median};
 use crate::report::intervals::render_intervals;
 
@@ -60,7 +60,7 @@ fn seed(parts: &[&str]) -> u64 {
 /// Every row of `study` under every protocol.
 pub fn aggregates(study: &Study, scores: &Scores, seeds: u64) -> Vec<AggregateRow> {
     let mut rows = Vec::new();
-    for (p, _) in PROTOCOLS {
+    for p in &study.protocols {
         let protocol = p.to_string();
         let first = study.methods.first().and_then(|m| matrix(scores, seeds, &study.family, m, &protocol));
         for (k, &method) in study.methods.iter().enumerate() {
@@ -104,8 +104,8 @@ pub fn markdown(study: &Study, rows: &[AggregateRow]) -> String {
         study.family,
         study.methods.first().copied().unwrap_or("the first method")
     );
-    for (p, label) in PROTOCOLS {
-        let protocol = p.to_string();
+    for &p in &study.protocols {
+        let (protocol, label) = (p.to_string(), protocol_label(p));
         let these: Vec<&AggregateRow> = rows.iter().filter(|r| r.protocol == protocol).collect();
         if these.is_empty() {
             continue;
@@ -158,8 +158,8 @@ pub fn csv(rows: &[AggregateRow]) -> String {
 /// Per protocol, the interval plots of `rows` (one study's) in `dir`: `iqm-<protocol>.svg` (every
 /// method) and `improvement-<protocol>.svg` (P(first method > each other)).
 pub fn write_plots(dir: &std::path::Path, study: &Study, rows: &[AggregateRow]) -> anyhow::Result<()> {
-    for (p, label) in PROTOCOLS {
-        let protocol = p.to_string();
+    for &p in &study.protocols {
+        let (protocol, label) = (p.to_string(), protocol_label(p));
         let these: Vec<&AggregateRow> = rows.iter().filter(|r| r.protocol == protocol).collect();
         if these.is_empty() {
             continue;

@@ -19,7 +19,7 @@ use std::time::Instant;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
-pub use self::scores::{Cell, PROTOCOLS, ReproduceOptions, Scores, cell, within_two_std};
+pub use self::scores::{Cell, PROTOCOLS, ReproduceOptions, Scores, cell, protocol_label, within_two_std};
 use self::scores::{RunScores, profile_stem};
 pub use self::suite::{PaperTable, Row, Study, Suite};
 use self::tables::write_outputs;
@@ -32,7 +32,7 @@ use crate::profile::Profile;
 use crate::progress::milestone;
 use crate::report::load::{RunData, load_run};
 use crate::report::plot::{Labels, learning_series, render_svg};
-use crate::train::{TrainOptions, train};
+use crate::train::{TestProtocol, TrainOptions, train};
 
 /// Collects (or resumes) the dataset store of `family` at `profile`'s settings.
 pub fn collect_store(opts: &ReproduceOptions, profile: &Profile, family: &str) -> anyhow::Result<()> {
@@ -74,16 +74,22 @@ pub fn train_run(
     train(&train_opts).map(|_| ()).with_context(|| format!("training {}", out.display()))
 }
 
-/// Trains (or resumes) one run, scores it under every protocol and measures its context shift,
-/// reusing finished evaluations.
-pub fn run_one(opts: &ReproduceOptions, family: &str, method: &str, seed: u64) -> anyhow::Result<RunScores> {
+/// Trains (or resumes) one run, scores it under every protocol of its study and measures its
+/// context shift, reusing finished evaluations.
+pub fn run_one(
+    opts: &ReproduceOptions,
+    family: &str,
+    method: &str,
+    seed: u64,
+    protocols: &[TestProtocol],
+) -> anyhow::Result<RunScores> {
     train_run(opts, family, method, seed, None)?;
     let out = opts.run_dir(family, method, seed);
     // The data and the trained policy are loaded once and only if some evaluation is missing.
     let mut run = LoadedRun::open(&out)?;
-    let results = PROTOCOLS
+    let results = protocols
         .iter()
-        .map(|&(protocol, _)| run.test_result(protocol, None))
+        .map(|&protocol| run.test_result(protocol, None))
         .collect::<anyhow::Result<Vec<_>>>()?;
     let finals = results.iter().map(|r| (r.protocol.clone(), r.average_return)).collect();
     let per_task = results
@@ -95,7 +101,7 @@ pub fn run_one(opts: &ReproduceOptions, family: &str, method: &str, seed: u64) -
 
 /// Runs `jobs` on `opts.jobs` threads, stopping at the first error, with a bar over the runs
 /// (finished runs are reused, so a resumed reproduction moves quickly over them).
-fn run_all(opts: &ReproduceOptions, jobs: &[(&str, &str, u64)]) -> anyhow::Result<Scores> {
+fn run_all(opts: &ReproduceOptions, jobs: &[(&Study, &str, u64)]) -> anyhow::Result<Scores> {
     let bar = if opts.progress { ProgressBar::new(jobs.len() as u64) } else { ProgressBar::hidden() };
     bar.set_style(
         ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {pos}/{len} runs · ETA {eta} · {msg}")
@@ -114,7 +120,8 @@ fn run_all(opts: &ReproduceOptions, jobs: &[(&str, &str, u64)]) -> anyhow::Resul
                         *n += 1;
                         *n - 1
                     };
-                    let Some(&(family, method, seed)) = jobs.get(i) else { break };
+                    let Some(&(study, method, seed)) = jobs.get(i) else { break };
+                    let family = study.family.as_str();
                     if failure.lock().expect("no worker panicked").is_some() {
                         break;
                     }
@@ -124,7 +131,7 @@ fn run_all(opts: &ReproduceOptions, jobs: &[(&str, &str, u64)]) -> anyhow::Resul
                         now.push(label.clone());
                         bar.set_message(now.join(", "));
                     }
-                    let outcome = run_one(opts, family, method, seed);
+                    let outcome = run_one(opts, family, method, seed, &study.protocols);
                     let done = if outcome.is_ok() { "done" } else { "failed" };
                     milestone(opts.progress, &format!("{label}: {done}"));
                     {
@@ -154,7 +161,12 @@ fn run_all(opts: &ReproduceOptions, jobs: &[(&str, &str, u64)]) -> anyhow::Resul
 /// Runs the whole reproduction of the suite `opts.suite` names and writes its outputs into
 /// `opts.out` (see [`tables`]); returns every (family, method, protocol) cell of the studies.
 pub fn reproduce(opts: &ReproduceOptions) -> anyhow::Result<Vec<Cell>> {
-    reproduce_suite(opts, &Suite::named(&opts.suite, opts.tables.as_deref())?)
+    let suite = Suite::named(&opts.suite, opts.tables.as_deref())?;
+    let suite = match &opts.methods {
+        Some(methods) => suite.only_methods(methods)?,
+        None => suite,
+    };
+    reproduce_suite(opts, &suite)
 }
 
 /// [`reproduce`] of any `suite`: a paper's, or a user's sweep (`crate::sweep`).
@@ -166,11 +178,9 @@ pub fn reproduce_suite(opts: &ReproduceOptions, suite: &Suite) -> anyhow::Result
     for study in &studies {
         collect_store(opts, &profile, &study.family)?;
     }
-    let jobs: Vec<(&str, &str, u64)> = studies
+    let jobs: Vec<(&Study, &str, u64)> = studies
         .iter()
-        .flat_map(|s| {
-            s.methods.iter().flat_map(move |&m| (0..opts.seeds).map(move |k| (s.family.as_str(), m, k)))
-        })
+        .flat_map(|s| s.methods.iter().flat_map(move |&m| (0..opts.seeds).map(move |k| (s, m, k))))
         .collect();
     let scores = run_all(opts, &jobs)?;
     // Every run's records, read once: the learning curves and the time the runs recorded.
@@ -198,7 +208,7 @@ pub fn reproduce_suite(opts: &ReproduceOptions, suite: &Suite) -> anyhow::Result
         .flat_map(|s| {
             s.methods
                 .iter()
-                .flat_map(|m| PROTOCOLS.iter().map(|&(p, _)| cell(&scores, opts.seeds, &s.family, m, p)))
+                .flat_map(|m| s.protocols.iter().map(|&p| cell(&scores, opts.seeds, &s.family, m, p)))
         })
         .collect();
     let timing = (start.elapsed().as_secs_f64(), recorded_s);

@@ -13,13 +13,25 @@ use crate::report::paper::paper_value;
 use crate::report::stats::MeanStd;
 use crate::train::TestProtocol;
 
-/// The test protocols every run is scored under, with the paper's column names.
-pub const PROTOCOLS: [(TestProtocol, &str); 4] = [
-    (TestProtocol::Reference(Protocol::Np), "w/ Np"),
-    (TestProtocol::Reference(Protocol::Online), "w/o Np (online, prior z)"),
-    (TestProtocol::Reference(Protocol::Offline), "offline context (Table 1 context A)"),
-    (TestProtocol::Idaq, "IDAQ's collection"),
+/// The test protocols every run is scored under (a table can add `ood-behaviour`,
+/// [`Study`](super::Study)).
+pub const PROTOCOLS: [TestProtocol; 4] = [
+    TestProtocol::Reference(Protocol::Np),
+    TestProtocol::Reference(Protocol::Online),
+    TestProtocol::Reference(Protocol::Offline),
+    TestProtocol::Idaq,
 ];
+
+/// A protocol's column name in the tables, in the paper's words where it has them.
+pub fn protocol_label(p: TestProtocol) -> &'static str {
+    match p {
+        TestProtocol::Reference(Protocol::Np) => "w/ Np",
+        TestProtocol::Reference(Protocol::Online) => "w/o Np (online, prior z)",
+        TestProtocol::Reference(Protocol::Offline) => "offline context (Table 1 context A)",
+        TestProtocol::Idaq => "IDAQ's collection",
+        TestProtocol::OodBehaviour => "OOD-behaviour context",
+    }
+}
 
 /// What `omrl reproduce` was asked to do.
 #[derive(Debug, Clone)]
@@ -28,6 +40,8 @@ pub struct ReproduceOptions {
     pub suite: String,
     /// Table ids to produce (all of the suite's when `None`).
     pub tables: Option<Vec<String>>,
+    /// Only these methods' rows (all when `None`).
+    pub methods: Option<Vec<String>>,
     /// Profile name or path (datasets and training).
     pub profile: String,
     /// Seeds 0..seeds.
@@ -52,8 +66,10 @@ impl ReproduceOptions {
     pub fn invocation(&self) -> String {
         self.command.clone().unwrap_or_else(|| {
             let tables = self.tables.as_ref().map_or(String::new(), |t| format!(" --tables {}", t.join(",")));
+            let methods =
+                self.methods.as_ref().map_or(String::new(), |m| format!(" --methods {}", m.join(",")));
             format!(
-                "omrl reproduce {} --profile {} --seeds {} --jobs {}{tables}",
+                "omrl reproduce {} --profile {} --seeds {} --jobs {}{tables}{methods}",
                 self.suite, self.profile, self.seeds, self.jobs
             )
         })

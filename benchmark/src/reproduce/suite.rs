@@ -1,8 +1,8 @@
 //! What `omrl reproduce SUITE` trains and reports (issue 4): the paper's tables as rows of
 //! (family, method, protocol), and from them the studies — one dataset per family and the
 //! methods trained on it. `point-robot` is the paper's Point-Robot material (Tables 1, 2 and 7,
-//! the Figure 6 ablations and the IDAQ settings table); any other family name gives its Table 1
-//! and Table 2 rows.
+//! the Figure 6 ablations and the IDAQ settings table) and UNICORN's IID vs OOD-behaviour
+//! comparison; any other family name gives its Table 1, Table 2 and IID vs OOD rows.
 //!
 //! Rows reuse runs where the training is the same: IDAQ trains as FOCAL (docs/methods.md §5), so
 //! its rows are the `focal` runs under IDAQ's collection, and CSRO without minMI trains exactly
@@ -39,7 +39,7 @@ pub struct Row {
 /// One of the paper's tables.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct PaperTable {
-    /// Short id (`--tables`): `table1`, `table2`, `ablation`, `table7`, `idaq-settings`.
+    /// Short id (`--tables`): `table1`, `table2`, `ablation`, `table7`, `idaq-settings`, `iid-ood`.
     pub id: &'static str,
     /// Heading.
     pub title: String,
@@ -47,13 +47,16 @@ pub struct PaperTable {
     pub rows: Vec<Row>,
 }
 
-/// One dataset and the methods trained on it.
+/// One dataset, the methods trained on it and the protocols every one of its runs is scored under.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Study {
     /// Family.
     pub family: String,
     /// Methods, in the order the tables first name them.
     pub methods: Vec<&'static str>,
+    /// [`PROTOCOLS`](super::PROTOCOLS), and `ood-behaviour` where a table of this family asks for
+    /// it (it needs the store's behaviour-policy files, docs/protocols.md §4.8).
+    pub protocols: Vec<TestProtocol>,
 }
 
 /// A reproduction: its tables.
@@ -95,6 +98,25 @@ fn table2(family: &str) -> PaperTable {
     PaperTable { id: "table2", title: format!("Table 2 — online test phase, {family}"), rows }
 }
 
+/// The methods of the IID vs OOD-behaviour comparison: Table 2's and UNICORN, whose paper asks it.
+pub const IID_OOD_METHODS: [&str; 7] = ["csro", "focal", "offpearl", "corro", "corro-rr", "borel", "unicorn"];
+
+/// UNICORN's comparison (its Table 2): every method with a context from the test task's own
+/// offline data (IID, the offline protocol) and from other behaviour policies (docs/protocols.md
+/// §4.8). The UNICORN paper's numbers are on CORRO's task sets, not these, so none is printed.
+fn iid_ood(family: &str) -> PaperTable {
+    let rows = IID_OOD_METHODS
+        .iter()
+        .flat_map(|&m| {
+            [
+                row(format!("{m}, IID context"), family, m, OFFLINE),
+                row(format!("{m}, OOD-behaviour context"), family, m, TestProtocol::OodBehaviour),
+            ]
+        })
+        .collect();
+    PaperTable { id: "iid-ood", title: format!("IID vs OOD-behaviour context, {family}"), rows }
+}
+
 /// The paper's Point-Robot tables.
 fn point_robot() -> Vec<PaperTable> {
     let p = "point-robot";
@@ -132,7 +154,7 @@ fn point_robot() -> Vec<PaperTable> {
         .map(|(label, f)| row(label, f, "focal", TestProtocol::Idaq))
         .collect(),
     };
-    vec![table1(p), table2(p), ablation, table7, settings]
+    vec![table1(p), table2(p), ablation, table7, settings, iid_ood(p)]
 }
 
 impl Suite {
@@ -143,7 +165,7 @@ impl Suite {
             point_robot()
         } else {
             omrl_sim::family_by_name(name)?;
-            vec![table1(name), table2(name)]
+            vec![table1(name), table2(name), iid_ood(name)]
         };
         if let Some(only) = only {
             let known: Vec<&str> = tables.iter().map(|t| t.id).collect();
@@ -156,6 +178,22 @@ impl Suite {
             bail!("--tables selects no table of `{name}`");
         }
         Ok(Self { name: name.to_owned(), tables })
+    }
+
+    /// The same suite with only the rows of `methods` (`omrl reproduce --methods`): only their
+    /// runs are made. Errors: a name that is not registered, or that no selected row has.
+    pub fn only_methods(mut self, methods: &[String]) -> anyhow::Result<Self> {
+        for m in methods {
+            omrl_agents::methods::method_by_name(m)?;
+            if !self.tables.iter().flat_map(|t| &t.rows).any(|r| r.method == m) {
+                bail!("--methods: no selected table of `{}` has a row of `{m}`", self.name);
+            }
+        }
+        for t in &mut self.tables {
+            t.rows.retain(|r| methods.iter().any(|m| m == r.method));
+        }
+        self.tables.retain(|t| !t.rows.is_empty());
+        Ok(self)
     }
 
     /// A user's grid: every method of `methods` on every family of `families`, one table per
@@ -183,10 +221,22 @@ impl Suite {
     pub fn studies(&self) -> Vec<Study> {
         let mut studies: Vec<Study> = Vec::new();
         for r in self.tables.iter().flat_map(|t| &t.rows) {
-            match studies.iter_mut().find(|s| s.family == r.family) {
-                Some(s) if !s.methods.contains(&r.method) => s.methods.push(r.method),
-                Some(_) => {}
-                None => studies.push(Study { family: r.family.clone(), methods: vec![r.method] }),
+            let study = match studies.iter_mut().position(|s| s.family == r.family) {
+                Some(i) => &mut studies[i],
+                None => {
+                    studies.push(Study {
+                        family: r.family.clone(),
+                        methods: Vec::new(),
+                        protocols: super::PROTOCOLS.to_vec(),
+                    });
+                    studies.last_mut().expect("just pushed")
+                }
+            };
+            if !study.methods.contains(&r.method) {
+                study.methods.push(r.method);
+            }
+            if !study.protocols.contains(&r.protocol) {
+                study.protocols.push(r.protocol);
             }
         }
         studies
@@ -197,6 +247,7 @@ impl Suite {
 mod tests {
     use super::*;
     use crate::report::paper::paper_value;
+    use crate::reproduce::PROTOCOLS;
 
     #[test]
     fn point_robot_needs_five_datasets_and_reuses_focal_for_idaq_and_the_ablation() {
@@ -213,8 +264,14 @@ mod tests {
                 "sparse-point-robot-idaq-c"
             ]
         );
-        assert_eq!(studies[0].methods, ["focal", "offpearl", "csro", "corro", "corro-rr", "borel"]);
+        assert_eq!(
+            studies[0].methods,
+            ["focal", "offpearl", "csro", "corro", "corro-rr", "borel", "unicorn"]
+        );
         assert_eq!(studies[1].methods, ["csro", "focal", "offpearl"]);
+        // Only the dataset with the IID vs OOD table is scored under ood-behaviour.
+        assert_eq!(studies[0].protocols, [&PROTOCOLS[..], &[TestProtocol::OodBehaviour]].concat());
+        assert_eq!(studies[1].protocols, PROTOCOLS);
         assert_eq!(studies[4].methods, ["focal"]);
         for r in suite.tables.iter().flat_map(|t| &t.rows) {
             omrl_sim::family_by_name(&r.family).unwrap();
@@ -236,9 +293,23 @@ mod tests {
         assert_eq!(suite.studies()[0].family, "sparse-point-robot");
         let cheetah = Suite::named("cheetah-vel", None).unwrap();
         assert_eq!(cheetah.studies().len(), 1);
-        assert_eq!(cheetah.studies()[0].methods.len(), 6);
+        assert_eq!(cheetah.studies()[0].methods.len(), 7);
+        let iid_ood = Suite::named("cheetah-vel", Some(&["iid-ood".to_owned()])).unwrap();
+        assert_eq!(iid_ood.tables[0].rows.len(), 2 * IID_OOD_METHODS.len());
         let e = Suite::named("point-robot", Some(&["table9".to_owned()])).unwrap_err().to_string();
         assert!(e.contains("table9") && e.contains("table7"), "{e}");
         assert!(Suite::named("cartpole", None).is_err());
+        let two = ["csro".to_owned(), "unicorn".to_owned()];
+        let only = Suite::named("point-robot", None).unwrap().only_methods(&two).unwrap();
+        assert_eq!(
+            only.tables.iter().map(|t| t.id).collect::<Vec<_>>(),
+            ["table2", "ablation", "table7", "iid-ood"]
+        );
+        assert!(only.tables.iter().flat_map(|t| &t.rows).all(|r| two.iter().any(|m| m == r.method)));
+        let e = Suite::named("point-robot", None).unwrap().only_methods(&["csr".to_owned()]).unwrap_err();
+        assert!(e.to_string().contains("csr"), "{e}");
+        let only_table1 = Suite::named("point-robot", Some(&["table1".to_owned()])).unwrap();
+        let e = only_table1.only_methods(&two).unwrap_err().to_string();
+        assert!(e.contains("no selected table") && e.contains("csro"), "{e}");
     }
 }

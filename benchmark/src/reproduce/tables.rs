@@ -14,7 +14,7 @@ use std::fmt::Write as _;
 use anyhow::Context;
 use serde::Serialize;
 
-use super::{Cell, PROTOCOLS, ReproduceOptions, Scores, Study, Suite, aggregates, cell};
+use super::{Cell, ReproduceOptions, Scores, Study, Suite, aggregates, cell, protocol_label};
 use crate::analysis::shift::{RunShift, ShiftSummary, ShiftTable};
 use crate::atomic::write_atomic;
 use crate::profile::Profile;
@@ -162,18 +162,16 @@ pub(super) fn write_outputs(
             md.push_str(&np_claims(&t.rows));
         }
     }
-    let columns: Vec<(String, String)> =
-        PROTOCOLS.iter().map(|(p, l)| (p.to_string(), (*l).to_owned())).collect();
     for study in studies {
         let _ = writeln!(md, "## {}: every method under every test protocol\n", study.family);
         let mut header = "| method |".to_owned();
-        for (_, label) in PROTOCOLS {
-            let _ = write!(header, " {label}: ours | paper |");
+        for &p in &study.protocols {
+            let _ = write!(header, " {}: ours | paper |", protocol_label(p));
         }
-        let _ = writeln!(md, "{header}\n|---|{}", "---|---|".repeat(PROTOCOLS.len()));
+        let _ = writeln!(md, "{header}\n|---|{}", "---|---|".repeat(study.protocols.len()));
         for m in &study.methods {
             let _ = write!(md, "| {m} |");
-            for (p, _) in PROTOCOLS {
+            for &p in &study.protocols {
                 let name = p.to_string();
                 let c =
                     cells.iter().find(|c| c.family == study.family && c.method == *m && c.protocol == name);
@@ -188,6 +186,8 @@ pub(super) fn write_outputs(
             .filter(|((f, _, _), _)| *f == study.family)
             .map(|((_, m, _), r)| (m.as_str(), &r.shift))
             .collect();
+        let columns: Vec<(String, String)> =
+            study.protocols.iter().map(|&p| (p.to_string(), protocol_label(p).to_owned())).collect();
         let shift = ShiftTable::new(&study.methods, &columns, &runs);
         md.push_str(&shift.markdown());
         let dir = opts.out.join(&study.family);

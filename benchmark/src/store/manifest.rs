@@ -7,9 +7,15 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use super::error::{Problem, StoreError};
+use super::policy::policy_file_name;
 
-/// The store schema this omrl writes and reads.
-pub const SCHEMA_VERSION: u32 = 1;
+/// The store schema this omrl writes (docs/dataset.md §2.4 "Versions"): 2 adds the per-task
+/// behaviour-policy files.
+pub const SCHEMA_VERSION: u32 = 2;
+
+/// The oldest store schema this omrl reads: 1, a store without policy files, which trains and
+/// scores under every protocol but the OOD-behaviour one.
+pub const OLDEST_READABLE_SCHEMA: u32 = 1;
 
 /// How the data was generated: profile name, run seed and the full behaviour-learner config.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -46,6 +52,23 @@ pub struct FileEntry {
     pub transitions: usize,
     /// Episodes in the file.
     pub episodes: usize,
+    /// The task's behaviour-policy file (schema 2; absent in schema-1 stores).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy: Option<PolicyEntry>,
+}
+
+/// The behaviour-policy file of one task (docs/dataset.md §2.4 "Policy files").
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PolicyEntry {
+    /// File name inside the store directory.
+    pub file: String,
+    /// sha256 (hex) of the file's bytes.
+    pub sha256: String,
+    /// File size in bytes.
+    pub bytes: u64,
+    /// Checkpoints (actors) in the file.
+    pub checkpoints: usize,
 }
 
 /// The store manifest. Self-checksummed: `checksum` is the sha256 of the pretty JSON written with
@@ -77,6 +100,11 @@ pub struct Manifest {
     pub git_revision: String,
     /// Finished task files, ascending by task.
     pub files: Vec<FileEntry>,
+    /// The checksum of the schema-1 store this one was regenerated from with identical data
+    /// (`omrl dataset upgrade`, docs/dataset.md §2.4 "Versions"): runs trained on that store
+    /// accept this one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub upgraded_from: Option<String>,
     /// Self-checksum (see the type's docs).
     pub checksum: String,
 }
@@ -107,8 +135,15 @@ impl Manifest {
             omrl_version: crate::provenance::OMRL_VERSION.to_owned(),
             git_revision: crate::provenance::GIT_REVISION.to_owned(),
             files: Vec::new(),
+            upgraded_from: None,
             checksum: String::new(),
         }
+    }
+
+    /// Whether a run that recorded the data checksum `checksum` was trained on this store's data:
+    /// this manifest's own checksum, or that of the store it was upgraded from.
+    pub fn identifies(&self, checksum: &str) -> bool {
+        checksum == self.checksum || self.upgraded_from.as_deref() == Some(checksum)
     }
 
     /// The file entry of `task`, if that task is finished.
@@ -145,7 +180,7 @@ impl Manifest {
             serde_json::from_str(text).map_err(|e| StoreError::malformed(path, format!("not JSON: {e}")))?;
         let found = value.get("schema_version").and_then(serde_json::Value::as_u64);
         match found {
-            Some(v) if v == u64::from(SCHEMA_VERSION) => {}
+            Some(v) if (u64::from(OLDEST_READABLE_SCHEMA)..=u64::from(SCHEMA_VERSION)).contains(&v) => {}
             Some(v) => {
                 let found = u32::try_from(v).unwrap_or(u32::MAX);
                 return Err(StoreError::new(
@@ -212,6 +247,20 @@ impl Manifest {
                     format!("field `files`: bad entry for task {}", f.task),
                 ));
             }
+            let policy_ok = match (&f.policy, self.schema_version >= 2) {
+                (Some(p), true) => p.file == policy_file_name(f.task),
+                (None, false) => true,
+                _ => false,
+            };
+            if !policy_ok {
+                return Err(StoreError::mismatch(
+                    path,
+                    format!(
+                        "field `files`: task {}'s `policy` entry does not fit schema {}",
+                        f.task, self.schema_version
+                    ),
+                ));
+            }
         }
         Ok(())
     }
@@ -232,8 +281,30 @@ mod tests {
             bytes: 1,
             transitions: 2,
             episodes: 1,
+            policy: Some(PolicyEntry {
+                file: policy_file_name(3),
+                sha256: "01".into(),
+                bytes: 1,
+                checkpoints: 1,
+            }),
         });
         m
+    }
+
+    #[test]
+    fn a_schema_1_manifest_without_policy_files_is_read_and_mixing_schemas_is_not() {
+        let mut m = manifest();
+        m.schema_version = 1;
+        let e = Manifest::parse(&m.to_json(), Path::new("m.json")).unwrap_err().to_string();
+        assert!(e.contains("task 3's `policy` entry does not fit schema 1"), "{e}");
+        m.files[0].policy = None;
+        let text = m.to_json();
+        assert!(!text.contains("policy"), "a schema-1 manifest keeps its bytes:\n{text}");
+        let back = Manifest::parse(&text, Path::new("m.json")).unwrap();
+        assert_eq!((back.schema_version, &back.files), (1, &m.files));
+        m.schema_version = 2;
+        let e = Manifest::parse(&m.to_json(), Path::new("m.json")).unwrap_err().to_string();
+        assert!(e.contains("does not fit schema 2"), "{e}");
     }
 
     #[test]
@@ -250,7 +321,7 @@ mod tests {
 
     #[test]
     fn other_schema_and_unknown_family_are_named() {
-        let text = manifest().to_json().replacen("\"schema_version\": 1", "\"schema_version\": 9", 1);
+        let text = manifest().to_json().replacen("\"schema_version\": 2", "\"schema_version\": 9", 1);
         let e = Manifest::parse(&text, Path::new("m.json")).unwrap_err().to_string();
         assert!(e.contains("schema version 9"), "{e}");
         let mut m = manifest();

@@ -1,10 +1,12 @@
-//! The offline dataset store: one directory with `manifest.json` and one safetensors file per
-//! task (issue 2). Every write is atomic; every read is verified against the manifest's sha256
-//! and the family's dimensions, and every problem is reported naming the file.
+//! The offline dataset store: one directory with `manifest.json`, one safetensors file of data per
+//! task and (schema 2) one of its behaviour policies (docs/dataset.md §2.4). Every write is
+//! atomic; every read is verified against the manifest's sha256 and the family's dimensions, and
+//! every problem is reported naming the file.
 
 mod error;
 mod manifest;
 pub mod npz;
+mod policy;
 mod task_data;
 
 use std::fs;
@@ -13,7 +15,11 @@ use std::path::{Path, PathBuf};
 use omrl_sim::TaskFamily;
 
 pub use error::{Problem, StoreError};
-pub use manifest::{FileEntry, Generator, Manifest, SCHEMA_VERSION, sha256_hex, task_file_name};
+pub use manifest::{
+    FileEntry, Generator, Manifest, OLDEST_READABLE_SCHEMA, PolicyEntry, SCHEMA_VERSION, sha256_hex,
+    task_file_name,
+};
+pub use policy::{CheckpointPolicy, policy_file_name};
 pub use task_data::{CheckpointSummary, Column, ColumnKind, TaskData, TaskFileMeta};
 
 use crate::atomic::write_atomic;
@@ -73,47 +79,119 @@ impl Store {
         load_entry(&self.dir, m, entry)
     }
 
-    /// Loads every finished task (verifying each); the first problem is returned.
+    /// Loads the behaviour policies of task `task`, every checkpoint's actor by increasing label,
+    /// verifying checksum, size, header, shapes and count (docs/dataset.md §2.4 "Policy files").
+    /// A schema-1 store has none, and says so.
+    pub fn load_policies(&self, task: usize) -> Result<Vec<CheckpointPolicy>, StoreError> {
+        let m = &self.manifest;
+        let entry = m.file(task).ok_or_else(|| {
+            StoreError::mismatch(self.dir.join(MANIFEST), format!("the store has no data for task {task}"))
+        })?;
+        let Some(policy) = &entry.policy else {
+            return Err(StoreError::mismatch(
+                self.dir.join(MANIFEST),
+                format!(
+                    "this store has schema {}, written before stores kept behaviour-policy weights (schema \
+                     {SCHEMA_VERSION}), which the ood-behaviour protocol needs; collect it again into a new --out",
+                    m.schema_version
+                ),
+            ));
+        };
+        load_policy_entry(&self.dir, m, entry.task, policy)
+    }
+
+    /// Loads every finished task and its behaviour policies (verifying each); the first problem
+    /// is returned.
     pub fn verify(&self) -> Result<Vec<(usize, TaskData)>, StoreError> {
-        self.tasks().into_iter().map(|t| Ok((t, self.load_task(t)?))).collect()
+        self.tasks()
+            .into_iter()
+            .map(|t| {
+                let data = self.load_task(t)?;
+                if self.manifest.schema_version >= 2 {
+                    let labels: Vec<u32> = self.load_policies(t)?.iter().map(|p| p.label).collect();
+                    let mut in_data = data.checkpoint.clone();
+                    in_data.dedup();
+                    if labels != in_data {
+                        let file = policy_file_name(t);
+                        return Err(StoreError::mismatch(
+                            self.dir.join(&file),
+                            format!("checkpoints {labels:?}, but the task's data has {in_data:?}"),
+                        ));
+                    }
+                }
+                Ok((t, data))
+            })
+            .collect()
+    }
+}
+
+/// The bytes of `file` in `dir`, checked against the size and sha256 the manifest records.
+fn read_recorded(dir: &Path, file: &str, size: u64, sha256: &str) -> Result<Vec<u8>, StoreError> {
+    let path = dir.join(file);
+    let bytes = bounded::read_inside(dir, &path, size.min(MAX_TASK_FILE_BYTES))
+        .map_err(|e| StoreError::io(&path, e))?;
+    if bytes.len() as u64 != size {
+        return Err(StoreError::mismatch(
+            &path,
+            format!(
+                "the file has {} bytes but the manifest records {size} (truncated or replaced)",
+                bytes.len()
+            ),
+        ));
+    }
+    let found = sha256_hex(&bytes);
+    if found != sha256 {
+        return Err(StoreError::new(&path, Problem::Checksum { expected: sha256.to_owned(), found }));
+    }
+    Ok(bytes)
+}
+
+/// The header a file of `task` must carry.
+fn expected_meta(m: &Manifest, task: usize) -> TaskFileMeta {
+    TaskFileMeta {
+        schema_version: m.schema_version,
+        family: m.family.clone(),
+        task,
+        generator_sha256: m.generator.fingerprint(),
+    }
+}
+
+fn check_meta(path: &Path, meta: &TaskFileMeta, expect: &TaskFileMeta) -> Result<(), StoreError> {
+    if meta == expect {
+        Ok(())
+    } else {
+        Err(StoreError::mismatch(
+            path,
+            format!("file metadata {meta:?} does not match the manifest ({expect:?})"),
+        ))
     }
 }
 
 fn load_entry(dir: &Path, m: &Manifest, entry: &FileEntry) -> Result<TaskData, StoreError> {
     let path = dir.join(&entry.file);
-    let bytes = bounded::read_inside(dir, &path, entry.bytes.min(MAX_TASK_FILE_BYTES))
-        .map_err(|e| StoreError::io(&path, e))?;
-    if bytes.len() as u64 != entry.bytes {
-        return Err(StoreError::mismatch(
-            &path,
-            format!(
-                "the file has {} bytes but the manifest records {} (truncated or replaced)",
-                bytes.len(),
-                entry.bytes
-            ),
-        ));
-    }
-    let found = sha256_hex(&bytes);
-    if found != entry.sha256 {
-        return Err(StoreError::new(&path, Problem::Checksum { expected: entry.sha256.clone(), found }));
-    }
+    let bytes = read_recorded(dir, &entry.file, entry.bytes, &entry.sha256)?;
     let (data, meta) = TaskData::from_safetensors(&bytes, &path, m.obs_dim, m.action_dim, m.sparse)?;
-    let expect = TaskFileMeta {
-        schema_version: SCHEMA_VERSION,
-        family: m.family.clone(),
-        task: entry.task,
-        generator_sha256: m.generator.fingerprint(),
-    };
-    if meta != expect {
-        return Err(StoreError::mismatch(
-            &path,
-            format!("file metadata {meta:?} does not match the manifest ({expect:?})"),
-        ));
-    }
+    check_meta(&path, &meta, &expected_meta(m, entry.task))?;
     if data.len() != entry.transitions || data.num_episodes() != entry.episodes {
         return Err(StoreError::mismatch(&path, "transition or episode count differs from the manifest"));
     }
     Ok(data)
+}
+
+fn load_policy_entry(
+    dir: &Path,
+    m: &Manifest,
+    task: usize,
+    entry: &PolicyEntry,
+) -> Result<Vec<CheckpointPolicy>, StoreError> {
+    let path = dir.join(&entry.file);
+    let bytes = read_recorded(dir, &entry.file, entry.bytes, &entry.sha256)?;
+    let (policies, meta) = policy::from_safetensors(&bytes, &path, m.obs_dim, m.action_dim)?;
+    check_meta(&path, &meta, &expected_meta(m, task))?;
+    if policies.len() != entry.checkpoints {
+        return Err(StoreError::mismatch(&path, "checkpoint count differs from the manifest"));
+    }
+    Ok(policies)
 }
 
 /// A store being written (or resumed). Finished tasks are recorded in the manifest, which is
@@ -155,6 +233,16 @@ impl StoreWriter {
                     ),
                 ));
             }
+            if existing.schema_version != SCHEMA_VERSION {
+                return Err(StoreError::mismatch(
+                    &manifest_path,
+                    format!(
+                        "this store has schema {}, but this omrl writes schema {SCHEMA_VERSION}; one store \
+                         cannot mix them, so collect into a new --out",
+                        existing.schema_version
+                    ),
+                ));
+            }
             if (existing.generator.seed, &existing.generator.config) != (generator.seed, &generator.config) {
                 return Err(StoreError::mismatch(
                     &manifest_path,
@@ -187,11 +275,15 @@ impl StoreWriter {
         Ok(writer)
     }
 
-    /// Whether `task` is finished and its file verifies; a file that fails verification is
-    /// dropped from the manifest so the task is redone.
+    /// Whether `task` is finished and its files verify; a task whose data or policy file fails
+    /// verification is dropped from the manifest so the task is redone.
     pub fn is_done(&mut self, task: usize) -> Result<bool, StoreError> {
         let Some(entry) = self.manifest.file(task).cloned() else { return Ok(false) };
-        if load_entry(&self.dir, &self.manifest, &entry).is_ok() {
+        let policy_ok = entry
+            .policy
+            .as_ref()
+            .is_some_and(|p| load_policy_entry(&self.dir, &self.manifest, task, p).is_ok());
+        if policy_ok && load_entry(&self.dir, &self.manifest, &entry).is_ok() {
             return Ok(true);
         }
         self.manifest.files.retain(|f| f.task != task);
@@ -199,26 +291,44 @@ impl StoreWriter {
         Ok(false)
     }
 
-    /// Writes task `task`'s data atomically and records it in the manifest.
-    pub fn write_task(&mut self, task: usize, data: &TaskData) -> Result<(), StoreError> {
-        let meta = TaskFileMeta {
-            schema_version: SCHEMA_VERSION,
-            family: self.manifest.family.clone(),
-            task,
-            generator_sha256: self.manifest.generator.fingerprint(),
+    /// Writes task `task`'s data and behaviour policies atomically (the policies first) and
+    /// records them in the manifest.
+    pub fn write_task(
+        &mut self,
+        task: usize,
+        data: &TaskData,
+        policies: &[CheckpointPolicy],
+    ) -> Result<(), StoreError> {
+        let meta = expected_meta(&self.manifest, task);
+        let write = |file: String, bytes: &[u8]| -> Result<String, StoreError> {
+            let path = self.dir.join(&file);
+            write_atomic(&path, bytes).map_err(|e| StoreError::io(&path, e))?;
+            Ok(file)
+        };
+        let policy_bytes = policy::to_safetensors(policies, &meta);
+        let policy = PolicyEntry {
+            file: write(policy_file_name(task), &policy_bytes)?,
+            sha256: sha256_hex(&policy_bytes),
+            bytes: policy_bytes.len() as u64,
+            checkpoints: policies.len(),
         };
         let bytes = data.to_safetensors(&meta);
-        let file = task_file_name(task);
-        let path = self.dir.join(&file);
-        write_atomic(&path, &bytes).map_err(|e| StoreError::io(&path, e))?;
         self.manifest.set_file(FileEntry {
             task,
-            file,
+            file: write(task_file_name(task), &bytes)?,
             sha256: sha256_hex(&bytes),
             bytes: bytes.len() as u64,
             transitions: data.len(),
             episodes: data.num_episodes(),
+            policy: Some(policy),
         });
+        self.write_manifest()
+    }
+
+    /// Records that this store regenerates the schema-1 store whose manifest checksum is
+    /// `checksum` (`omrl dataset upgrade`).
+    pub fn set_upgraded_from(&mut self, checksum: &str) -> Result<(), StoreError> {
+        self.manifest.upgraded_from = Some(checksum.to_owned());
         self.write_manifest()
     }
 
@@ -244,8 +354,8 @@ mod tests {
 
     fn written(dir: &Path) -> StoreWriter {
         let mut w = StoreWriter::create_or_resume(dir, &PointRobot::dense(), generator(1)).unwrap();
-        w.write_task(0, &task_data::tests::sample(false)).unwrap();
-        w.write_task(5, &task_data::tests::sample(false)).unwrap();
+        w.write_task(0, &task_data::tests::sample(false), &policy::tests::sample()).unwrap();
+        w.write_task(5, &task_data::tests::sample(false), &policy::tests::sample()).unwrap();
         w
     }
 
@@ -263,7 +373,7 @@ mod tests {
     fn flipping_any_byte_is_detected_and_names_the_file() {
         let dir = tempfile::tempdir().unwrap();
         written(dir.path());
-        for name in [MANIFEST.to_owned(), task_file_name(5)] {
+        for name in [MANIFEST.to_owned(), task_file_name(5), policy_file_name(5)] {
             let path = dir.path().join(&name);
             let original = fs::read(&path).unwrap();
             // Every byte of the small task file; a spread of bytes of the manifest.
@@ -280,6 +390,40 @@ mod tests {
             fs::write(&path, &original).unwrap();
         }
         Store::open(dir.path()).unwrap().verify().unwrap();
+    }
+
+    #[test]
+    fn a_schema_1_store_trains_but_has_no_policies_and_is_not_collected_into() {
+        let dir = tempfile::tempdir().unwrap();
+        drop(written(dir.path()));
+        let mut m = Store::open(dir.path()).unwrap().manifest().clone();
+        m.schema_version = 1;
+        let metas: Vec<TaskFileMeta> = m.files.iter().map(|f| expected_meta(&m, f.task)).collect();
+        for (f, meta) in m.files.iter_mut().zip(metas) {
+            fs::remove_file(dir.path().join(&f.policy.take().unwrap().file)).unwrap();
+            let bytes = task_data::tests::sample(false).to_safetensors(&meta);
+            (f.sha256, f.bytes) = (sha256_hex(&bytes), bytes.len() as u64);
+            fs::write(dir.path().join(&f.file), bytes).unwrap();
+        }
+        fs::write(dir.path().join(MANIFEST), m.to_json()).unwrap();
+        let store = Store::open(dir.path()).unwrap();
+        assert_eq!(store.verify().unwrap().len(), 2);
+        let e = store.load_policies(5).unwrap_err().to_string();
+        assert!(e.contains("manifest.json") && e.contains("schema 1") && e.contains("ood-behaviour"), "{e}");
+        let e = StoreWriter::create_or_resume(dir.path(), &PointRobot::dense(), generator(1)).unwrap_err();
+        assert!(e.to_string().contains("cannot mix"), "{e}");
+    }
+
+    #[test]
+    fn policies_round_trip_and_must_match_the_data_checkpoints() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut w = written(dir.path());
+        assert_eq!(Store::open(dir.path()).unwrap().load_policies(5).unwrap(), policy::tests::sample());
+        let mut one = policy::tests::sample();
+        one.pop();
+        w.write_task(5, &task_data::tests::sample(false), &one).unwrap();
+        let e = Store::open(dir.path()).unwrap().verify().unwrap_err().to_string();
+        assert!(e.contains("task_05.policy.safetensors") && e.contains("[2000]"), "{e}");
     }
 
     #[test]

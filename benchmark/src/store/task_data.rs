@@ -26,6 +26,23 @@ pub struct TaskFileMeta {
     pub generator_sha256: String,
 }
 
+/// Parses a store safetensors file (a task's data or its policies) and its `omrl` header.
+pub(super) fn parse_store_file<'a>(
+    bytes: &'a [u8],
+    path: &Path,
+) -> Result<(SafeTensors<'a>, TaskFileMeta), StoreError> {
+    let st = SafeTensors::deserialize(bytes).map_err(|e| StoreError::malformed(path, e))?;
+    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| StoreError::malformed(path, e))?;
+    let meta_json = header
+        .metadata()
+        .as_ref()
+        .and_then(|m| m.get("omrl"))
+        .ok_or_else(|| StoreError::malformed(path, "no `omrl` metadata in the safetensors header"))?;
+    let meta: TaskFileMeta = serde_json::from_str(meta_json)
+        .map_err(|e| StoreError::malformed(path, format!("`omrl` metadata: {e}")))?;
+    Ok((st, meta))
+}
+
 /// All transitions of one task, column by column, in collection order (checkpoint by checkpoint;
 /// within one, the deterministic episodes, then the stochastic ones).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -258,15 +275,7 @@ impl TaskData {
         action_dim: usize,
         sparse: bool,
     ) -> Result<(Self, TaskFileMeta), StoreError> {
-        let st = SafeTensors::deserialize(bytes).map_err(|e| StoreError::malformed(path, e))?;
-        let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| StoreError::malformed(path, e))?;
-        let meta_json = header
-            .metadata()
-            .as_ref()
-            .and_then(|m| m.get("omrl"))
-            .ok_or_else(|| StoreError::malformed(path, "no `omrl` metadata in the safetensors header"))?;
-        let meta: TaskFileMeta = serde_json::from_str(meta_json)
-            .map_err(|e| StoreError::malformed(path, format!("`omrl` metadata: {e}")))?;
+        let (st, meta) = parse_store_file(bytes, path)?;
         let n = st
             .tensor("rewards")
             .map_err(|_| StoreError::mismatch(path, "missing column `rewards`"))?

@@ -105,6 +105,14 @@ impl SweepSpec {
         self.suite().map(|s| s.studies()).unwrap_or_default()
     }
 
+    /// The protocols the runs on `family`'s data are scored under (its study's).
+    pub fn protocols_of(&self, family: &str) -> Vec<crate::train::TestProtocol> {
+        self.studies()
+            .into_iter()
+            .find(|s| s.family == family)
+            .map_or_else(|| PROTOCOLS.to_vec(), |s| s.protocols)
+    }
+
     /// The profile TOML the units run with: the sweep's profile with every override set in each
     /// family's `[train.FAMILY]` table, checked as any profile (its errors name the sweep file).
     pub fn derived_profile(&self, origin: &Path) -> anyhow::Result<String> {
@@ -249,6 +257,7 @@ fn reproduce_options(
     ReproduceOptions {
         suite: spec.name.clone(),
         tables: None,
+        methods: None,
         profile: out.join(PROFILE_FILE).display().to_string(),
         seeds: spec.seeds,
         jobs,
@@ -306,7 +315,7 @@ pub fn run_unit(out: &Path, kind: UnitKind, index: usize) -> anyhow::Result<()> 
         }
         UnitKind::Score => {
             let (f, m, s) = &runs[index];
-            crate::reproduce::run_one(&opts, f, m, *s).map(|_| ())
+            crate::reproduce::run_one(&opts, f, m, *s, &spec.protocols_of(f)).map(|_| ())
         }
         UnitKind::Tables => {
             // The tables are the last unit: they do no other unit's work.
@@ -457,7 +466,7 @@ pub fn unit_done(spec: &SweepSpec, out: &Path, kind: UnitKind, index: usize) -> 
         }
         UnitKind::Score => {
             let d = run_dir().join(crate::train::EVAL_DIR);
-            PROTOCOLS.iter().all(|(p, _)| {
+            spec.protocols_of(&spec.runs()[index].0).iter().all(|p| {
                 d.join(crate::analysis::eval_file_name(*p, "test", None, None, None, None)).is_file()
             })
         }

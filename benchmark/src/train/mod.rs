@@ -7,15 +7,17 @@
 
 mod checksums;
 pub mod data;
+mod protocol;
 mod record;
 mod run;
 mod spec;
 
 pub use checksums::CHECKSUMS;
+pub use protocol::{TestProtocol, evaluate_protocol, ood_sources};
 pub use record::{IterationEval, IterationRecord, ProtocolSummary, progress_csv, progress_jsonl};
 pub use run::{
-    Interrupted, RunInputs, TestProtocol, TrainOptions, TrainReport, eval_command_seed, evaluate_protocol,
-    load_checkpoint, reopen, save_eval, train, train_until,
+    Interrupted, RunInputs, TrainOptions, TrainReport, eval_command_seed, load_checkpoint, reopen, save_eval,
+    train, train_until,
 };
 pub use spec::{
     CHECKPOINT, EVAL_DIR, PRETRAIN_FILE, PROGRESS_CSV, PROGRESS_JSONL, RUN_FILE, RUN_SCHEMA_VERSION, RunSpec,

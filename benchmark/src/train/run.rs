@@ -16,10 +16,10 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use omrl_agents::backbone::{ContextLayout, StepStats, TaskBuffer};
+use omrl_agents::backbone::{ContextLayout, StepStats};
 use omrl_agents::backbone::{MetaLearner, load_learner, save_learner};
 use omrl_agents::methods::{MethodSpec, method_by_name};
-use omrl_agents::protocol::{IdaqCollector, MetaPolicy, Protocol, ProtocolResult, evaluate};
+use omrl_agents::protocol::{Protocol, ProtocolResult};
 use omrl_sim::TaskFamily;
 use omrl_sim::seeding::stream;
 use rand::RngCore;
@@ -27,6 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use super::checksums;
 use super::data::{self, MetaData};
+use super::protocol::{TestProtocol, evaluate_protocol};
 use super::record::{IterationEval, IterationRecord, ProtocolSummary, progress_csv, progress_jsonl};
 use super::spec::{
     CHECKPOINT, PRETRAIN_FILE, PROGRESS_CSV, PROGRESS_JSONL, RUN_FILE, RUN_SCHEMA_VERSION, RunSpec,
@@ -121,6 +122,8 @@ pub struct RunInputs {
     pub data: MetaData,
     /// The context layout the config implies.
     pub layout: ContextLayout,
+    /// The store the data came from (the OOD-behaviour protocol reads its policy files).
+    pub store: Store,
 }
 
 /// Opens the store of `spec`-to-be and selects its data.
@@ -133,7 +136,7 @@ fn open_inputs(store: &Store, cfg: &omrl_agents::backbone::MetaConfig) -> anyhow
         action_dim: m.action_dim,
         with_next_obs: cfg.use_next_obs_in_context,
     };
-    Ok(RunInputs { family, data, layout })
+    Ok(RunInputs { family, data, layout, store: store.clone() })
 }
 
 /// Re-opens the inputs of an existing run (for `omrl eval`), from `data` or the run's own
@@ -151,7 +154,7 @@ pub fn reopen(spec: &RunSpec, data: Option<&Path>) -> anyhow::Result<RunInputs> 
             format!("opening the run's dataset {}", dir.display())
         }
     })?;
-    if store.manifest().checksum != spec.data_checksum {
+    if !store.manifest().identifies(&spec.data_checksum) {
         bail!("dataset {} is not the one the run was trained on (manifest checksum differs)", dir.display());
     }
     open_inputs(&store, &spec.config)
@@ -256,65 +259,6 @@ fn sync_dir(dir: &Path) -> std::io::Result<()> {
     Ok(())
 }
 
-/// A test protocol `omrl eval` can run: the reference's three (docs/protocols.md §4.2–§4.4) or IDAQ's
-/// return-based collection (docs/methods.md §5.2), whose candidate pool comes from the train tasks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TestProtocol {
-    /// One of the reference's protocols.
-    Reference(Protocol),
-    /// IDAQ's collector with the docs/methods.md §5.3 values for the family.
-    Idaq,
-}
-
-impl std::str::FromStr for TestProtocol {
-    type Err = anyhow::Error;
-
-    fn from_str(s: &str) -> anyhow::Result<Self> {
-        if s == "idaq" {
-            return Ok(Self::Idaq);
-        }
-        s.parse::<Protocol>()
-            .map(Self::Reference)
-            .map_err(|_| anyhow::anyhow!("unknown protocol `{s}` (known: online, offline, np, idaq)"))
-    }
-}
-
-impl std::fmt::Display for TestProtocol {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::Reference(p) => write!(f, "{p}"),
-            Self::Idaq => f.write_str("idaq"),
-        }
-    }
-}
-
-/// Runs `protocol` on `tasks` of the run's family with `policy`.
-pub fn evaluate_protocol(
-    policy: &dyn MetaPolicy,
-    inputs: &RunInputs,
-    spec: &RunSpec,
-    protocol: TestProtocol,
-    tasks: &[usize],
-    seed: u64,
-) -> anyhow::Result<ProtocolResult> {
-    let train_index: std::collections::BTreeMap<usize, &TaskBuffer> =
-        inputs.data.train_tasks.iter().copied().zip(&inputs.data.train).collect();
-    let lookup = |task: usize| inputs.data.test.get(&task).or_else(|| train_index.get(&task).copied());
-    let family = inputs.family.as_ref();
-    let result = match protocol {
-        TestProtocol::Reference(p) => {
-            evaluate(policy, family, tasks, p.collector(), &lookup, &spec.protocol, seed)?
-        }
-        TestProtocol::Idaq => {
-            let train: Vec<&TaskBuffer> = inputs.data.train.iter().collect();
-            let n = spec.protocol.idaq_pool_context.unwrap_or(spec.config.embedding_batch_size);
-            let idaq = IdaqCollector::reference(policy, &train, family.name(), n, seed)?;
-            evaluate(policy, family, tasks, &idaq, &lookup, &spec.protocol, seed)?
-        }
-    };
-    Ok(result)
-}
-
 /// The seed `omrl eval` (and `omrl reproduce`) score a finished run with by default: the stream
 /// `train/eval-command` under the run seed.
 pub fn eval_command_seed(spec: &RunSpec) -> u64 {
@@ -385,7 +329,7 @@ pub fn train_until(opts: &TrainOptions, stop: &mut dyn FnMut(u64) -> bool) -> an
         .configured(&profile.meta_config(&m.family)?)
         .map_err(|e| anyhow::anyhow!("train config of {} for {}: {e}", m.family, method.name))?;
     let inputs = open_inputs(&store, &config)?;
-    let spec = RunSpec {
+    let mut spec = RunSpec {
         schema_version: RUN_SCHEMA_VERSION,
         family: m.family.clone(),
         method: opts.method.clone(),
@@ -413,6 +357,10 @@ pub fn train_until(opts: &TrainOptions, stop: &mut dyn FnMut(u64) -> bool) -> an
     let _lock = lock_run(run, opts.resume)?;
     let saved = if opts.resume && run.join(RUN_FILE).exists() {
         let saved = RunSpec::read(run)?;
+        if m.identifies(&saved.data_checksum) {
+            // The same data, regenerated by an upgrade (docs/dataset.md §2.4 "Versions").
+            spec.data_checksum = saved.data_checksum.clone();
+        }
         if !saved.same_run(&spec) {
             bail!(
                 "{} describes a different run (family, method, seed, profile configs or data differ); use a new --out",
