@@ -67,6 +67,9 @@ fn ci_reproduction_fills_every_paper_table_and_resumes() {
     assert_eq!(ood["context_sources"].as_array().unwrap().len(), 120);
     assert_eq!(ood["context_sources"][0], "task 0 @ 200");
     assert_eq!(ood["tasks"][0]["runs"].as_array().unwrap().len(), 120);
+    let tsne_ood = std::fs::read_to_string(opts.out.join("point-robot/tsne-ood-unicorn.svg")).unwrap();
+    assert_eq!(tsne_ood.matches("<circle").count(), 100 + 10, "10 of the 120 sources per test task");
+    assert!(!opts.out.join("sparse-point-robot/tsne-ood-csro.svg").exists());
     let shift: serde_json::Value =
         serde_json::from_slice(&std::fs::read(opts.out.join("point-robot/shift.json")).unwrap()).unwrap();
     assert_eq!(shift["cells"].as_array().unwrap().len(), studies[0].methods.len() * 6);

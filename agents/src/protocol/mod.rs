@@ -8,7 +8,7 @@
 //! The reference's three protocols are [`Protocol::Online`] ([`OnlineCollector`], §4.2),
 //! [`Protocol::Np`] ([`NpCollector`], §4.3) and [`Protocol::Offline`] ([`OfflineCollector`],
 //! §4.4). IDAQ's return-based procedure (docs/methods.md §5.2–§5.3) is [`IdaqCollector`], built per
-//! evaluation from the train tasks' buffers. UNICORN's OOD-behaviour test (§4.8) is
+//! evaluation from the train tasks' buffers. UNICORN's OOD-behaviour test (docs/protocols.md §4.8) is
 //! [`OodBehaviourCollector`], whose runs take their contexts from stored behaviour policies:
 //!
 //! ```text

@@ -1,6 +1,7 @@
 //! The t-SNE of test-task representations (paper Figure 8 and its Point-Robot appendix figure):
 //! "for each test task, use the non-prior context collection strategy to sample 100 contexts",
-//! colours by task from red to purple.
+//! colours by task from red to purple; and the same figure from OOD-behaviour contexts
+//! (docs/protocols.md §4.8), which shows how other behaviour policies' contexts move the z's.
 //!
 //! What is sampled: per test task, [`FigureProfile::tsne_contexts_per_task`] independent runs of
 //! the Np protocol (docs/protocols.md §4.3; the result `omrl eval RUN --protocol np --repeats C`
@@ -39,11 +40,30 @@ pub struct TsneFigure {
     pub kl_divergence: f64,
 }
 
-/// The figure of `run` (module docs): evaluates the Np protocol with the profile's number of
-/// contexts per task unless that result exists, then embeds the z's.
-pub fn tsne_figure(run: &mut LoadedRun, settings: &FigureProfile) -> anyhow::Result<TsneFigure> {
+/// The figure of `run` (module docs) from the contexts of `protocol`: for Np, evaluates it with
+/// the profile's number of contexts per task unless that result exists; for ood-behaviour
+/// (docs/protocols.md §4.8), takes that many of its sources per task, evenly spaced in source
+/// order (every checkpoint of every task would be thousands of points). Then embeds the z's.
+/// Errors: another protocol.
+pub fn tsne_figure(
+    run: &mut LoadedRun,
+    settings: &FigureProfile,
+    protocol: TestProtocol,
+) -> anyhow::Result<TsneFigure> {
     let contexts = settings.tsne_contexts_per_task;
-    let result = run.test_result(TestProtocol::Reference(Protocol::Np), Some(contexts))?;
+    let (result, what) = match protocol {
+        TestProtocol::Reference(Protocol::Np) => (run.test_result(protocol, Some(contexts))?, "Np"),
+        TestProtocol::OodBehaviour => {
+            let mut result = run.test_result(protocol, None)?;
+            for task in &mut result.tasks {
+                let n = task.runs.len();
+                let keep: Vec<usize> = (0..contexts.min(n)).map(|i| i * n / contexts.min(n)).collect();
+                task.runs = keep.into_iter().map(|i| task.runs[i].clone()).collect();
+            }
+            (result, "OOD-behaviour")
+        }
+        other => anyhow::bail!("a t-SNE figure is drawn from np or ood-behaviour contexts, not {other}"),
+    };
     let latents = final_latents(&result)?;
     let z: Vec<Vec<f64>> =
         latents.iter().flat_map(|t| t.zs.iter().map(|z| z.iter().map(|&v| f64::from(v)).collect())).collect();
@@ -57,8 +77,11 @@ pub fn tsne_figure(run: &mut LoadedRun, settings: &FigureProfile) -> anyhow::Res
     let labels = latents.iter().flat_map(|t| std::iter::repeat_n(t.task, t.zs.len()));
     Ok(TsneFigure {
         title: format!(
-            "{} / {} / seed {}: t-SNE of test-task z ({contexts} Np contexts per task)",
-            spec.family, spec.method, spec.seed
+            "{} / {} / seed {}: t-SNE of test-task z ({} {what} contexts per task)",
+            spec.family,
+            spec.method,
+            spec.seed,
+            latents.first().map_or(0, |t| t.zs.len())
         ),
         tasks,
         points: labels.zip(embedding.points).collect(),
@@ -149,8 +172,13 @@ pub fn tsne_csv(fig: &TsneFigure) -> String {
 
 /// Computes the figure of `run` and writes it to `svg` and its points beside it (same stem,
 /// `.csv`), atomically.
-pub fn write_tsne(run: &mut LoadedRun, settings: &FigureProfile, svg: &Path) -> anyhow::Result<TsneFigure> {
-    let fig = tsne_figure(run, settings)?;
+pub fn write_tsne(
+    run: &mut LoadedRun,
+    settings: &FigureProfile,
+    protocol: TestProtocol,
+    svg: &Path,
+) -> anyhow::Result<TsneFigure> {
+    let fig = tsne_figure(run, settings, protocol)?;
     write_atomic(svg, render_tsne_svg(&fig)?.as_bytes())
         .with_context(|| format!("writing {}", svg.display()))?;
     let csv = svg.with_extension("csv");

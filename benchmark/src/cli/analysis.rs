@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
+use omrl_agents::protocol::Protocol;
 
 use crate::analysis::LoadedRun;
 use crate::analysis::figure::write_tsne;
@@ -24,7 +25,8 @@ pub struct ShiftArgs {
     #[arg(long = "protocol", value_delimiter = ',')]
     pub protocols: Vec<TestProtocol>,
     /// Also write RUN/tsne.svg and RUN/tsne.csv: the t-SNE of the z's of independent Np runs on
-    /// every test task (the run's profile's [figures] settings; paper Figure 8).
+    /// every test task (the run's profile's [figures] settings; paper Figure 8); with
+    /// ood-behaviour among the protocols, RUN/tsne-ood.svg from its contexts too.
     #[arg(long)]
     pub tsne: bool,
 }
@@ -53,8 +55,18 @@ pub fn run(a: ShiftArgs) -> anyhow::Result<()> {
     if a.tsne {
         let figures = Profile::load(&run.spec().profile)?.figures;
         let svg = a.run.join("tsne.svg");
-        let fig = write_tsne(&mut run, &figures, &svg)?;
+        let fig = write_tsne(&mut run, &figures, TestProtocol::Reference(Protocol::Np), &svg)?;
         eprintln!("t-SNE of {} points (KL {:.3}) → {}", fig.points.len(), fig.kl_divergence, svg.display());
+        if protocols.contains(&TestProtocol::OodBehaviour) {
+            let svg = a.run.join("tsne-ood.svg");
+            let fig = write_tsne(&mut run, &figures, TestProtocol::OodBehaviour, &svg)?;
+            eprintln!(
+                "t-SNE of {} OOD-behaviour points (KL {:.3}) → {}",
+                fig.points.len(),
+                fig.kl_divergence,
+                svg.display()
+            );
+        }
     }
     Ok(())
 }

@@ -95,7 +95,7 @@ pub struct EvalArgs {
     /// the agent's own trajectories, §4.2), np (CSRO's non-prior collection, §4.3), idaq
     /// (IDAQ's return-based selection among train-task representations, docs/methods.md §5.2) or
     /// ood-behaviour (a context from each stored behaviour checkpoint of every task, the OOD test
-    /// of UNICORN, §4.8; needs a schema-2 store).
+    /// of UNICORN, docs/protocols.md §4.8; needs a schema-2 store).
     #[arg(long)]
     pub protocol: TestProtocol,
     /// Tasks to evaluate.

@@ -34,6 +34,8 @@ use crate::report::load::{RunData, load_run};
 use crate::report::plot::{Labels, learning_series, render_svg};
 use crate::train::{TestProtocol, TrainOptions, train};
 
+const NP: TestProtocol = TestProtocol::Reference(omrl_agents::protocol::Protocol::Np);
+
 /// Collects (or resumes) the dataset store of `family` at `profile`'s settings.
 pub fn collect_store(opts: &ReproduceOptions, profile: &Profile, family: &str) -> anyhow::Result<()> {
     collect(&CollectOptions {
@@ -199,7 +201,11 @@ pub fn reproduce_suite(opts: &ReproduceOptions, suite: &Suite) -> anyhow::Result
                 let seeds = runs.get(&(study.family.as_str(), *m)).map_or(&[][..], Vec::as_slice);
                 write_learning_curves(opts, &study.family, m, seeds, &dir.join(format!("curves-{m}.svg")))?;
                 let mut run = LoadedRun::open(&opts.run_dir(&study.family, m, 0))?;
-                write_tsne(&mut run, &profile.figures, &dir.join(format!("tsne-{m}.svg")))?;
+                write_tsne(&mut run, &profile.figures, NP, &dir.join(format!("tsne-{m}.svg")))?;
+                if study.protocols.contains(&TestProtocol::OodBehaviour) {
+                    let svg = dir.join(format!("tsne-ood-{m}.svg"));
+                    write_tsne(&mut run, &profile.figures, TestProtocol::OodBehaviour, &svg)?;
+                }
             }
         }
     }

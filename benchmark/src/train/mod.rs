@@ -7,17 +7,18 @@
 
 mod checksums;
 pub mod data;
+mod inputs;
 mod protocol;
 mod record;
 mod run;
 mod spec;
 
 pub use checksums::CHECKSUMS;
+pub use inputs::{RunInputs, reopen};
 pub use protocol::{TestProtocol, evaluate_protocol, ood_sources};
 pub use record::{IterationEval, IterationRecord, ProtocolSummary, progress_csv, progress_jsonl};
 pub use run::{
-    Interrupted, RunInputs, TrainOptions, TrainReport, eval_command_seed, load_checkpoint, reopen, save_eval,
-    train, train_until,
+    Interrupted, TrainOptions, TrainReport, eval_command_seed, load_checkpoint, save_eval, train, train_until,
 };
 pub use spec::{
     CHECKPOINT, EVAL_DIR, PRETRAIN_FILE, PROGRESS_CSV, PROGRESS_JSONL, RUN_FILE, RUN_SCHEMA_VERSION, RunSpec,

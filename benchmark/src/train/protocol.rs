@@ -10,7 +10,7 @@ use omrl_agents::protocol::{
 };
 use omrl_agents::sac::{BehaviourActor, BehaviourConfig};
 
-use super::run::RunInputs;
+use super::inputs::RunInputs;
 use super::spec::RunSpec;
 use crate::store::{Store, policy_file_name};
 

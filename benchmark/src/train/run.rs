@@ -16,17 +16,16 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use omrl_agents::backbone::{ContextLayout, StepStats};
+use omrl_agents::backbone::StepStats;
 use omrl_agents::backbone::{MetaLearner, load_learner, save_learner};
 use omrl_agents::methods::{MethodSpec, method_by_name};
 use omrl_agents::protocol::{Protocol, ProtocolResult};
-use omrl_sim::TaskFamily;
 use omrl_sim::seeding::stream;
 use rand::RngCore;
 use serde::{Deserialize, Serialize};
 
 use super::checksums;
-use super::data::{self, MetaData};
+use super::inputs::{RunInputs, open_inputs};
 use super::protocol::{TestProtocol, evaluate_protocol};
 use super::record::{IterationEval, IterationRecord, ProtocolSummary, progress_csv, progress_jsonl};
 use super::spec::{
@@ -112,52 +111,6 @@ pub struct TrainReport {
     pub iterations_planned: usize,
     /// Every iteration's record.
     pub records: Vec<IterationRecord>,
-}
-
-/// The family, store and data of a run, as `omrl train` and `omrl eval` both need them.
-pub struct RunInputs {
-    /// The store's family.
-    pub family: Box<dyn TaskFamily>,
-    /// The selected data.
-    pub data: MetaData,
-    /// The context layout the config implies.
-    pub layout: ContextLayout,
-    /// The store the data came from (the OOD-behaviour protocol reads its policy files).
-    pub store: Store,
-}
-
-/// Opens the store of `spec`-to-be and selects its data.
-fn open_inputs(store: &Store, cfg: &omrl_agents::backbone::MetaConfig) -> anyhow::Result<RunInputs> {
-    let m = store.manifest();
-    let family = omrl_sim::family_by_name(&m.family)?;
-    let data = data::load(store, cfg)?;
-    let layout = ContextLayout {
-        obs_dim: m.obs_dim,
-        action_dim: m.action_dim,
-        with_next_obs: cfg.use_next_obs_in_context,
-    };
-    Ok(RunInputs { family, data, layout, store: store.clone() })
-}
-
-/// Re-opens the inputs of an existing run (for `omrl eval`), from `data` or the run's own
-/// data directory, checking it is the same dataset.
-pub fn reopen(spec: &RunSpec, data: Option<&Path>) -> anyhow::Result<RunInputs> {
-    let dir = data.map_or_else(|| PathBuf::from(&spec.data_dir), Path::to_path_buf);
-    let store = Store::open(&dir).with_context(|| {
-        if data.is_none() && Path::new(&spec.data_dir).is_relative() {
-            format!(
-                "the run's dataset `{}` is a path relative to the directory `omrl train` ran in; run from \
-                 there or pass --data",
-                spec.data_dir
-            )
-        } else {
-            format!("opening the run's dataset {}", dir.display())
-        }
-    })?;
-    if !store.manifest().identifies(&spec.data_checksum) {
-        bail!("dataset {} is not the one the run was trained on (manifest checksum differs)", dir.display());
-    }
-    open_inputs(&store, &spec.config)
 }
 
 /// Loads the latest checkpoint of `run`, restoring an interrupted checkpoint swap first. The
