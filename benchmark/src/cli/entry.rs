@@ -65,14 +65,17 @@ enum Command {
     ///
     /// SUITE `point-robot` is the paper's Point-Robot material: Tables 1, 2 and 7, the Figure 6
     /// ablations and the IDAQ settings table, over five datasets (dense, sparse, IDAQ settings
-    /// A/B/C); any other family name gives its Tables 1 and 2. Collects (or reuses) each dataset,
-    /// trains the tables' methods for seeds 0..K, scores each run under Np, the online prior
-    /// protocol, the offline context and IDAQ's collection with its measured context shift, and
-    /// writes OUT/tables.md (+ .json, .csv, per-dataset shift tables and t-SNE figures) with the
-    /// paper's numbers beside ours. Interrupted, the same command continues where it stopped.
-    /// With --backend slurm the same work goes to a Slurm cluster as a sweep (omrl sweep).
+    /// A/B/C), and UNICORN's IID vs OOD-behaviour context table (iid-ood); any other family name
+    /// gives its Tables 1 and 2 and iid-ood. Collects (or reuses) each dataset, trains the tables'
+    /// methods for seeds 0..K, scores each run under Np, the online prior protocol, the offline
+    /// context and IDAQ's collection (and OOD-behaviour contexts where iid-ood asks) with its
+    /// measured context shift, and writes OUT/tables.md (+ .json, .csv, per-dataset shift tables
+    /// and t-SNE figures) with the paper's numbers beside ours. Interrupted, the same command
+    /// continues where it stopped. With --backend slurm the same work goes to a Slurm cluster as
+    /// a sweep (omrl sweep).
     ///
     /// Example: omrl reproduce point-robot --profile faithful --seeds 3 --tables table1,table2
+    /// Example: omrl reproduce point-robot --tables iid-ood --methods csro,unicorn
     /// Example: omrl reproduce point-robot --profile faithful --backend slurm --out /shared/faithful
     #[command(verbatim_doc_comment)]
     Reproduce(cli::train::ReproduceArgs),
