@@ -118,12 +118,21 @@ pub fn machine_from_cpuinfo(cpuinfo: &str) -> Option<String> {
     Some(format!("{model}, {cores} logical cores"))
 }
 
-/// This machine's CPU as [`machine_from_cpuinfo`] reads it, or `unknown`.
+/// This machine's CPU as [`machine_from_cpuinfo`] reads it (or `unknown`), and the instruction
+/// set: the kernel path in use and the ones the CPU has (docs/determinism.md; results are the same
+/// bytes on every path, timings are not).
 pub fn machine() -> String {
-    std::fs::read_to_string("/proc/cpuinfo")
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|t| machine_from_cpuinfo(&t))
-        .unwrap_or_else(|| "unknown".to_owned())
+        .unwrap_or_else(|| "unknown".to_owned());
+    let available: Vec<&str> = omrl_kernels::isa::available().iter().map(|i| i.name()).collect();
+    format!(
+        "{cpu} ({}; kernel path {}, available: {})",
+        std::env::consts::ARCH,
+        omrl_kernels::isa::active().name(),
+        available.join(", ")
+    )
 }
 
 /// Everything `report.json` holds.

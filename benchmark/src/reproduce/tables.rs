@@ -204,6 +204,14 @@ pub(super) fn write_outputs(
              independent Np runs): `{}/tsne-<method>.svg`, points in `tsne-<method>.csv`.\n",
             study.family
         );
+        if study.protocols.contains(&crate::train::TestProtocol::OodBehaviour) {
+            let _ = writeln!(
+                md,
+                "The same from OOD-behaviour contexts (docs/protocols.md §4.8; the profile's contexts per \
+                 task, evenly over the sources): `{}/tsne-ood-<method>.svg`.\n",
+                study.family
+            );
+        }
     }
     let _ = writeln!(md, "## Provenance\n");
     let _ = writeln!(md, "- command: `{}`", opts.invocation());
