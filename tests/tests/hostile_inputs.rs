@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use omrl_bench::lock::DirLock;
 use omrl_bench::profile::BUILTIN;
-use omrl_bench::store::{MANIFEST, Manifest, task_file_name};
+use omrl_bench::store::{MANIFEST, Manifest, policy_file_name, task_file_name};
 use omrl_bench::train::{CHECKPOINT, TrainOptions, train};
 use sha2::{Digest, Sha256};
 
@@ -622,7 +622,12 @@ fn mutated_store_and_checkpoint_files_never_load_as_something_else() {
     let original_tasks = original.verify().unwrap();
     let spec = RunSpec::read(&run).unwrap();
     let checkpoint = run.join(CHECKPOINT);
-    let mut targets = vec![data.join(MANIFEST), data.join(task_file_name(0)), data.join(task_file_name(7))];
+    let mut targets = vec![
+        data.join(MANIFEST),
+        data.join(task_file_name(0)),
+        data.join(task_file_name(7)),
+        data.join(policy_file_name(7)),
+    ];
     let mut names: Vec<PathBuf> = fs::read_dir(&checkpoint).unwrap().map(|e| e.unwrap().path()).collect();
     names.sort();
     targets.extend(names);
