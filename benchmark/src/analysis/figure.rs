@@ -56,9 +56,8 @@ pub fn tsne_figure(
         TestProtocol::OodBehaviour => {
             let mut result = run.test_result(protocol, None)?;
             for task in &mut result.tasks {
-                let n = task.runs.len();
-                let keep: Vec<usize> = (0..contexts.min(n)).map(|i| i * n / contexts.min(n)).collect();
-                task.runs = keep.into_iter().map(|i| task.runs[i].clone()).collect();
+                let (n, k) = (task.runs.len(), contexts.min(task.runs.len()));
+                task.runs = (0..k).map(|i| task.runs[i * n / k].clone()).collect();
             }
             (result, "OOD-behaviour")
         }
