@@ -1,7 +1,7 @@
 //! The registry of task families by name.
 
 use crate::TaskFamily;
-use crate::locomotion::{AntGoal, CheetahVel, HumanoidDir, RandParams};
+use crate::locomotion::{Backend, locomotion_families};
 use crate::point_robot::{PointRobot, SparseMode};
 
 /// A family name the registry does not know; the message lists the known names.
@@ -14,21 +14,19 @@ pub struct UnknownFamily {
     pub known: String,
 }
 
-/// Every family this crate provides, in listing order.
+/// Every family this crate provides, in listing order (the locomotion ones on rapier's reference
+/// profile).
 pub fn families() -> Vec<Box<dyn TaskFamily>> {
-    vec![
+    let mut all: Vec<Box<dyn TaskFamily>> = vec![
         Box::new(PointRobot::dense()),
         Box::new(PointRobot::sparse(SparseMode::Linear)),
         Box::new(PointRobot::sparse(SparseMode::Binary)),
         Box::new(PointRobot::idaq_setting_a()),
         Box::new(PointRobot::idaq_setting_b()),
         Box::new(PointRobot::idaq_setting_c()),
-        Box::new(CheetahVel::default()),
-        Box::new(AntGoal::default()),
-        Box::new(HumanoidDir::default()),
-        Box::new(RandParams::hopper()),
-        Box::new(RandParams::walker()),
-    ]
+    ];
+    all.extend(locomotion_families(Backend::default()));
+    all
 }
 
 /// The family registered as `name`.

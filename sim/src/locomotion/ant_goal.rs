@@ -18,19 +18,14 @@ use omrl_kernels::math;
 use omrl_kernels::normal::standard_normal;
 use rand::{Rng, RngCore};
 
-use super::env::{LocoEnv, TaskRules, sq_norm};
-use super::{Backend, Profile, make_physics};
-use crate::model::{ModelDesc, PhysParams, Physics, robots};
+use super::env::{TaskRules, sq_norm};
+use super::family::{LocoFamily, LocomotionTasks, NUM_TASKS};
+use super::{Backend, Profile};
+use crate::model::{PhysParams, Physics, robots};
 use crate::point_robot::linspace;
 use crate::reference::{ANT_GOAL_EVAL, LOCOMOTION_IDAQ};
-use crate::{
-    BehaviourMetric, Env, FamilyGroup, FamilyReference, TaskFamily, TaskParams, TaskSplit, action_sq_norm,
-};
+use crate::{BehaviourMetric, FamilyGroup, FamilyReference, TaskParams, action_sq_norm};
 
-/// Number of tasks.
-pub const NUM_TASKS: usize = 40;
-/// Episode length (the reference's multitask base class forces 200).
-pub const HORIZON: usize = 200;
 /// Observation dimension: `qpos` (15) and `qvel` (14).
 pub const OBS_DIM: usize = 29;
 /// Radius of the goal circle.
@@ -43,12 +38,14 @@ pub const RESET_QPOS_NOISE: f64 = 0.1;
 pub const RESET_QVEL_STD: f64 = 0.1;
 
 /// The `ant-goal` family.
+pub type AntGoal = LocoFamily<AntGoalTasks>;
+
+/// The `ant-goal` task table: one goal per task.
 #[derive(Debug, Clone)]
-pub struct AntGoal {
-    model: Arc<ModelDesc>,
+pub struct AntGoalTasks {
     params: PhysParams,
     goals: Vec<[f64; 2]>,
-    backend: Backend,
+    torso: usize,
 }
 
 impl Default for AntGoal {
@@ -61,25 +58,22 @@ impl AntGoal {
     /// The family on `backend` (a [`Profile`] means rapier under it).
     pub fn new(backend: impl Into<Backend>) -> Self {
         let model = Arc::new(robots::ant());
-        let params = PhysParams::nominal(&model);
         // numpy's `linspace(0, 2π, 41)[:-1]`: `k · 2π/40`, as `linspace` rounds it.
         let goals = linspace(0.0, 2.0 * std::f64::consts::PI, NUM_TASKS + 1)
             .take(NUM_TASKS)
             .map(|a| [GOAL_RADIUS * math::cos(a), GOAL_RADIUS * math::sin(a)])
             .collect();
-        Self { model, params, goals, backend: backend.into() }
+        let tasks = AntGoalTasks {
+            params: PhysParams::nominal(&model),
+            goals,
+            torso: model.body_id("torso").expect("the ant has a torso"),
+        };
+        Self::build(model, tasks, backend.into())
     }
 
     /// The goal of task `task`.
     pub fn goal(&self, task: usize) -> [f64; 2] {
-        self.goals[task]
-    }
-
-    /// A concrete env for task `task`.
-    pub fn env(&self, task: usize) -> LocoEnv {
-        let torso = self.model.body_id("torso").expect("the ant has a torso");
-        let rules = Arc::new(AntGoalRules { goal: self.goals[task], torso });
-        LocoEnv::new(make_physics(&self.model, &self.params, self.backend), rules, HORIZON)
+        self.tasks().goals[task]
     }
 }
 
@@ -136,7 +130,13 @@ corro.cvae_hidden = 128
 corro.cvae_latent = 64
 "#;
 
-impl TaskFamily for AntGoal {
+impl LocomotionTasks for AntGoalTasks {
+    fn name(&self) -> &'static str {
+        "ant-goal"
+    }
+    fn description(&self) -> &'static str {
+        "ant walks to a goal on the radius-2 circle (reward varies)"
+    }
     /// 800-step evaluation and `configs/ant-goal.json`.
     fn reference(&self) -> FamilyReference {
         FamilyReference {
@@ -148,41 +148,17 @@ impl TaskFamily for AntGoal {
     }
     /// The L1 distance to the goal, `−r − 0.1·‖a‖²` per step (the control range is `[−1, 1]`, so
     /// agent and env actions coincide, and the contact cost is 0).
-    fn behaviour_metric(&self) -> Option<BehaviourMetric> {
-        Some(BehaviourMetric {
-            name: "L1 distance to goal",
-            per_step: |r, a| -r - CTRL_COST * action_sq_norm(a),
-        })
-    }
-    fn name(&self) -> &str {
-        "ant-goal"
-    }
-    fn description(&self) -> &str {
-        "ant walks to a goal on the radius-2 circle (reward varies)"
-    }
-    fn obs_dim(&self) -> usize {
-        OBS_DIM
-    }
-    fn action_dim(&self) -> usize {
-        self.model.motors.len()
-    }
-    fn horizon(&self) -> usize {
-        HORIZON
-    }
-    fn num_tasks(&self) -> usize {
-        NUM_TASKS
-    }
-    fn dt(&self) -> Option<f64> {
-        Some(self.model.dt())
+    fn behaviour_metric(&self) -> BehaviourMetric {
+        BehaviourMetric { name: "L1 distance to goal", per_step: |r, a| -r - CTRL_COST * action_sq_norm(a) }
     }
     fn task_params(&self, task: usize) -> TaskParams {
         TaskParams::from([("goal".to_owned(), self.goals[task].to_vec())])
     }
-    fn split(&self) -> TaskSplit {
-        TaskSplit::interleaved(NUM_TASKS, 10)
+    fn rules(&self, task: usize) -> Arc<dyn TaskRules> {
+        Arc::new(AntGoalRules { goal: self.goals[task], torso: self.torso })
     }
-    fn make_env(&self, task: usize) -> Box<dyn Env> {
-        Box::new(self.env(task))
+    fn physics_params(&self, _task: usize) -> &PhysParams {
+        &self.params
     }
 }
 

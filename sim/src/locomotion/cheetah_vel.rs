@@ -10,31 +10,28 @@ use std::sync::Arc;
 use omrl_kernels::normal::standard_normal;
 use rand::{Rng, RngCore};
 
-use super::env::{LocoEnv, TaskRules, sq_norm};
-use super::{Backend, Profile, make_physics};
-use crate::model::{ModelDesc, PhysParams, Physics, robots};
+use super::env::{TaskRules, sq_norm};
+use super::family::{LocoFamily, LocomotionTasks, NUM_TASKS};
+use super::{Backend, Profile};
+use crate::model::{PhysParams, Physics, robots};
 use crate::point_robot::linspace;
 use crate::reference::{LOCOMOTION_EVAL, LOCOMOTION_IDAQ};
-use crate::{
-    BehaviourMetric, Env, FamilyGroup, FamilyReference, TaskFamily, TaskParams, TaskSplit, action_sq_norm,
-};
+use crate::{BehaviourMetric, FamilyGroup, FamilyReference, TaskParams, action_sq_norm};
 
-/// Number of tasks.
-pub const NUM_TASKS: usize = 40;
-/// Episode length.
-pub const HORIZON: usize = 200;
 /// Observation dimension.
 pub const OBS_DIM: usize = 20;
 /// Control cost weight (written `0.5 · 1e-1` in the reference).
 pub const CTRL_COST: f64 = 0.05;
 
 /// The `cheetah-vel` family.
+pub type CheetahVel = LocoFamily<CheetahVelTasks>;
+
+/// The `cheetah-vel` task table: one target velocity per task.
 #[derive(Debug, Clone)]
-pub struct CheetahVel {
-    model: Arc<ModelDesc>,
+pub struct CheetahVelTasks {
     params: PhysParams,
     targets: Vec<f64>,
-    backend: Backend,
+    dt: f64,
 }
 
 impl Default for CheetahVel {
@@ -47,19 +44,17 @@ impl CheetahVel {
     /// The family on `backend` (a [`Profile`] means rapier under it).
     pub fn new(backend: impl Into<Backend>) -> Self {
         let model = Arc::new(robots::half_cheetah());
-        let params = PhysParams::nominal(&model);
-        Self { model, params, targets: linspace(1.0, 3.0, NUM_TASKS).collect(), backend: backend.into() }
+        let tasks = CheetahVelTasks {
+            params: PhysParams::nominal(&model),
+            targets: linspace(1.0, 3.0, NUM_TASKS).collect(),
+            dt: model.dt(),
+        };
+        Self::build(model, tasks, backend.into())
     }
 
     /// Target velocity of task `task`.
     pub fn target_velocity(&self, task: usize) -> f64 {
-        self.targets[task]
-    }
-
-    /// A concrete env for task `task`.
-    pub fn env(&self, task: usize) -> LocoEnv {
-        let rules = Arc::new(CheetahRules { target: self.targets[task], dt: self.model.dt() });
-        LocoEnv::new(make_physics(&self.model, &self.params, self.backend), rules, HORIZON)
+        self.tasks().targets[task]
     }
 }
 
@@ -104,7 +99,13 @@ impl TaskRules for CheetahRules {
     }
 }
 
-impl TaskFamily for CheetahVel {
+impl LocomotionTasks for CheetahVelTasks {
+    fn name(&self) -> &'static str {
+        "cheetah-vel"
+    }
+    fn description(&self) -> &'static str {
+        "half-cheetah target forward velocity in [1, 3] m/s (reward varies)"
+    }
     /// 600-step evaluation and `configs/cheetah-vel.json`.
     fn reference(&self) -> FamilyReference {
         FamilyReference {
@@ -120,38 +121,17 @@ brac.alpha_init = 50.0
     }
     /// `|v − v*| = −r − 0.05·‖a‖²` per step (the control range is `[−1, 1]`, so agent and env
     /// actions coincide).
-    fn behaviour_metric(&self) -> Option<BehaviourMetric> {
-        Some(BehaviourMetric { name: "abs(v − v*)", per_step: |r, a| -r - CTRL_COST * action_sq_norm(a) })
-    }
-    fn name(&self) -> &str {
-        "cheetah-vel"
-    }
-    fn description(&self) -> &str {
-        "half-cheetah target forward velocity in [1, 3] m/s (reward varies)"
-    }
-    fn obs_dim(&self) -> usize {
-        OBS_DIM
-    }
-    fn action_dim(&self) -> usize {
-        self.model.motors.len()
-    }
-    fn horizon(&self) -> usize {
-        HORIZON
-    }
-    fn num_tasks(&self) -> usize {
-        NUM_TASKS
-    }
-    fn dt(&self) -> Option<f64> {
-        Some(self.model.dt())
+    fn behaviour_metric(&self) -> BehaviourMetric {
+        BehaviourMetric { name: "abs(v − v*)", per_step: |r, a| -r - CTRL_COST * action_sq_norm(a) }
     }
     fn task_params(&self, task: usize) -> TaskParams {
         TaskParams::from([("target_velocity".to_owned(), vec![self.targets[task]])])
     }
-    fn split(&self) -> TaskSplit {
-        TaskSplit::interleaved(NUM_TASKS, 10)
+    fn rules(&self, task: usize) -> Arc<dyn TaskRules> {
+        Arc::new(CheetahRules { target: self.targets[task], dt: self.dt })
     }
-    fn make_env(&self, task: usize) -> Box<dyn Env> {
-        Box::new(self.env(task))
+    fn physics_params(&self, _task: usize) -> &PhysParams {
+        &self.params
     }
 }
 
@@ -159,6 +139,7 @@ brac.alpha_init = 50.0
 mod tests {
     use super::*;
     use crate::seeding::stream;
+    use crate::{Env, TaskFamily};
 
     #[test]
     fn dims_and_task_table() {

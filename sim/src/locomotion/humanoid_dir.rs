@@ -19,19 +19,16 @@ use std::sync::Arc;
 use omrl_kernels::math;
 use rand::{Rng, RngCore};
 
-use super::env::{LocoEnv, TaskRules, sq_norm};
-use super::{Backend, Profile, make_physics};
+use super::env::{TaskRules, sq_norm};
+use super::family::{LocoFamily, LocomotionTasks, NUM_TASKS};
+use super::{Backend, Profile};
 use crate::model::inertia::{Inertial, compile_inertials};
 use crate::model::kinematics::{cinert, cvel, forward, mass_center, subtree_com};
 use crate::model::{ModelDesc, PhysParams, Physics, robots};
 use crate::point_robot::linspace;
 use crate::reference::{LOCOMOTION_EVAL, LOCOMOTION_IDAQ};
-use crate::{BehaviourMetric, Env, FamilyGroup, FamilyReference, TaskFamily, TaskParams, TaskSplit};
+use crate::{BehaviourMetric, FamilyGroup, FamilyReference, TaskParams};
 
-/// Number of tasks.
-pub const NUM_TASKS: usize = 40;
-/// Episode length.
-pub const HORIZON: usize = 200;
 /// Observation dimension: 22 + 23 + 140 + 84 + 23 + 84.
 pub const OBS_DIM: usize = 376;
 /// Weight of the velocity term, which divides by the physics timestep (not by dt).
@@ -50,13 +47,16 @@ const CTRL_SCALE: f64 = 0.4;
 const VELOCITY_PER_SPEED: f64 = VELOCITY_WEIGHT * 5.0;
 
 /// The `humanoid-dir` family.
+pub type HumanoidDir = LocoFamily<HumanoidDirTasks>;
+
+/// The `humanoid-dir` task table: one direction per task, and the model's inertial frames and
+/// motor DOFs the rules read.
 #[derive(Debug, Clone)]
-pub struct HumanoidDir {
-    model: Arc<ModelDesc>,
+pub struct HumanoidDirTasks {
     params: PhysParams,
     inertials: Arc<Vec<Inertial>>,
+    motor_dofs: Vec<usize>,
     directions: Vec<f64>,
-    backend: Backend,
 }
 
 impl Default for HumanoidDir {
@@ -69,35 +69,36 @@ impl HumanoidDir {
     /// The family on `backend` (a [`Profile`] means rapier under it).
     pub fn new(backend: impl Into<Backend>) -> Self {
         let model = Arc::new(robots::humanoid());
-        let params = PhysParams::nominal(&model);
-        let inertials = Arc::new(compile_inertials(&model));
         // numpy's `linspace(0, 2π, 41)[:-1]`: `k · 2π/40`, as `linspace` rounds it.
         let directions = linspace(0.0, 2.0 * std::f64::consts::PI, NUM_TASKS + 1).take(NUM_TASKS).collect();
-        Self { model, params, inertials, directions, backend: backend.into() }
+        let tasks = HumanoidDirTasks {
+            params: PhysParams::nominal(&model),
+            inertials: Arc::new(compile_inertials(&model)),
+            motor_dofs: model.motor_dofs(),
+            directions,
+        };
+        Self::build(model, tasks, backend.into())
     }
 
     /// The direction `θ` of task `task` (radians).
     pub fn direction(&self, task: usize) -> f64 {
-        self.directions[task]
+        self.tasks().directions[task]
     }
 
     /// The rules of task `task`.
     pub fn rules(&self, task: usize) -> HumanoidDirRules {
+        self.tasks().rules_of(task)
+    }
+}
+
+impl HumanoidDirTasks {
+    fn rules_of(&self, task: usize) -> HumanoidDirRules {
         let theta = self.directions[task];
         HumanoidDirRules {
             direction: [math::cos(theta), math::sin(theta)],
             inertials: self.inertials.clone(),
-            motor_dofs: self.model.motor_dofs(),
+            motor_dofs: self.motor_dofs.clone(),
         }
-    }
-
-    /// A concrete env for task `task`.
-    pub fn env(&self, task: usize) -> LocoEnv {
-        LocoEnv::new(
-            make_physics(&self.model, &self.params, self.backend),
-            Arc::new(self.rules(task)),
-            HORIZON,
-        )
     }
 }
 
@@ -175,7 +176,13 @@ const HUMANOID_DIR_OVERRIDES: &str = r#"
 csro.club_loss_weight = 50.0
 "#;
 
-impl TaskFamily for HumanoidDir {
+impl LocomotionTasks for HumanoidDirTasks {
+    fn name(&self) -> &'static str {
+        "humanoid-dir"
+    }
+    fn description(&self) -> &'static str {
+        "humanoid runs in one of 40 directions (reward varies)"
+    }
     /// 600-step evaluation and `configs/humanoid-dir.json`.
     fn reference(&self) -> FamilyReference {
         FamilyReference {
@@ -187,45 +194,24 @@ impl TaskFamily for HumanoidDir {
     }
     /// The speed of the centre of mass along the task's direction,
     /// `u·Δc/dt = (r − 5 + 0.1·‖0.4·a‖²)/1.25` per step (the impact cost is 0).
-    fn behaviour_metric(&self) -> Option<BehaviourMetric> {
-        Some(BehaviourMetric {
+    fn behaviour_metric(&self) -> BehaviourMetric {
+        BehaviourMetric {
             name: "speed along the direction",
             per_step: |r, a| {
                 let ctrl: f64 =
                     a.iter().map(|&x| CTRL_SCALE * f64::from(x).clamp(-1.0, 1.0)).map(|c| c * c).sum();
                 (r - ALIVE_BONUS + CTRL_COST * ctrl) / VELOCITY_PER_SPEED
             },
-        })
-    }
-    fn name(&self) -> &str {
-        "humanoid-dir"
-    }
-    fn description(&self) -> &str {
-        "humanoid runs in one of 40 directions (reward varies)"
-    }
-    fn obs_dim(&self) -> usize {
-        OBS_DIM
-    }
-    fn action_dim(&self) -> usize {
-        self.model.motors.len()
-    }
-    fn horizon(&self) -> usize {
-        HORIZON
-    }
-    fn num_tasks(&self) -> usize {
-        NUM_TASKS
-    }
-    fn dt(&self) -> Option<f64> {
-        Some(self.model.dt())
+        }
     }
     fn task_params(&self, task: usize) -> TaskParams {
         TaskParams::from([("direction".to_owned(), vec![self.directions[task]])])
     }
-    fn split(&self) -> TaskSplit {
-        TaskSplit::interleaved(NUM_TASKS, 10)
+    fn rules(&self, task: usize) -> Arc<dyn TaskRules> {
+        Arc::new(self.rules_of(task))
     }
-    fn make_env(&self, task: usize) -> Box<dyn Env> {
-        Box::new(self.env(task))
+    fn physics_params(&self, _task: usize) -> &PhysParams {
+        &self.params
     }
 }
 

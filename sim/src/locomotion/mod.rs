@@ -5,11 +5,13 @@
 //! - [`humanoid_dir`]: `humanoid-dir`, running directions `kπ/20` (§1.4).
 //! - [`rand_params`]: `hopper-rand-params` and `walker-rand-params`, one machinery for both.
 //! - [`env`]: the shared [`LocoEnv`] and the [`TaskRules`] a family supplies.
+//! - [`family`]: the shared [`LocoFamily`] and the [`LocomotionTasks`] a family supplies.
 //! - [`speed`]: seeded rollouts to rows and env-steps/s measurement (for `omrl env …`/`bench`).
 
 pub mod ant_goal;
 pub mod cheetah_vel;
 pub mod env;
+pub mod family;
 pub mod humanoid_dir;
 pub mod rand_params;
 pub mod speed;
@@ -19,10 +21,23 @@ use std::sync::Arc;
 pub use ant_goal::AntGoal;
 pub use cheetah_vel::CheetahVel;
 pub use env::{LocoEnv, TaskRules};
+pub use family::{HORIZON, LocoFamily, LocomotionTasks, NUM_TASKS};
 pub use humanoid_dir::HumanoidDir;
 pub use rand_params::RandParams;
 
 use crate::model::{ModelDesc, PhysParams, Physics, RapierSim, SimConfig};
+
+/// Every locomotion family on `backend`, in listing order: the registry lists them on the
+/// default backend (`crate::registry::families`), `omrl bench env` on each backend it measures.
+pub fn locomotion_families(backend: Backend) -> Vec<Box<dyn crate::TaskFamily>> {
+    vec![
+        Box::new(CheetahVel::new(backend)),
+        Box::new(AntGoal::new(backend)),
+        Box::new(HumanoidDir::new(backend)),
+        Box::new(RandParams::new(rand_params::Robot::Hopper, backend)),
+        Box::new(RandParams::new(rand_params::Robot::Walker, backend)),
+    ]
+}
 
 /// Which rapier configuration a family's envs run (docs/physics.md §2.3, Table A).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

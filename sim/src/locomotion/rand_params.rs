@@ -40,19 +40,14 @@ use std::sync::Arc;
 use omrl_kernels::math;
 use rand::{Rng, RngCore};
 
-use super::env::{LocoEnv, TaskRules, sq_norm};
-use super::{Backend, Profile, make_physics};
+use super::env::{TaskRules, sq_norm};
+use super::family::{LocoFamily, LocomotionTasks, NUM_TASKS};
+use super::{Backend, Profile};
 use crate::model::{ModelDesc, PhysParams, Physics, robots};
 use crate::mt19937::Mt19937;
 use crate::reference::{LOCOMOTION_EVAL, LOCOMOTION_IDAQ};
-use crate::{
-    BehaviourMetric, Env, FamilyGroup, FamilyReference, TaskFamily, TaskParams, TaskSplit, action_sq_norm,
-};
+use crate::{BehaviourMetric, FamilyGroup, FamilyReference, TaskParams, action_sq_norm};
 
-/// Number of tasks.
-pub const NUM_TASKS: usize = 40;
-/// Episode length (the rlkit wrappers' counter).
-pub const HORIZON: usize = 200;
 /// The seed of the reference's `np.random.seed` before sampling tasks.
 pub const TASK_SEED: u32 = 1234;
 /// `log_scale_limit`: exponents are `U(−3, 3)`.
@@ -129,12 +124,14 @@ pub fn apply_multipliers(nominal: &PhysParams, m: &PhysParams) -> PhysParams {
 }
 
 /// A rand-params family: one robot, 40 parameter sets.
+pub type RandParams = LocoFamily<RandParamsTasks>;
+
+/// The rand-params task table: the robot and its 40 parameter sets.
 #[derive(Debug, Clone)]
-pub struct RandParams {
+pub struct RandParamsTasks {
     robot: Robot,
-    model: Arc<ModelDesc>,
     tasks: Vec<PhysParams>,
-    backend: Backend,
+    dt: f64,
 }
 
 impl RandParams {
@@ -147,7 +144,8 @@ impl RandParams {
             .iter()
             .map(|m| apply_multipliers(&nominal, m))
             .collect();
-        Self { robot, model: Arc::new(model), tasks, backend: backend.into() }
+        let dt = model.dt();
+        Self::build(Arc::new(model), RandParamsTasks { robot, tasks, dt }, backend.into())
     }
 
     /// `hopper-rand-params` on the reference profile.
@@ -162,18 +160,7 @@ impl RandParams {
 
     /// The physical parameters of task `task`.
     pub fn params(&self, task: usize) -> &PhysParams {
-        &self.tasks[task]
-    }
-
-    /// The robot's description.
-    pub fn model(&self) -> &Arc<ModelDesc> {
-        &self.model
-    }
-
-    /// A concrete env for task `task`.
-    pub fn env(&self, task: usize) -> LocoEnv {
-        let rules = Arc::new(RandParamsRules { robot: self.robot, dt: self.model.dt() });
-        LocoEnv::new(make_physics(&self.model, &self.tasks[task], self.backend), rules, HORIZON)
+        &self.tasks().tasks[task]
     }
 }
 
@@ -237,7 +224,16 @@ unicorn.beta = 1.5
 unicorn.decoder_hidden = 128
 "#;
 
-impl TaskFamily for RandParams {
+impl LocomotionTasks for RandParamsTasks {
+    fn name(&self) -> &'static str {
+        self.robot.family_name()
+    }
+    fn description(&self) -> &'static str {
+        match self.robot {
+            Robot::Hopper => "hopper with log-uniform body mass/inertia, damping, friction (dynamics vary)",
+            Robot::Walker => "walker2d with log-uniform body mass/inertia, damping, friction (dynamics vary)",
+        }
+    }
     /// 600-step evaluation; hopper's config, which walker's repeats with a 40-wide z.
     fn reference(&self) -> FamilyReference {
         let meta_overrides: &'static [&'static str] = match self.robot {
@@ -252,35 +248,8 @@ impl TaskFamily for RandParams {
         }
     }
     /// Forward velocity `Δx/dt = r − 1 + 1e-3·‖a‖²` per step (control range `[−1, 1]`).
-    fn behaviour_metric(&self) -> Option<BehaviourMetric> {
-        Some(BehaviourMetric {
-            name: "forward velocity",
-            per_step: |r, a| r - 1.0 + 1e-3 * action_sq_norm(a),
-        })
-    }
-    fn name(&self) -> &str {
-        self.robot.family_name()
-    }
-    fn description(&self) -> &str {
-        match self.robot {
-            Robot::Hopper => "hopper with log-uniform body mass/inertia, damping, friction (dynamics vary)",
-            Robot::Walker => "walker2d with log-uniform body mass/inertia, damping, friction (dynamics vary)",
-        }
-    }
-    fn obs_dim(&self) -> usize {
-        RandParamsRules { robot: self.robot, dt: 0.0 }.obs_dim()
-    }
-    fn action_dim(&self) -> usize {
-        self.model.motors.len()
-    }
-    fn horizon(&self) -> usize {
-        HORIZON
-    }
-    fn num_tasks(&self) -> usize {
-        NUM_TASKS
-    }
-    fn dt(&self) -> Option<f64> {
-        Some(self.model.dt())
+    fn behaviour_metric(&self) -> BehaviourMetric {
+        BehaviourMetric { name: "forward velocity", per_step: |r, a| r - 1.0 + 1e-3 * action_sq_norm(a) }
     }
     /// `body_mass` (nbody), `body_inertia` (nbody × 3, row-major), `dof_damping` (nv) and
     /// `geom_friction` (ngeom × 3; columns 2–3, torsional and rolling, unused by rapier).
@@ -293,11 +262,11 @@ impl TaskFamily for RandParams {
             ("geom_friction".to_owned(), flatten(&p.geom_friction)),
         ])
     }
-    fn split(&self) -> TaskSplit {
-        TaskSplit::interleaved(NUM_TASKS, 10)
+    fn rules(&self, _task: usize) -> Arc<dyn TaskRules> {
+        Arc::new(RandParamsRules { robot: self.robot, dt: self.dt })
     }
-    fn make_env(&self, task: usize) -> Box<dyn Env> {
-        Box::new(self.env(task))
+    fn physics_params(&self, task: usize) -> &PhysParams {
+        &self.tasks[task]
     }
 }
 

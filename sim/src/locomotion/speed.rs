@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use rand::Rng;
 
-use super::{AntGoal, Backend, CheetahVel, HumanoidDir, Profile, RandParams, rand_params::Robot};
+use super::{Backend, Profile, locomotion_families};
 use crate::seeding::stream;
 use crate::{Env, TaskFamily};
 
@@ -135,14 +135,7 @@ pub fn bench_families() -> Vec<(String, Box<dyn TaskFamily>)> {
     let backends = rapier.into_iter().chain(available_mujoco());
     let mut out: Vec<(String, Box<dyn TaskFamily>)> = Vec::new();
     for b in backends {
-        let fams: [Box<dyn TaskFamily>; 5] = [
-            Box::new(CheetahVel::new(b)),
-            Box::new(AntGoal::new(b)),
-            Box::new(HumanoidDir::new(b)),
-            Box::new(RandParams::new(Robot::Hopper, b)),
-            Box::new(RandParams::new(Robot::Walker, b)),
-        ];
-        for f in fams {
+        for f in locomotion_families(b) {
             out.push((format!("{}/{}", f.name(), b.name()), f));
         }
     }
@@ -174,6 +167,7 @@ pub fn mujoco_anchor(family: &str) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::locomotion::RandParams;
 
     #[test]
     fn rollouts_are_seeded_and_end_at_done() {

@@ -23,7 +23,7 @@ fn randomised_cheetahs(profile: Profile) -> Vec<LocoEnv> {
         .map(|(task, m)| {
             let physics = make_physics(&model, &apply_multipliers(&nominal, m), profile.into());
             let template = family.env(task);
-            LocoEnv::new(physics, template.rules(), super::cheetah_vel::HORIZON)
+            LocoEnv::new(physics, template.rules(), super::HORIZON)
         })
         .collect()
 }

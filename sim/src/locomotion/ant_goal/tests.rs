@@ -4,6 +4,7 @@ use std::f64::consts::PI;
 
 use super::*;
 use crate::seeding::stream;
+use crate::{Env, TaskFamily};
 
 /// qpos of a constructed state: torso at (0.5, −0.3, 0.6), yawed by 0.4 rad and tilted, every
 /// joint inside its range.

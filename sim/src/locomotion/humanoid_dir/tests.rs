@@ -6,6 +6,7 @@ use std::f64::consts::PI;
 use super::*;
 use crate::model::kinematics;
 use crate::seeding::stream;
+use crate::{Env, TaskFamily};
 
 #[test]
 fn dims_and_task_table() {

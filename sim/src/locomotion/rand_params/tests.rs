@@ -1,6 +1,7 @@
 #![allow(clippy::disallowed_methods)] // hand-computed references and inputs, compared within a tolerance
 use super::*;
 use crate::seeding::stream;
+use crate::{Env, TaskFamily};
 
 fn fixture() -> serde_json::Value {
     serde_json::from_str(include_str!(concat!(
