@@ -96,6 +96,11 @@ pub trait TaskFamily: Send + Sync {
     fn behaviour_metric(&self) -> Option<BehaviourMetric> {
         None
     }
+    /// Where the family knowingly departs from what its reward or observation formula says (one
+    /// line each, for `omrl envs`); none by default.
+    fn caveats(&self) -> &[&'static str] {
+        &[]
+    }
     /// What the reference sets for this family around the env: collection schedule, meta-test
     /// budget, IDAQ's values, meta-training config ([`crate::reference`]).
     fn reference(&self) -> crate::FamilyReference;

@@ -108,6 +108,20 @@ fn bad_input_gets_one_clear_error() {
 }
 
 #[test]
+fn envs_lists_every_family_and_says_where_the_reference_zeroed_contact_forces() {
+    let o = omrl(&["envs"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    for family in omrl_sim::families() {
+        assert!(text.contains(&format!("| {} |", family.name())), "{}:\n{text}", family.name());
+    }
+    assert!(
+        text.contains("- `ant-goal`: contact cost 0") && text.contains("- `humanoid-dir`: impact cost 0"),
+        "{text}"
+    );
+}
+
+#[test]
 fn locomotion_families_collect_with_the_same_command() {
     for family in ["hopper-rand-params", "humanoid-dir"] {
         let dir = tempfile::tempdir().unwrap();

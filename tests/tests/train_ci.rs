@@ -1,5 +1,6 @@
-//! End-to-end CSRO training with the `ci` profile on a `ci` Point-Robot store: the insta
-//! snapshot of a run (losses and returns, full precision), exact resume, and `omrl eval`'s protocols.
+//! End-to-end training with the `ci` profile on `ci` stores: the insta snapshot of a run
+//! (losses and returns, full precision) for every method on Point-Robot, Ant-Goal and
+//! Humanoid-Dir, exact resume, and `omrl eval`'s protocols.
 
 use std::path::{Path, PathBuf};
 
@@ -200,17 +201,44 @@ fn ci_ant_goal_run_snapshot_and_evaluation() {
     .unwrap();
     assert!(r.average_return.is_finite() && r.average_return < 0.0, "{}", r.average_return);
     // Every other method trains on the same store, each with its snapshot.
-    for method in omrl_agents::methods::REGISTRY.iter().filter(|m| m.name != "csro") {
-        let out = dir.path().join(method.name);
-        let report = train(&TrainOptions { method: method.name.into(), ..options(&data, &out, 0) }).unwrap();
-        insta::assert_json_snapshot!(
-            format!("ci_ant_goal_{}_run", method.name),
-            snapshot_of(&report.records)
-        );
-    }
+    snapshot_every_method("ant_goal", &data, dir.path(), &["csro"]);
     // UNICORN against CSRO with IID and OOD-behaviour contexts (docs/protocols.md §4.8).
     for r in [run, dir.path().join("unicorn")] {
         let (iid, ood) = iid_and_ood(&r);
         assert!(iid.is_finite() && ood.is_finite() && iid != ood, "{}: {iid} {ood}", r.display());
     }
+}
+
+/// Trains every registered method but `except` on `data` at ci, each into `dir/METHOD`, and
+/// snapshots its records as `ci_{label}_{METHOD}_run`; each run's last evaluation covers the 10
+/// test tasks.
+fn snapshot_every_method(label: &str, data: &Path, dir: &Path, except: &[&str]) {
+    for method in omrl_agents::methods::REGISTRY.iter().filter(|m| !except.contains(&m.name)) {
+        let out = dir.join(method.name);
+        let report = train(&TrainOptions { method: method.name.into(), ..options(data, &out, 0) }).unwrap();
+        insta::assert_json_snapshot!(format!("ci_{label}_{}_run", method.name), snapshot_of(&report.records));
+        let eval = report.records.last().and_then(|r| r.eval.as_ref()).expect("an evaluated iteration");
+        assert_eq!(eval.np.per_task.len(), 10, "{}", method.name);
+    }
+}
+
+#[test]
+fn ci_humanoid_dir_every_method_trains_evaluates_and_snapshots() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = store(dir.path(), "humanoid-dir");
+    snapshot_every_method("humanoid_dir", &data, dir.path(), &[]);
+    // The family's reference config reached the runs, and the ci profile's one iteration.
+    let run = dir.path().join("csro");
+    let spec = RunSpec::read(&run).unwrap();
+    assert_eq!(spec.config.num_iterations, 1);
+    let saved: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(run.join("run.json")).unwrap()).unwrap();
+    assert_eq!(saved["config"]["csro"]["club_loss_weight"].as_f64(), Some(50.0));
+    // `omrl eval`'s path from the checkpoint: the alive bonus makes every return positive.
+    let inputs = reopen(&spec, None).unwrap();
+    let (learner, _) = load_checkpoint(&run, &spec).unwrap().unwrap();
+    let offline = TestProtocol::Reference(Protocol::Offline);
+    let r = evaluate_protocol(&learner.eval_policy(), &inputs, &spec, offline, &inputs.data.test_tasks, 5)
+        .unwrap();
+    assert!(r.average_return.is_finite() && r.average_return > 0.0, "{}", r.average_return);
 }

@@ -76,7 +76,7 @@ pub fn list_methods() -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `omrl envs`: a Markdown table of every task family.
+/// `omrl envs`: a Markdown table of every task family, then each family's caveats.
 pub fn list_envs() -> anyhow::Result<()> {
     println!("| family | obs | act | dt | horizon | train/test | what varies |");
     println!("|---|---|---|---|---|---|---|");
@@ -93,6 +93,13 @@ pub fn list_envs() -> anyhow::Result<()> {
             s.test.len(),
             f.description()
         );
+    }
+    let caveats: Vec<String> = omrl_sim::families()
+        .iter()
+        .flat_map(|f| f.caveats().iter().map(|c| format!("- `{}`: {c}", f.name())).collect::<Vec<_>>())
+        .collect();
+    if !caveats.is_empty() {
+        println!("\nAs the reference ran them:\n{}", caveats.join("\n"));
     }
     Ok(())
 }

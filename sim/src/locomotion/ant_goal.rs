@@ -160,6 +160,11 @@ impl LocomotionTasks for AntGoalTasks {
     fn physics_params(&self, _task: usize) -> &PhysParams {
         &self.params
     }
+    fn caveats(&self) -> &'static [&'static str] {
+        &[
+            "contact cost 0: `cfrc_ext` is zero, as the reference's MuJoCo 2.0 through mujoco-py left it (docs/families.md §1.3)",
+        ]
+    }
 }
 
 #[cfg(test)]

@@ -36,6 +36,10 @@ pub trait LocomotionTasks: Debug + Send + Sync {
     fn rules(&self, task: usize) -> Arc<dyn TaskRules>;
     /// The physical parameters task `task` runs with.
     fn physics_params(&self, task: usize) -> &PhysParams;
+    /// [`TaskFamily::caveats`]; none by default.
+    fn caveats(&self) -> &'static [&'static str] {
+        &[]
+    }
 }
 
 /// A locomotion family: `model` on `backend`, with the tasks `tasks` describes.
@@ -105,6 +109,9 @@ impl<T: LocomotionTasks> TaskFamily for LocoFamily<T> {
     }
     fn reference(&self) -> FamilyReference {
         self.tasks.reference()
+    }
+    fn caveats(&self) -> &[&'static str] {
+        self.tasks.caveats()
     }
     fn make_env(&self, task: usize) -> Box<dyn Env> {
         Box::new(self.env(task))

@@ -213,6 +213,11 @@ impl LocomotionTasks for HumanoidDirTasks {
     fn physics_params(&self, _task: usize) -> &PhysParams {
         &self.params
     }
+    fn caveats(&self) -> &'static [&'static str] {
+        &[
+            "impact cost 0 and the observation's `cfrc_ext` (its last 84 entries) zeros, as the reference's MuJoCo 2.0 through mujoco-py left them (docs/families.md §1.4)",
+        ]
+    }
 }
 
 #[cfg(test)]
