@@ -1,26 +1,32 @@
 //! `omrl reproduce point-robot` on a tiny grid (ci profile, one seed): the five datasets, every
 //! paper table with the published numbers, every method × every protocol of each dataset, the
-//! context-shift tables, the learning curves and the t-SNE figures, and that a second invocation reuses everything and
-//! writes the same outputs.
+//! context-shift tables, the learning curves and the t-SNE figures, and that a second invocation
+//! reuses everything and writes the same outputs. Then `omrl reproduce ant-goal` and
+//! `omrl reproduce humanoid-dir`: their Tables 1 and 2.
 
 use omrl_bench::reproduce::{ReproduceOptions, Suite, reproduce};
 
-#[test]
-fn ci_reproduction_fills_every_paper_table_and_resumes() {
-    let dir = tempfile::tempdir().unwrap();
-    let opts = ReproduceOptions {
-        suite: "point-robot".into(),
+/// `omrl reproduce SUITE --profile ci --seeds 1 --jobs 2` with everything under `dir`.
+fn ci_options(suite: &str, dir: &std::path::Path) -> ReproduceOptions {
+    ReproduceOptions {
+        suite: suite.into(),
         tables: None,
         methods: None,
         profile: "ci".into(),
         seeds: 1,
         jobs: 2,
-        data: dir.path().join("data"),
-        runs: dir.path().join("runs"),
-        out: dir.path().join("out"),
+        data: dir.join("data"),
+        runs: dir.join("runs"),
+        out: dir.join("out"),
         progress: false,
         command: None,
-    };
+    }
+}
+
+#[test]
+fn ci_reproduction_fills_every_paper_table_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = ci_options("point-robot", dir.path());
     let cells = reproduce(&opts).unwrap();
     let studies = Suite::named("point-robot", None).unwrap().studies();
     let runs: usize = studies.iter().map(|s| s.methods.len()).sum();
@@ -111,4 +117,35 @@ fn ci_reproduction_fills_every_paper_table_and_resumes() {
     // Everything is reused the second time: the same numbers and figures.
     reproduce(&opts).unwrap();
     assert!(outputs(&opts) == first);
+}
+
+/// `omrl reproduce ant-goal` and `omrl reproduce humanoid-dir` at ci: the family's Tables 1 and 2
+/// rows of one method, FOCAL, which has rows in both and is IDAQ's, so every protocol of the two
+/// tables runs (the other rows are the same pipeline, tested on Point-Robot above; every method
+/// trains and is scored on both families in tests/tests/train_ci.rs). One method keeps cargo
+/// test short. The paper has no Ant-Goal or Humanoid-Dir numbers, so the tables print none.
+#[test]
+fn ci_reproduction_of_the_3d_families_fills_tables_1_and_2() {
+    for family in ["ant-goal", "humanoid-dir"] {
+        let dir = tempfile::tempdir().unwrap();
+        let opts = ReproduceOptions {
+            tables: Some(vec!["table1".into(), "table2".into()]),
+            methods: Some(vec!["focal".into()]),
+            ..ci_options(family, dir.path())
+        };
+        let cells = reproduce(&opts).unwrap();
+        assert_eq!(cells.len(), 4, "{family}: one run × offline, online, np and idaq");
+        assert!(cells.iter().all(|c| c.family == family && c.per_seed[0].is_finite() && c.paper.is_none()));
+        let md = std::fs::read_to_string(opts.out.join("tables.md")).unwrap();
+        for row in [
+            format!("## Table 1 — context A vs context B, {family}"),
+            format!("## Table 2 — online test phase, {family}"),
+            "| FOCAL, context A (offline) | `focal` @ offline |".to_owned(),
+            "| focal w/ Np | `focal` @ np |".to_owned(),
+            "| IDAQ (focal runs, IDAQ's collection) | `focal` @ idaq |".to_owned(),
+        ] {
+            assert!(md.contains(&row), "{family}: {row} missing:\n{md}");
+        }
+        assert!(!md.contains("`csro` @"), "{family}: only the selected method ran:\n{md}");
+    }
 }
