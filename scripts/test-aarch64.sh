@@ -13,8 +13,9 @@ export CC_aarch64_unknown_linux_gnu=aarch64-linux-gnu-gcc
 # insta must compare, never write: a mismatch is a failure.
 export INSTA_UPDATE=no
 # Every golden snapshot (stores, every method's records, every file of a CSRO run, locomotion
-# rollouts, the ant's included); the cheetah and ant training tests collect 40 locomotion tasks,
-# which takes most of the emulated time, so they are left to the native run (the ant's physics
-# is checked here by its rollout snapshot).
+# rollouts, the ant's and humanoid's included); the cheetah, ant and humanoid training tests
+# collect 40 locomotion tasks, which takes most of the emulated time (the humanoid's every-method
+# test alone takes ≈ 9 min natively here), so they are left to the native run (the ant's and
+# humanoid's physics are checked here by their rollout snapshots).
 cargo test --target aarch64-unknown-linux-gnu -p omrl-tests \
-    --test collect_ci --test train_ci --test locomotion_snapshots "$@" -- --skip ci_cheetah_run --skip ci_ant_goal_run
+    --test collect_ci --test train_ci --test locomotion_snapshots "$@" -- --skip ci_cheetah_run --skip ci_ant_goal_run --skip ci_humanoid_dir
