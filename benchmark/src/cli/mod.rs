@@ -80,7 +80,8 @@ pub fn list_methods() -> anyhow::Result<()> {
 pub fn list_envs() -> anyhow::Result<()> {
     println!("| family | obs | act | dt | horizon | train/test | what varies |");
     println!("|---|---|---|---|---|---|---|");
-    for f in omrl_sim::families() {
+    let families = omrl_sim::families();
+    for f in &families {
         let s = f.split();
         println!(
             "| {} | {} | {} | {} | {} | {}/{} | {} |",
@@ -94,9 +95,9 @@ pub fn list_envs() -> anyhow::Result<()> {
             f.description()
         );
     }
-    let caveats: Vec<String> = omrl_sim::families()
+    let caveats: Vec<String> = families
         .iter()
-        .flat_map(|f| f.caveats().iter().map(|c| format!("- `{}`: {c}", f.name())).collect::<Vec<_>>())
+        .flat_map(|f| f.caveats().iter().map(move |c| format!("- `{}`: {c}", f.name())))
         .collect();
     if !caveats.is_empty() {
         println!("\nAs the reference ran them:\n{}", caveats.join("\n"));
