@@ -1,7 +1,7 @@
 //! The registry of task families by name.
 
 use crate::TaskFamily;
-use crate::locomotion::{Backend, locomotion_families};
+use crate::locomotion::{Backend, contact_force_families, locomotion_families};
 use crate::point_robot::{PointRobot, SparseMode};
 
 /// A family name the registry does not know; the message lists the known names.
@@ -26,6 +26,7 @@ pub fn families() -> Vec<Box<dyn TaskFamily>> {
         Box::new(PointRobot::idaq_setting_c()),
     ];
     all.extend(locomotion_families(Backend::default()));
+    all.extend(contact_force_families(Backend::default()));
     all
 }
 

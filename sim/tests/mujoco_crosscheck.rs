@@ -10,7 +10,9 @@ use std::sync::Arc;
 use omrl_kernels::math;
 use omrl_sim::Env;
 use omrl_sim::locomotion::rand_params::Robot;
-use omrl_sim::locomotion::{AntGoal, Backend, CheetahVel, HumanoidDir, LocoEnv, Profile, RandParams};
+use omrl_sim::locomotion::{
+    AntGoal, Backend, CheetahVel, ContactForces, HumanoidDir, LocoEnv, Profile, RandParams,
+};
 use omrl_sim::model::inertia::compile_inertials;
 use omrl_sim::model::mujoco_sim::{MujocoSim, mujoco_version};
 use omrl_sim::model::robots;
@@ -196,29 +198,31 @@ fn joint_range_occupancy_and_early_termination_rate() {
     );
 }
 
+/// (return, env steps until termination or 1 s) of a fixed sine gait from rest: motor `j` at
+/// `sin(2π·1.5·t + 1.3·j)`.
+fn gait(env: &mut LocoEnv) -> (f64, usize) {
+    let model = env.physics().model().clone();
+    env.set_state(&model.qpos0(), &vec![0.0; model.nv()]);
+    let (mut ret, mut steps) = (0.0, 0);
+    while steps < steps_per_second(env) {
+        let t = steps as f64 * model.dt();
+        let a: Vec<f64> =
+            (0..model.motors.len()).map(|j| math::sin(2.0 * PI * 1.5 * t + j as f64 * 1.3)).collect();
+        let s = env.step(&a);
+        ret += s.reward;
+        steps += 1;
+        if s.terminated {
+            break;
+        }
+    }
+    (ret, steps)
+}
+
 #[test]
 fn open_loop_gait_return_over_one_second() {
     if !mujoco_ready() {
         return;
     }
-    // (return, env steps until termination or 1 s) of a fixed sine gait from rest.
-    let gait = |env: &mut LocoEnv| {
-        let model = env.physics().model().clone();
-        env.set_state(&model.qpos0(), &vec![0.0; model.nv()]);
-        let (mut ret, mut steps) = (0.0, 0);
-        while steps < steps_per_second(env) {
-            let t = steps as f64 * model.dt();
-            let a: Vec<f64> =
-                (0..model.motors.len()).map(|j| math::sin(2.0 * PI * 1.5 * t + j as f64 * 1.3)).collect();
-            let s = env.step(&a);
-            ret += s.reward;
-            steps += 1;
-            if s.terminated {
-                break;
-            }
-        }
-        (ret, steps)
-    };
     crosscheck(0, gait, |name, profile, &(rr, nr), &(rm, nm)| {
         // Hopper and walker fall within the second: the fall comes within one env step of
         // MuJoCo's on both profiles (measured hopper 18 vs 19 on both, walker 6 vs 6 reference,
@@ -446,5 +450,158 @@ fn humanoid_joint_range_occupancy_and_fall_rate() {
         }
         let (tr, tm) = (tr as f64, tm as f64);
         assert!(tr <= 1.5 * tm + 1.0 && tm <= 1.5 * tr + 1.0, "humanoid {profile:?}: {tr} vs {tm}");
+    }
+}
+
+#[test]
+fn ant_joint_range_occupancy_and_open_loop_gait() {
+    if !mujoco_ready() {
+        return;
+    }
+    let (om, _) = occupancy(&mut ants(9, Profile::Reference).1, 3000);
+    let (gm, _) = gait(&mut ants(0, Profile::Reference).1);
+    for profile in PROFILES {
+        let (or, tr) = occupancy(&mut ants(9, profile).0, 3000);
+        let gaps: Vec<f64> = or.iter().zip(&om).map(|(a, b)| (a - b).abs()).collect();
+        eprintln!("ant: rapier-{} occupancy gaps {gaps:.3?}", profile.name());
+        assert_eq!(tr, 0, "the ant has no termination");
+        // Mean joint positions within 0.03 of the range (measured ≤ 0.009 reference, ≤ 0.011
+        // fast): random actions at gear 150 drive the hips and ankles onto their limits alike.
+        for (j, gap) in gaps.iter().enumerate() {
+            assert!(*gap < 0.03, "ant {profile:?} joint {j}: {:.3} vs {:.3}", or[j], om[j]);
+        }
+        let (gr, _) = gait(&mut ants(0, profile).0);
+        eprintln!("ant: rapier-{} gait return {gr:.4}, MuJoCo {gm:.4}", profile.name());
+        // The saturating sine makes the ant hop, chaotic on both engines after a few steps (where
+        // the torso is after 1 s differs by 0.4–0.6 m), so the return over the second is
+        // compared: within 10 % (measured 2.7 % reference, 5.7 % fast; −45.8 and −44.4 vs −47.1).
+        assert!((gr - gm).abs() < 0.1 * gm.abs(), "ant {profile:?}: gait return {gr} vs {gm}");
+    }
+}
+
+#[test]
+fn humanoid_open_loop_gait() {
+    if !mujoco_ready() {
+        return;
+    }
+    let (rm, nm) = gait(&mut HumanoidDir::new(Backend::Mujoco).env(0));
+    for profile in PROFILES {
+        let (rr, nr) = gait(&mut HumanoidDir::new(profile).env(0));
+        eprintln!(
+            "humanoid: rapier-{} gait return {rr:.4} over {nr} steps; MuJoCo {rm:.4} over {nm}",
+            profile.name()
+        );
+        // The gait topples it within half a second: the fall within 5 env steps of MuJoCo's and
+        // the return (mostly the alive bonus) within 10 % (measured: step 23 on both profiles vs
+        // 24; returns 114.2 reference, 110.5 fast vs 118.7).
+        assert!(nr.abs_diff(nm) <= 5, "humanoid {profile:?}: fall {nr} vs {nm}");
+        assert!((rr - rm).abs() < 0.1 * rm.abs(), "humanoid {profile:?}: return {rr} vs {rm}");
+    }
+}
+
+/// Per body, the mean vertical contact force over `steps` zero-action env steps, and the mean of
+/// `Σ cfrc_ext²` (the humanoid's impact term before its weight) and of the ant's contact cost term
+/// `Σ clip(cfrc_ext, −1, 1)²`.
+fn mean_contacts(env: &mut LocoEnv, steps: usize) -> (Vec<f64>, f64, f64) {
+    let model = env.physics().model().clone();
+    let inertials = compile_inertials(&model);
+    let mut fz = vec![0.0; model.nbody()];
+    let (mut squares, mut clipped) = (0.0, 0.0);
+    for _ in 0..steps {
+        env.step(&vec![0.0; model.motors.len()]);
+        let wrenches = env.physics().contact_wrenches();
+        let cfrc = ContactForces::Computed.cfrc_ext(env.physics(), &inertials).expect("computed");
+        for (b, w) in wrenches.iter().enumerate() {
+            fz[b] += w[5] / steps as f64;
+        }
+        squares += cfrc.iter().flatten().map(|x| x * x).sum::<f64>() / steps as f64;
+        clipped +=
+            cfrc.iter().flatten().map(|x| x.clamp(-1.0, 1.0)).map(|c| c * c).sum::<f64>() / steps as f64;
+    }
+    (fz, squares, clipped)
+}
+
+#[test]
+fn mujocos_cfrc_ext_convention_is_reproduced_from_its_contact_wrenches() {
+    if !mujoco_ready() {
+        return;
+    }
+    for model in [robots::ant(), robots::humanoid()] {
+        let model = Arc::new(model);
+        let mut sim = MujocoSim::new(model.clone(), &PhysParams::nominal(&model)).unwrap();
+        sim.set_state(&model.qpos0(), &vec![0.0; model.nv()]);
+        for _ in 0..10 {
+            sim.step(&vec![0.0; model.motors.len()]);
+        }
+        let wrenches = sim.contact_wrenches();
+        let (theirs, com) = (sim.data("cfrc_ext").unwrap(), sim.data("subtree_com").unwrap());
+        // MuJoCo's subtree_com is the one of the last step's start, which its cfrc_ext is about
+        // (the rules take the state's own, 1e-6 away relative in a fall).
+        let com: Vec<[f64; 3]> = com.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let ours = kinematics::com_based(&model, &com, &wrenches);
+        assert!(theirs.iter().any(|&x| x != 0.0), "{}: some contact after 10 steps", model.name);
+        // Back from the origin to the subtree centre of mass MuJoCo took them about: to rounding.
+        for (i, (a, b)) in ours.iter().flatten().zip(&theirs).enumerate() {
+            assert!((a - b).abs() < 1e-9 * (1.0 + b.abs()), "{} cfrc_ext[{i}]: {a} vs {b}", model.name);
+        }
+    }
+}
+
+#[test]
+fn contact_forces_agree_with_mujocos_where_the_contacts_are_at_rest() {
+    if !mujoco_ready() {
+        return;
+    }
+    // The ant settled for 1 s from the model pose, then averaged over 2 s.
+    let settled_ant = |backend: Backend| {
+        let mut env = AntGoal::with_contact_forces(backend, ContactForces::Computed).env(0);
+        let model = env.physics().model().clone();
+        env.set_state(&model.qpos0(), &vec![0.0; model.nv()]);
+        let second = steps_per_second(&env);
+        mean_contacts(&mut env, second);
+        mean_contacts(&mut env, 2 * second)
+    };
+    // The humanoid drops 9 env steps onto its feet from the model pose and lands at step 9: the
+    // mean over steps 12–19, once the landing has passed, while its knees give way.
+    let landed_humanoid = |backend: Backend| {
+        let mut env = HumanoidDir::with_contact_forces(backend, ContactForces::Computed).env(0);
+        let model = env.physics().model().clone();
+        env.set_state(&model.qpos0(), &vec![0.0; model.nv()]);
+        mean_contacts(&mut env, 12);
+        mean_contacts(&mut env, 8)
+    };
+    let (ant_m, human_m) = (settled_ant(Backend::Mujoco), landed_humanoid(Backend::Mujoco));
+    let weight: f64 = ant_m.0.iter().sum();
+    for profile in PROFILES {
+        let (fz, _, clipped) = settled_ant(profile.into());
+        eprintln!("ant: rapier-{} foot loads {fz:.3?}, cost term {clipped:.3}", profile.name());
+        eprintln!("ant: MuJoCo foot loads {:.3?}, cost term {:.3}", ant_m.0, ant_m.2);
+        // The four feet carry the weight on both engines: in total within 1 % (measured 0.01 %),
+        // per foot within 10 % of the weight (measured ≤ 1.4 % reference, 5.5 % fast, where
+        // rapier's solver order loads one diagonal pair more).
+        assert!((fz.iter().sum::<f64>() - weight).abs() < 0.01 * weight, "ant {profile:?}: {fz:?}");
+        for (b, (a, m)) in fz.iter().zip(&ant_m.0).enumerate() {
+            assert!((a - m).abs() < 0.1 * weight, "ant {profile:?} body {b}: {a} vs {m} N");
+        }
+        // The contact cost is not the same: each foot's load (2.2 N) and its torques about the
+        // centre of mass saturate the clip on both (12 of MuJoCo's 12.0), but at rest friction is
+        // statically indeterminate, and rapier's rigid contacts keep the tangential forces of
+        // the landing (≈ 1–2 N per foot, the legs pushing outward) where MuJoCo's soft contacts
+        // relax them to zero: measured 19.8 reference, 19.6 fast. At most the 12 friction entries
+        // (fx, fy, τz per foot) more.
+        assert!(
+            clipped >= ant_m.2 - 0.5 && clipped <= ant_m.2 + 12.0,
+            "ant {profile:?}: {clipped} vs {}",
+            ant_m.2
+        );
+        let (fz, _, _) = landed_humanoid(profile.into());
+        let (total, total_m) = (fz.iter().sum::<f64>(), human_m.0.iter().sum::<f64>());
+        eprintln!("humanoid: rapier-{} support {total:.1} N, MuJoCo {total_m:.1} N", profile.name());
+        // Its two feet hold it up after the landing alike: within 25 % (measured 393 N on both
+        // profiles vs 330 N, MuJoCo's feet still rebounding from its softer landing). The landing
+        // itself is not compared: rapier's rigid contact stops the feet in one physics step
+        // (14 kN in that step) where MuJoCo's soft contact spreads it over several (4.1 kN,
+        // 1.7 kN, …), so the impact cost at a landing depends on the engine (docs/physics.md §2.5).
+        assert!((total - total_m).abs() < 0.25 * total_m, "humanoid {profile:?}: {total} vs {total_m} N");
     }
 }

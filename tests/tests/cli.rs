@@ -119,11 +119,16 @@ fn envs_lists_every_family_and_says_where_the_reference_zeroed_contact_forces() 
         text.contains("- `ant-goal`: contact cost 0") && text.contains("- `humanoid-dir`: impact cost 0"),
         "{text}"
     );
+    assert!(
+        text.contains("- `ant-goal-contacts`: contact cost from the engine's contact forces")
+            && text.contains("- `humanoid-dir-contacts`: impact cost and the observation's `cfrc_ext` from"),
+        "{text}"
+    );
 }
 
 #[test]
 fn locomotion_families_collect_with_the_same_command() {
-    for family in ["hopper-rand-params", "humanoid-dir"] {
+    for family in ["hopper-rand-params", "humanoid-dir", "ant-goal-contacts"] {
         let dir = tempfile::tempdir().unwrap();
         let s = dir.path().to_str().unwrap();
         let o = omrl(&["collect", family, "--profile", "ci", "--tasks", "1", "--quiet", "--out", s]);

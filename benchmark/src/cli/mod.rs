@@ -100,7 +100,7 @@ pub fn list_envs() -> anyhow::Result<()> {
         .flat_map(|f| f.caveats().iter().map(move |c| format!("- `{}`: {c}", f.name())))
         .collect();
     if !caveats.is_empty() {
-        println!("\nAs the reference ran them:\n{}", caveats.join("\n"));
+        println!("\nAgainst the reference's runs:\n{}", caveats.join("\n"));
     }
     Ok(())
 }

@@ -9,8 +9,8 @@
 //! only; goals `2·(cos kπ/20, sin kπ/20)`, `k = 0 … 39`.
 //!
 //! The contact cost `0.5·10⁻³·Σ clip(cfrc_ext, −1, 1)²` is 0: the reference ran MuJoCo 2.0 through
-//! mujoco-py, which leaves `cfrc_ext` at zero (docs/families.md §1.3). omrl does not compute
-//! contact forces.
+//! mujoco-py, which leaves `cfrc_ext` at zero (docs/families.md §1.3). `ant-goal-contacts` is the
+//! same family with the cost computed from the engine's contact forces ([`ContactForces`]).
 
 use std::sync::Arc;
 
@@ -20,7 +20,8 @@ use rand::{Rng, RngCore};
 
 use super::env::{TaskRules, sq_norm};
 use super::family::{LocoFamily, LocomotionTasks, NUM_TASKS};
-use super::{Backend, Profile};
+use super::{Backend, ContactForces, Profile};
+use crate::model::inertia::{Inertial, compile_inertials};
 use crate::model::{PhysParams, Physics, robots};
 use crate::point_robot::linspace;
 use crate::reference::{ANT_GOAL_EVAL, LOCOMOTION_IDAQ};
@@ -36,6 +37,8 @@ pub const CTRL_COST: f64 = 0.1;
 pub const RESET_QPOS_NOISE: f64 = 0.1;
 /// Standard deviation of the Gaussian reset noise on `qvel`.
 pub const RESET_QVEL_STD: f64 = 0.1;
+/// Contact cost weight on `Σ clip(cfrc_ext, −1, 1)²`.
+pub const CONTACT_COST: f64 = 0.5e-3;
 
 /// The `ant-goal` family.
 pub type AntGoal = LocoFamily<AntGoalTasks>;
@@ -46,6 +49,8 @@ pub struct AntGoalTasks {
     params: PhysParams,
     goals: Vec<[f64; 2]>,
     torso: usize,
+    inertials: Arc<Vec<Inertial>>,
+    contacts: ContactForces,
 }
 
 impl Default for AntGoal {
@@ -55,8 +60,14 @@ impl Default for AntGoal {
 }
 
 impl AntGoal {
-    /// The family on `backend` (a [`Profile`] means rapier under it).
+    /// The family on `backend` (a [`Profile`] means rapier under it), as the reference ran it.
     pub fn new(backend: impl Into<Backend>) -> Self {
+        Self::with_contact_forces(backend, ContactForces::Zero)
+    }
+
+    /// The family on `backend` with its contact cost from `contacts`
+    /// ([`ContactForces::Computed`] is `ant-goal-contacts`).
+    pub fn with_contact_forces(backend: impl Into<Backend>, contacts: ContactForces) -> Self {
         let model = Arc::new(robots::ant());
         // numpy's `linspace(0, 2π, 41)[:-1]`: `k · 2π/40`, as `linspace` rounds it.
         let goals = linspace(0.0, 2.0 * std::f64::consts::PI, NUM_TASKS + 1)
@@ -67,6 +78,8 @@ impl AntGoal {
             params: PhysParams::nominal(&model),
             goals,
             torso: model.body_id("torso").expect("the ant has a torso"),
+            inertials: Arc::new(compile_inertials(&model)),
+            contacts,
         };
         Self::build(model, tasks, backend.into())
     }
@@ -74,6 +87,22 @@ impl AntGoal {
     /// The goal of task `task`.
     pub fn goal(&self, task: usize) -> [f64; 2] {
         self.tasks().goals[task]
+    }
+
+    /// The rules of task `task`.
+    pub fn rules(&self, task: usize) -> AntGoalRules {
+        self.tasks().rules_of(task)
+    }
+}
+
+impl AntGoalTasks {
+    fn rules_of(&self, task: usize) -> AntGoalRules {
+        AntGoalRules {
+            goal: self.goals[task],
+            torso: self.torso,
+            inertials: self.inertials.clone(),
+            contacts: self.contacts,
+        }
     }
 }
 
@@ -84,6 +113,19 @@ pub struct AntGoalRules {
     pub goal: [f64; 2],
     /// Body id of the torso (whose frame position the reward reads).
     pub torso: usize,
+    /// Every body's inertial frame, for the subtree centres of mass `cfrc_ext` is taken about.
+    pub inertials: Arc<Vec<Inertial>>,
+    /// What the contact cost reads.
+    pub contacts: ContactForces,
+}
+
+impl AntGoalRules {
+    /// `0.5·10⁻³·Σ clip(cfrc_ext, −1, 1)²` of the current state (0 under [`ContactForces::Zero`]).
+    pub fn contact_cost(&self, physics: &dyn Physics) -> f64 {
+        self.contacts.cfrc_ext(physics, &self.inertials).map_or(0.0, |cfrc| {
+            CONTACT_COST * cfrc.iter().flatten().map(|x| x.clamp(-1.0, 1.0)).map(|c| c * c).sum::<f64>()
+        })
+    }
 }
 
 impl TaskRules for AntGoalRules {
@@ -114,7 +156,7 @@ impl TaskRules for AntGoalRules {
     ) -> (f64, bool) {
         let p = physics.xpos(self.torso);
         let distance = (p[0] - self.goal[0]).abs() + (p[1] - self.goal[1]).abs();
-        (-distance - CTRL_COST * sq_norm(action), false)
+        (-distance - CTRL_COST * sq_norm(action) - self.contact_cost(physics), false)
     }
 }
 
@@ -132,10 +174,16 @@ corro.cvae_latent = 64
 
 impl LocomotionTasks for AntGoalTasks {
     fn name(&self) -> &'static str {
-        "ant-goal"
+        match self.contacts {
+            ContactForces::Zero => "ant-goal",
+            ContactForces::Computed => "ant-goal-contacts",
+        }
     }
     fn description(&self) -> &'static str {
-        "ant walks to a goal on the radius-2 circle (reward varies)"
+        match self.contacts {
+            ContactForces::Zero => "ant walks to a goal on the radius-2 circle (reward varies)",
+            ContactForces::Computed => "ant-goal with its contact cost from the engine's contact forces",
+        }
     }
     /// 800-step evaluation and `configs/ant-goal.json`.
     fn reference(&self) -> FamilyReference {
@@ -147,23 +195,32 @@ impl LocomotionTasks for AntGoalTasks {
         }
     }
     /// The L1 distance to the goal, `−r − 0.1·‖a‖²` per step (the control range is `[−1, 1]`, so
-    /// agent and env actions coincide, and the contact cost is 0).
+    /// agent and env actions coincide), plus the contact cost where it is computed.
     fn behaviour_metric(&self) -> BehaviourMetric {
-        BehaviourMetric { name: "L1 distance to goal", per_step: |r, a| -r - CTRL_COST * action_sq_norm(a) }
+        let name = match self.contacts {
+            ContactForces::Zero => "L1 distance to goal",
+            ContactForces::Computed => "L1 distance to goal plus the contact cost",
+        };
+        BehaviourMetric { name, per_step: |r, a| -r - CTRL_COST * action_sq_norm(a) }
     }
     fn task_params(&self, task: usize) -> TaskParams {
         TaskParams::from([("goal".to_owned(), self.goals[task].to_vec())])
     }
     fn rules(&self, task: usize) -> Arc<dyn TaskRules> {
-        Arc::new(AntGoalRules { goal: self.goals[task], torso: self.torso })
+        Arc::new(self.rules_of(task))
     }
     fn physics_params(&self, _task: usize) -> &PhysParams {
         &self.params
     }
     fn caveats(&self) -> &'static [&'static str] {
-        &[
-            "contact cost 0: `cfrc_ext` is zero, as the reference's MuJoCo 2.0 through mujoco-py left it (docs/families.md §1.3)",
-        ]
+        match self.contacts {
+            ContactForces::Zero => &[
+                "contact cost 0: `cfrc_ext` is zero, as the reference's MuJoCo 2.0 through mujoco-py left it (docs/families.md §1.3)",
+            ],
+            ContactForces::Computed => &[
+                "contact cost from the engine's contact forces, which the reference's runs did not have (docs/families.md §1.3)",
+            ],
+        }
     }
 }
 

@@ -11,7 +11,8 @@
 //!
 //! `cfrc_ext` is emitted as zeros and the impact cost `min(0.5·10⁻⁶·‖cfrc_ext‖², 10)` is 0: the
 //! reference ran MuJoCo 2.0 through mujoco-py, which leaves `cfrc_ext` at zero (docs/families.md
-//! §1.4, as for the ant's contact cost). `qfrc_actuator` is `gear · clip(ctrl)` on each motor's
+//! §1.4, as for the ant's contact cost); `humanoid-dir-contacts` computes both from the engine's
+//! contact forces ([`ContactForces`]). `qfrc_actuator` is `gear · clip(ctrl)` on each motor's
 //! DOF, exact for motors.
 
 use std::sync::Arc;
@@ -21,7 +22,7 @@ use rand::{Rng, RngCore};
 
 use super::env::{TaskRules, sq_norm};
 use super::family::{LocoFamily, LocomotionTasks, NUM_TASKS};
-use super::{Backend, Profile};
+use super::{Backend, ContactForces, Profile};
 use crate::model::inertia::{Inertial, compile_inertials};
 use crate::model::kinematics::{cinert, cvel, forward, mass_center, subtree_com};
 use crate::model::{ModelDesc, PhysParams, Physics, robots};
@@ -39,6 +40,8 @@ pub const CTRL_COST: f64 = 0.1;
 pub const ALIVE_BONUS: f64 = 5.0;
 /// The healthy torso heights `[lo, hi]`.
 pub const HEALTHY_Z: [f64; 2] = [1.0, 2.0];
+/// Impact cost weight on `‖cfrc_ext‖²`, and the cost's cap.
+pub const IMPACT_COST: (f64, f64) = (0.5e-6, 10.0);
 /// Half-width of the uniform reset noise on `qpos` and `qvel`.
 pub const RESET_NOISE: f64 = 0.01;
 /// The motors' control range is `[−0.4, 0.4]`: agent actions are scaled by this.
@@ -57,6 +60,7 @@ pub struct HumanoidDirTasks {
     inertials: Arc<Vec<Inertial>>,
     motor_dofs: Vec<usize>,
     directions: Vec<f64>,
+    contacts: ContactForces,
 }
 
 impl Default for HumanoidDir {
@@ -66,8 +70,14 @@ impl Default for HumanoidDir {
 }
 
 impl HumanoidDir {
-    /// The family on `backend` (a [`Profile`] means rapier under it).
+    /// The family on `backend` (a [`Profile`] means rapier under it), as the reference ran it.
     pub fn new(backend: impl Into<Backend>) -> Self {
+        Self::with_contact_forces(backend, ContactForces::Zero)
+    }
+
+    /// The family on `backend` with its `cfrc_ext` and impact cost from `contacts`
+    /// ([`ContactForces::Computed`] is `humanoid-dir-contacts`).
+    pub fn with_contact_forces(backend: impl Into<Backend>, contacts: ContactForces) -> Self {
         let model = Arc::new(robots::humanoid());
         // numpy's `linspace(0, 2π, 41)[:-1]`: `k · 2π/40`, as `linspace` rounds it.
         let directions = linspace(0.0, 2.0 * std::f64::consts::PI, NUM_TASKS + 1).take(NUM_TASKS).collect();
@@ -76,6 +86,7 @@ impl HumanoidDir {
             inertials: Arc::new(compile_inertials(&model)),
             motor_dofs: model.motor_dofs(),
             directions,
+            contacts,
         };
         Self::build(model, tasks, backend.into())
     }
@@ -98,6 +109,7 @@ impl HumanoidDirTasks {
             direction: [math::cos(theta), math::sin(theta)],
             inertials: self.inertials.clone(),
             motor_dofs: self.motor_dofs.clone(),
+            contacts: self.contacts,
         }
     }
 }
@@ -111,6 +123,8 @@ pub struct HumanoidDirRules {
     pub inertials: Arc<Vec<Inertial>>,
     /// The DOF each motor drives, in actuator order.
     pub motor_dofs: Vec<usize>,
+    /// What `cfrc_ext` and the impact cost read.
+    pub contacts: ContactForces,
 }
 
 impl HumanoidDirRules {
@@ -147,7 +161,10 @@ impl TaskRules for HumanoidDirRules {
             qfrc[dof] = motor.gear * c.clamp(motor.ctrlrange[0], motor.ctrlrange[1]);
         }
         obs.extend_from_slice(&qfrc);
-        obs.resize(OBS_DIM, 0.0); // cfrc_ext: zeros
+        match self.contacts.cfrc_ext(physics, &self.inertials) {
+            Some(cfrc) => obs.extend(cfrc.iter().flatten()),
+            None => obs.resize(OBS_DIM, 0.0),
+        }
         obs
     }
 
@@ -161,7 +178,12 @@ impl TaskRules for HumanoidDirRules {
         let (before, after) = (self.mass_center(m, qpos_before), self.mass_center(m, physics.qpos()));
         let [ux, uy] = self.direction;
         let progress = ux * (after[0] - before[0]) + uy * (after[1] - before[1]);
-        let reward = VELOCITY_WEIGHT * progress / m.timestep - CTRL_COST * sq_norm(action) + ALIVE_BONUS;
+        let impact = self.contacts.cfrc_ext(physics, &self.inertials).map_or(0.0, |cfrc| {
+            let (weight, cap) = IMPACT_COST;
+            (weight * cfrc.iter().flatten().map(|x| x * x).sum::<f64>()).min(cap)
+        });
+        let reward =
+            VELOCITY_WEIGHT * progress / m.timestep - CTRL_COST * sq_norm(action) - impact + ALIVE_BONUS;
         let z = physics.qpos()[2];
         // Two comparisons, as the reference writes them: a NaN height does not terminate.
         #[allow(clippy::manual_range_contains)]
@@ -178,10 +200,18 @@ csro.club_loss_weight = 50.0
 
 impl LocomotionTasks for HumanoidDirTasks {
     fn name(&self) -> &'static str {
-        "humanoid-dir"
+        match self.contacts {
+            ContactForces::Zero => "humanoid-dir",
+            ContactForces::Computed => "humanoid-dir-contacts",
+        }
     }
     fn description(&self) -> &'static str {
-        "humanoid runs in one of 40 directions (reward varies)"
+        match self.contacts {
+            ContactForces::Zero => "humanoid runs in one of 40 directions (reward varies)",
+            ContactForces::Computed => {
+                "humanoid-dir with cfrc_ext and its impact cost from the engine's contact forces"
+            }
+        }
     }
     /// 600-step evaluation and `configs/humanoid-dir.json`.
     fn reference(&self) -> FamilyReference {
@@ -193,10 +223,14 @@ impl LocomotionTasks for HumanoidDirTasks {
         }
     }
     /// The speed of the centre of mass along the task's direction,
-    /// `u·Δc/dt = (r − 5 + 0.1·‖0.4·a‖²)/1.25` per step (the impact cost is 0).
+    /// `u·Δc/dt = (r − 5 + 0.1·‖0.4·a‖²)/1.25` per step, less the impact cost over 1.25 where it is
+    /// computed.
     fn behaviour_metric(&self) -> BehaviourMetric {
         BehaviourMetric {
-            name: "speed along the direction",
+            name: match self.contacts {
+                ContactForces::Zero => "speed along the direction",
+                ContactForces::Computed => "speed along the direction less the impact cost / 1.25",
+            },
             per_step: |r, a| {
                 let ctrl: f64 =
                     a.iter().map(|&x| CTRL_SCALE * f64::from(x).clamp(-1.0, 1.0)).map(|c| c * c).sum();
@@ -214,9 +248,14 @@ impl LocomotionTasks for HumanoidDirTasks {
         &self.params
     }
     fn caveats(&self) -> &'static [&'static str] {
-        &[
-            "impact cost 0 and the observation's `cfrc_ext` (its last 84 entries) zeros, as the reference's MuJoCo 2.0 through mujoco-py left them (docs/families.md §1.4)",
-        ]
+        match self.contacts {
+            ContactForces::Zero => &[
+                "impact cost 0 and the observation's `cfrc_ext` (its last 84 entries) zeros, as the reference's MuJoCo 2.0 through mujoco-py left them (docs/families.md §1.4)",
+            ],
+            ContactForces::Computed => &[
+                "impact cost and the observation's `cfrc_ext` from the engine's contact forces, which the reference's runs did not have (docs/families.md §1.4)",
+            ],
+        }
     }
 }
 

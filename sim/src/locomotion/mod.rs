@@ -4,12 +4,15 @@
 //! - [`ant_goal`]: `ant-goal`, goals on the radius-2 circle at angles `kπ/20` (§1.3).
 //! - [`humanoid_dir`]: `humanoid-dir`, running directions `kπ/20` (§1.4).
 //! - [`rand_params`]: `hopper-rand-params` and `walker-rand-params`, one machinery for both.
+//! - [`contact_forces`]: whether `cfrc_ext` is zero (the reference) or computed, and the two
+//!   families that compute it (`ant-goal-contacts`, `humanoid-dir-contacts`).
 //! - [`env`]: the shared [`LocoEnv`] and the [`TaskRules`] a family supplies.
 //! - [`family`]: the shared [`LocoFamily`] and the [`LocomotionTasks`] a family supplies.
 //! - [`speed`]: seeded rollouts to rows and env-steps/s measurement (for `omrl env …`/`bench`).
 
 pub mod ant_goal;
 pub mod cheetah_vel;
+pub mod contact_forces;
 pub mod env;
 pub mod family;
 pub mod humanoid_dir;
@@ -20,6 +23,7 @@ use std::sync::Arc;
 
 pub use ant_goal::AntGoal;
 pub use cheetah_vel::CheetahVel;
+pub use contact_forces::{ContactForces, contact_force_families};
 pub use env::{LocoEnv, TaskRules};
 pub use family::{HORIZON, LocoFamily, LocomotionTasks, NUM_TASKS};
 pub use humanoid_dir::HumanoidDir;

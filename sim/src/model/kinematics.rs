@@ -18,6 +18,7 @@
 
 use super::desc::{JointKind, ModelDesc, Quat, Vec3, axis_angle};
 use super::inertia::Inertial;
+use super::physics::Wrench;
 use super::pose::{add, cross, quat_mul, rotate};
 
 /// How one DOF moves its body, in world coordinates.
@@ -196,6 +197,23 @@ pub fn cvel(model: &ModelDesc, k: &Kinematics, qvel: &[f64], com: &[Vec3]) -> Ve
         out[id] = v;
     }
     out
+}
+
+/// MuJoCo's `cfrc_ext` (nbody × 6) from wrenches about the world origin
+/// ([`super::Physics::contact_wrenches`]): each body's torque moved to the subtree centre of mass
+/// of its root, `τ_c = τ_o − c × f`, the force unchanged; row 0 (the world) zeros.
+pub fn com_based(model: &ModelDesc, com: &[Vec3], wrenches: &[Wrench]) -> Vec<Wrench> {
+    (0..model.nbody())
+        .map(|b| {
+            if b == 0 {
+                return [0.0; 6];
+            }
+            let w = wrenches[b];
+            let f = [w[3], w[4], w[5]];
+            let cf = cross(com[root_of(model, b)], f);
+            [w[0] - cf[0], w[1] - cf[1], w[2] - cf[2], f[0], f[1], f[2]]
+        })
+        .collect()
 }
 
 /// The mass-weighted mean of every body's centre of mass (the reference humanoid's

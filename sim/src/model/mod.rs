@@ -26,5 +26,5 @@ pub mod robots;
 
 pub use desc::ModelDesc;
 pub use params::PhysParams;
-pub use physics::Physics;
+pub use physics::{Physics, Wrench};
 pub use rapier_sim::{RapierSim, SimConfig};

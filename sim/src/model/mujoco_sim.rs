@@ -15,7 +15,8 @@ use pyo3::types::PySlice;
 use super::desc::{ModelDesc, Vec3};
 use super::mjcf::to_mjcf;
 use super::params::PhysParams;
-use super::physics::{Physics, clamp_to_limits};
+use super::physics::{Physics, Wrench, clamp_to_limits};
+use super::pose::cross;
 
 fn venv_dir() -> PathBuf {
     std::env::var_os("OMRL_MUJOCO_VENV")
@@ -60,6 +61,7 @@ pub struct MujocoSim {
     qvel: Vec<f64>,
     xpos: Vec<Vec3>,
     ctrl: Vec<f64>,
+    stepped: bool,
 }
 
 /// `obj.attr[:] = value` (numpy array assignment from a list).
@@ -85,6 +87,7 @@ impl MujocoSim {
                 qvel: Vec::new(),
                 xpos: Vec::new(),
                 ctrl: vec![0.0; model.motors.len()],
+                stepped: false,
                 model: model.clone(),
                 mj: mj.into_any().unbind(),
                 m: m.unbind(),
@@ -150,6 +153,7 @@ impl Physics for MujocoSim {
         .unwrap_or_else(|e| panic!("MuJoCo set_state failed: {e}"));
         // mj_resetData zeroed MuJoCo's ctrl.
         self.ctrl.fill(0.0);
+        self.stepped = false;
     }
 
     fn step(&mut self, ctrl: &[f64]) {
@@ -162,6 +166,7 @@ impl Physics for MujocoSim {
             self.read(py)
         })
         .unwrap_or_else(|e| panic!("MuJoCo step failed: {e}"));
+        self.stepped = true;
     }
 
     fn qpos(&self) -> &[f64] {
@@ -180,6 +185,34 @@ impl Physics for MujocoSim {
         self.xpos[body]
     }
 
+    /// `mj_rnePostConstraint`'s `cfrc_ext` (what Gymnasium's v5 envs call after a step), moved
+    /// from each body's root's `subtree_com` to the origin.
+    fn contact_wrenches(&self) -> Vec<Wrench> {
+        let nbody = self.model.nbody();
+        if !self.stepped {
+            return vec![[0.0; 6]; nbody];
+        }
+        type Rows = Vec<Vec<f64>>;
+        let (cfrc, com, root) = Python::attach(|py| -> PyResult<(Rows, Rows, Vec<usize>)> {
+            let (mj, m, d) = (self.mj.bind(py), self.m.bind(py), self.d.bind(py));
+            mj.call_method1("mj_rnePostConstraint", (m, d))?;
+            Ok((
+                d.getattr("cfrc_ext")?.call_method0("tolist")?.extract()?,
+                d.getattr("subtree_com")?.call_method0("tolist")?.extract()?,
+                m.getattr("body_rootid")?.call_method0("tolist")?.extract()?,
+            ))
+        })
+        .unwrap_or_else(|e| panic!("MuJoCo mj_rnePostConstraint failed: {e}"));
+        (0..nbody)
+            .map(|b| {
+                let (w, c) = (&cfrc[b], &com[root[b]]);
+                let f = [w[3], w[4], w[5]];
+                let cf = cross([c[0], c[1], c[2]], f);
+                [w[0] + cf[0], w[1] + cf[1], w[2] + cf[2], f[0], f[1], f[2]]
+            })
+            .collect()
+    }
+
     fn clone_box(&self) -> Box<dyn Physics> {
         let d = Python::attach(|py| -> PyResult<Py<PyAny>> {
             Ok(py.import("copy")?.call_method1("copy", (self.d.bind(py),))?.unbind())
@@ -194,6 +227,7 @@ impl Physics for MujocoSim {
             qvel: self.qvel.clone(),
             xpos: self.xpos.clone(),
             ctrl: self.ctrl.clone(),
+            stepped: self.stepped,
         })
     }
 }

@@ -3,6 +3,9 @@
 
 use super::desc::{ModelDesc, Vec3};
 
+/// A spatial force `(τx, τy, τz, fx, fy, fz)`, torque first as in MuJoCo's `cfrc_ext`.
+pub type Wrench = [f64; 6];
+
 /// A physics backend running one [`ModelDesc`] with one [`super::PhysParams`].
 ///
 /// `qpos`/`qvel` are in MuJoCo's order and sign conventions (joint order of the description;
@@ -29,6 +32,12 @@ pub trait Physics: Send {
     fn ctrl(&self) -> &[f64] {
         &[]
     }
+    /// Every body's external contact wrench over the last physics step (the last of an env
+    /// step's `frame_skip`), by body id: `(τ, f)` in world axes with the torque about the world
+    /// origin, the world's own row zeros; all zeros after [`Physics::set_state`]
+    /// (docs/physics.md §2.5). [`super::kinematics::com_based`] moves it to MuJoCo's `cfrc_ext`
+    /// convention.
+    fn contact_wrenches(&self) -> Vec<Wrench>;
     /// A boxed copy with the same state.
     fn clone_box(&self) -> Box<dyn Physics>;
 }

@@ -27,9 +27,10 @@ use rapier3d::prelude::*;
 use super::desc::{JointKind, ModelDesc, Quat, Shape, Vec3};
 use super::inertia::{compile_inertials, weld_inertials};
 use super::params::PhysParams;
-use super::physics::{Physics, clamp_to_limits};
+use super::physics::{Physics, Wrench, clamp_to_limits};
 use super::pose::{Pose64, add, conj, cross, quat_mul, rotate};
 
+mod contacts;
 mod joints;
 use joints::{body_joints, check_structure};
 
@@ -165,6 +166,7 @@ pub struct RapierSim {
     gravity: Vector,
     substeps: usize,
     hooks: Arc<ContactFilter>,
+    geom_body: Vec<usize>,
     handles: Vec<RigidBodyHandle>,
     frames: Vec<Option<Pose>>,
     links: Vec<RigidBodyHandle>,
@@ -428,6 +430,7 @@ impl RapierSim {
             integration,
             substeps: config.substeps,
             hooks: Arc::new(ContactFilter { ngeom, allowed, frictionless }),
+            geom_body: std::iter::once(0).chain(model.geoms().map(|(body, _)| body)).collect(),
             handles,
             frames,
             links,
@@ -499,6 +502,7 @@ impl Clone for RapierSim {
             gravity: self.gravity,
             substeps: self.substeps,
             hooks: self.hooks.clone(),
+            geom_body: self.geom_body.clone(),
             handles: self.handles.clone(),
             frames: self.frames.clone(),
             links: self.links.clone(),
@@ -597,6 +601,12 @@ impl Physics for RapierSim {
 
     fn ctrl(&self) -> &[f64] {
         &self.ctrl
+    }
+
+    fn contact_wrenches(&self) -> Vec<Wrench> {
+        let w = &self.world;
+        let dt = f64::from(self.integration.dt);
+        contacts::contact_wrenches(&w.narrow_phase, &w.colliders, &self.geom_body, self.model.nbody(), dt)
     }
 
     fn xpos(&self, body: usize) -> Vec3 {

@@ -83,7 +83,7 @@ fn reward_on_hand_computed_states() {
     let mut env = f.env(0); // goal (2, 0)
     let mut qpos = constructed_qpos();
     env.set_state(&qpos, &[0.0; 14]);
-    let rules = AntGoalRules { goal: f.goal(0), torso: 1 };
+    let rules = f.rules(0);
     let action = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -0.5];
     // L1 distance |0.5 − 2| + |−0.3 − 0| = 1.8; control 0.1 · 1.25 = 0.125.
     let (r, done) = rules.reward_and_termination(&qpos, env.physics(), &action);
@@ -94,7 +94,7 @@ fn reward_on_hand_computed_states() {
     qpos[0] = goal[0];
     qpos[1] = goal[1];
     env.set_state(&qpos, &[0.0; 14]);
-    let (r, _) = AntGoalRules { goal, torso: 1 }.reward_and_termination(&qpos, env.physics(), &[0.0; 8]);
+    let (r, _) = AntGoalRules { goal, ..f.rules(0) }.reward_and_termination(&qpos, env.physics(), &[0.0; 8]);
     assert!(r.abs() < 1e-6, "{r}");
     // The behaviour metric recovers the distance from the reward.
     let metric = f.behaviour_metric().unwrap();
