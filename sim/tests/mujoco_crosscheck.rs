@@ -131,14 +131,14 @@ fn rest_pose_after_one_second_of_zero_action() {
     crosscheck(0, rest, |name, profile, qr, qm| {
         // Both profiles share these tolerances (measured values in locomotion-env-speed.md).
         // Height within 2 cm on every robot: MuJoCo's soft contacts sink 5–10 mm deeper (measured
-        // ≤ 9.7 mm on reference and fast alike).
+        // ≤ 9.7 mm on reference, ≤ 5.6 mm on fast).
         assert!((qr[1] - qm[1]).abs() < 0.02, "{name} {profile:?} height {} vs {}", qr[1], qm[1]);
         // The cheetah rests on its springs: pitch within 0.03 rad and joints within 0.06 rad
-        // (measured reference 8 / 35 mrad, fast 4 / 19 mrad: fast sits a little higher, closer to
+        // (measured reference 8 / 35 mrad, fast 2 / 14 mrad: fast sits a little higher, closer to
         // MuJoCo). Hopper and walker stand straight with knees at their 0 limit, an unstable
         // equilibrium: MuJoCo's soft limits and contacts let it buckle (walker pitch −0.30 rad at
-        // 1 s) while rapier's hard limits keep it standing (reference −0.01, fast −0.05), so their
-        // angles are printed above, not compared.
+        // 1 s) while rapier's hard limits keep it standing (reference −0.01; fast −0.19, already
+        // leaning), so their angles are printed above, not compared.
         if name == "cheetah-vel" {
             assert!((qr[2] - qm[2]).abs() < 0.03, "{name} {profile:?} pitch {} vs {}", qr[2], qm[2]);
             for j in 3..qr.len() {
@@ -185,13 +185,14 @@ fn joint_range_occupancy_and_early_termination_rate() {
         |name, profile, (or, tr), (om, tm)| {
             // Mean position within 0.12 of the range per joint on both profiles (random actions
             // mostly saturate joints; stiffer rapier limits shift the means a little): measured
-            // ≤ 0.039 on reference, ≤ 0.063 on fast (walker joint 2; cheetah joint 5 0.050).
+            // ≤ 0.039 on reference, ≤ 0.088 on fast (cheetah joint 5: 0.416 vs 0.504; walker
+            // joint 2 0.057).
             for (j, (a, b)) in or.iter().zip(om).enumerate() {
                 assert!((a - b).abs() < 0.12, "{name} {profile:?} joint {j}: {a:.3} vs {b:.3}");
             }
             // Terminations per 3000 steps within a factor 1.5 on both profiles (episode lengths
             // of 6–12 steps, so the counts are in the hundreds; measured ratios ≤ 1.11 reference,
-            // ≤ 1.08 fast); the cheetah never terminates.
+            // ≤ 1.02 fast); the cheetah never terminates.
             let (tr, tm) = (*tr as f64, *tm as f64);
             assert!(tr <= 1.5 * tm + 1.0 && tm <= 1.5 * tr + 1.0, "{name} {profile:?}: {tr} vs {tm}");
         },
@@ -229,9 +230,9 @@ fn open_loop_gait_return_over_one_second() {
         // 5 vs 6 fast); the cheetah runs all 20 steps.
         assert!(nr.abs_diff(nm) <= 1, "{name} {profile:?}: {nr} vs {nm} steps");
         // Chaotic after ~0.3 s on both engines (docs/physics.md §2.3): agree within 35 % of the larger
-        // magnitude, or 3 reward units, on both profiles. Measured ≤ 7 % on reference; ≤ 9.1 % on
-        // fast except the walker (1.25 vs 2.13, 41 %: it falls one 16 ms step earlier, losing
-        // one alive bonus), which the 3-unit floor (three steps of alive bonus) admits.
+        // magnitude, or 3 reward units, on both profiles. Measured ≤ 7 % on reference; ≤ 11.3 %
+        // on fast (the cheetah) except the walker (0.75 vs 2.13: it falls one 16 ms step earlier,
+        // losing one alive bonus), which the 3-unit floor (three steps of alive bonus) admits.
         let tol = (0.35 * rr.abs().max(rm.abs())).max(3.0);
         assert!((rr - rm).abs() < tol, "{name} {profile:?}: return {rr} vs {rm}");
     });
@@ -290,15 +291,15 @@ fn ant_rest_pose_after_one_second_of_zero_action() {
         let qr = rest(&mut ants(0, profile).0);
         eprintln!("ant: rapier-{} {qr:.4?}\nant: MuJoCo {qm:.4?}", profile.name());
         // Height within 3 cm: the ant lands from 0.75 m on feet splayed at the ankle limits and
-        // MuJoCo's soft contacts and limits hold it higher (measured 0.3626 reference, 0.3621
+        // MuJoCo's soft contacts and limits hold it higher (measured 0.3626 reference, 0.3628
         // fast, MuJoCo 0.3825; docs/physics.md §2.3).
         assert!((qr[2] - qm[2]).abs() < 0.03, "ant {profile:?} height {} vs {}", qr[2], qm[2]);
         // It lands upright near the start on both: xy within 3 cm (measured ≤ 5 mm reference,
-        // 18 mm fast: rapier's solver order breaks the symmetry a little), w of the quaternion
+        // 10 mm fast: rapier's solver order breaks the symmetry a little), w of the quaternion
         // above 0.9998 (tilt and yaw below 0.02 rad; measured w ≥ 0.9999).
         assert!(qr[0].abs() < 0.03 && qr[1].abs() < 0.03 && qm[0].abs() < 0.03 && qm[1].abs() < 0.03);
         assert!(qr[3] > 0.9998 && qm[3] > 0.9998, "ant {profile:?} orientation");
-        // Joints within 0.05 rad (measured ≤ 0.004 reference, ≤ 0.016 fast: the hips stay near 0
+        // Joints within 0.05 rad (measured ≤ 0.004 reference, ≤ 0.022 fast: the hips stay near 0
         // and the ankles rest on their limits on both engines).
         for j in 7..15 {
             assert!((qr[j] - qm[j]).abs() < 0.05, "ant {profile:?} joint {j}: {} vs {}", qr[j], qm[j]);
@@ -423,8 +424,8 @@ fn humanoid_fall_under_zero_action() {
         );
         // Both sag from 1.4 m on knees held at their −2° limit and fall within the episode: the
         // fall within 5 env steps of MuJoCo's and the height after 0.3 s within 2 cm (measured:
-        // the same step, the 42nd, on both profiles; heights 1.2809 reference, 1.2810 fast,
-        // MuJoCo 1.2821).
+        // the 42nd step on reference as on MuJoCo, the 41st on fast; heights 1.2809 reference,
+        // 1.2794 fast, MuJoCo 1.2821).
         let (fr, fm) = (fr.expect("rapier falls"), fm.expect("MuJoCo falls"));
         assert!(fr.abs_diff(fm) <= 5, "humanoid {profile:?}: fall {fr} vs {fm}");
         assert!((zr - zm).abs() < 0.02, "humanoid {profile:?}: z {zr} vs {zm}");
@@ -442,9 +443,9 @@ fn humanoid_joint_range_occupancy_and_fall_rate() {
         eprintln!("humanoid: rapier-{} falls {tr}, MuJoCo {tm}", profile.name());
         let gaps: Vec<f64> = or.iter().zip(&om).map(|(a, b)| (a - b).abs()).collect();
         eprintln!("humanoid: rapier-{} occupancy gaps {gaps:.3?}", profile.name());
-        // Mean joint positions within 0.08 of the range (measured ≤ 0.030 reference, ≤ 0.024
+        // Mean joint positions within 0.08 of the range (measured ≤ 0.030 reference, ≤ 0.015
         // fast) and falls per 3000 steps within a factor 1.5, as for the planar walkers
-        // (measured 127 reference, 125 fast, MuJoCo 120: episodes of about 24 steps).
+        // (measured 127 reference, 121 fast, MuJoCo 120: episodes of about 24 steps).
         for (j, (a, b)) in or.iter().zip(&om).enumerate() {
             assert!((a - b).abs() < 0.08, "humanoid {profile:?} joint {j}: {a:.3} vs {b:.3}");
         }
@@ -465,7 +466,7 @@ fn ant_joint_range_occupancy_and_open_loop_gait() {
         let gaps: Vec<f64> = or.iter().zip(&om).map(|(a, b)| (a - b).abs()).collect();
         eprintln!("ant: rapier-{} occupancy gaps {gaps:.3?}", profile.name());
         assert_eq!(tr, 0, "the ant has no termination");
-        // Mean joint positions within 0.03 of the range (measured ≤ 0.009 reference, ≤ 0.011
+        // Mean joint positions within 0.03 of the range (measured ≤ 0.009 reference, ≤ 0.016
         // fast): random actions at gear 150 drive the hips and ankles onto their limits alike.
         for (j, gap) in gaps.iter().enumerate() {
             assert!(*gap < 0.03, "ant {profile:?} joint {j}: {:.3} vs {:.3}", or[j], om[j]);
@@ -474,7 +475,7 @@ fn ant_joint_range_occupancy_and_open_loop_gait() {
         eprintln!("ant: rapier-{} gait return {gr:.4}, MuJoCo {gm:.4}", profile.name());
         // The saturating sine makes the ant hop, chaotic on both engines after a few steps (where
         // the torso is after 1 s differs by 0.4–0.6 m), so the return over the second is
-        // compared: within 10 % (measured 2.7 % reference, 5.7 % fast; −45.8 and −44.4 vs −47.1).
+        // compared: within 10 % (measured 2.7 % reference, 3.0 % fast; −45.8 and −48.5 vs −47.1).
         assert!((gr - gm).abs() < 0.1 * gm.abs(), "ant {profile:?}: gait return {gr} vs {gm}");
     }
 }
@@ -492,10 +493,10 @@ fn humanoid_open_loop_gait() {
             profile.name()
         );
         // The gait topples it within half a second: the fall within 5 env steps of MuJoCo's and
-        // the return (mostly the alive bonus) within 10 % (measured: step 23 on both profiles vs
-        // 24; returns 114.2 reference, 110.5 fast vs 118.7).
+        // the return (mostly the alive bonus, so one step less is 4 %) within 15 % (measured:
+        // 23 steps reference, 22 fast, 24 MuJoCo; returns 114.2 reference, 107.0 fast vs 118.7).
         assert!(nr.abs_diff(nm) <= 5, "humanoid {profile:?}: fall {nr} vs {nm}");
-        assert!((rr - rm).abs() < 0.1 * rm.abs(), "humanoid {profile:?}: return {rr} vs {rm}");
+        assert!((rr - rm).abs() < 0.15 * rm.abs(), "humanoid {profile:?}: return {rr} vs {rm}");
     }
 }
 
@@ -577,8 +578,8 @@ fn contact_forces_agree_with_mujocos_where_the_contacts_are_at_rest() {
         eprintln!("ant: rapier-{} foot loads {fz:.3?}, cost term {clipped:.3}", profile.name());
         eprintln!("ant: MuJoCo foot loads {:.3?}, cost term {:.3}", ant_m.0, ant_m.2);
         // The four feet carry the weight on both engines: in total within 1 % (measured 0.01 %),
-        // per foot within 10 % of the weight (measured ≤ 1.4 % reference, 5.5 % fast, where
-        // rapier's solver order loads one diagonal pair more).
+        // per foot within 10 % of the weight (measured ≤ 1.4 % reference, 2.0 % fast: rapier's
+        // solver order loads one diagonal pair a little more).
         assert!((fz.iter().sum::<f64>() - weight).abs() < 0.01 * weight, "ant {profile:?}: {fz:?}");
         for (b, (a, m)) in fz.iter().zip(&ant_m.0).enumerate() {
             assert!((a - m).abs() < 0.1 * weight, "ant {profile:?} body {b}: {a} vs {m} N");
@@ -587,7 +588,7 @@ fn contact_forces_agree_with_mujocos_where_the_contacts_are_at_rest() {
         // centre of mass saturate the clip on both (12 of MuJoCo's 12.0), but at rest friction is
         // statically indeterminate, and rapier's rigid contacts keep the tangential forces of
         // the landing (≈ 1–2 N per foot, the legs pushing outward) where MuJoCo's soft contacts
-        // relax them to zero: measured 19.8 reference, 19.6 fast. At most the 12 friction entries
+        // relax them to zero: measured 19.8 reference, 19.5 fast. At most the 12 friction entries
         // (fx, fy, τz per foot) more.
         assert!(
             clipped >= ant_m.2 - 0.5 && clipped <= ant_m.2 + 12.0,

@@ -50,7 +50,7 @@ pub enum Profile {
     /// ([`SimConfig::reference`]): closest to the reference dynamics. The default.
     #[default]
     Reference,
-    /// One rapier step per env step with two solver iterations ([`SimConfig::fast`]): faster
+    /// One rapier step per env step with one solver iteration ([`SimConfig::fast`]): faster
     /// than MuJoCo on every family.
     Fast,
 }

@@ -49,13 +49,13 @@ impl SimConfig {
         Self { substeps: model.frame_skip, solver_iterations: 1 }
     }
 
-    /// One rapier step per env step with 2 solver iterations (TGS substeps of `dt / 2`: 25 ms
-    /// cheetah, 8 ms walkers). Cost is dominated by rapier rebuilding the dense multibody mass
-    /// matrix once per solver iteration, so this is 2.5× (cheetah) to 4× (walker) cheaper than
-    /// [`SimConfig::reference`]; rest poses stay within 5 mm of it and 10k-step random-action
-    /// runs stay stable (tests; numbers in the issue 5 report).
+    /// One rapier step per env step with one solver iteration (a TGS substep of the whole `dt`:
+    /// 50 ms cheetah and ant, 15 ms humanoid, 8 ms walkers). Cost is dominated by rapier
+    /// rebuilding the dense multibody mass matrix once per solver iteration, so this is 3.3×
+    /// (walker) to 6.6× (cheetah) cheaper than [`SimConfig::reference`]; the MuJoCo cross-checks
+    /// pass on it at the reference profile's tolerances (docs/physics.md §2.3).
     pub fn fast() -> Self {
-        Self { substeps: 1, solver_iterations: 2 }
+        Self { substeps: 1, solver_iterations: 1 }
     }
 }
 
