@@ -2,7 +2,8 @@
 //! (results/bench/csro-speed.md): omrl's fixed-order kernel (`nn::ops::matmul`, on the path
 //! `OMRL_ISA` or the CPU selects) beside burn-flex's `gemm`, which it replaced, in one run.
 //! `tA`/`tB` mark a transposed (strided) operand, as the backward passes' `x^T·g` and `g·W^T` use
-//! them.
+//! them. Rows marked `+bias+relu` time a whole dense layer: burn-flex's product, broadcast add and
+//! ReLU against omrl's fused `nn::ops::linear_relu` (docs/determinism.md §Fused dense layers).
 //!
 //! glibc is told to keep freed memory, as `omrl` does, so fresh outputs do not page-fault.
 //!
@@ -10,6 +11,8 @@
 //! cargo run --release -p omrl-agents --example gemm_shapes [REPEATS]
 //! ```
 
+use burn::module::Param;
+use burn::nn::Linear;
 use burn::tensor::{Device, Int, Tensor};
 use omrl_agents::nn::ops;
 use std::time::Instant;
@@ -40,17 +43,34 @@ fn compare(m: usize, k: usize, n: usize, trans_a: bool, trans_b: bool, repeats: 
     let b: Tensor<2> = if trans_b { ramp(n, k).transpose() } else { ramp(k, n) };
     let flex = best_time(repeats, || drop(a.clone().matmul(b.clone()).into_data()));
     let ours = best_time(repeats, || drop(ops::matmul(a.clone(), b.clone()).into_data()));
-    let gflops = |t: f64| 2.0 * (m * n * k) as f64 / t / 1e9;
-    println!(
-        "| {m} × {k} @ {k} × {n} | {} | {} | {:.2} | {:.0} | {:.2} | {:.0} | {:.2} |",
-        if trans_a { "tA" } else { "" },
-        if trans_b { "tB" } else { "" },
-        flex * 1e3,
-        gflops(flex),
-        ours * 1e3,
-        gflops(ours),
-        flex / ours,
-    );
+    let row = |label: &str, flex: f64, ours: f64| {
+        let gflops = |t: f64| 2.0 * (m * n * k) as f64 / t / 1e9;
+        println!(
+            "| {m} × {k} @ {k} × {n} | {} | {label} | {:.2} | {:.0} | {:.2} | {:.0} | {:.2} |",
+            match (trans_a, trans_b) {
+                (true, _) => "tA",
+                (_, true) => "tB",
+                _ => "",
+            },
+            flex * 1e3,
+            gflops(flex),
+            ours * 1e3,
+            gflops(ours),
+            flex / ours,
+        );
+    };
+    row("", flex, ours);
+    if !trans_a && !trans_b {
+        let bias = ramp(1, n).reshape([n]);
+        let layer =
+            Linear { weight: Param::from_tensor(b.clone()), bias: Some(Param::from_tensor(bias.clone())) };
+        let flex = best_time(repeats, || {
+            let y = a.clone().matmul(b.clone()) + bias.clone().unsqueeze_dim(0);
+            drop(burn::tensor::activation::relu(y).into_data())
+        });
+        let ours = best_time(repeats, || drop(ops::linear_relu(a.clone(), &layer).into_data()));
+        row("+bias+relu", flex, ours);
+    }
 }
 
 fn main() {
@@ -58,7 +78,9 @@ fn main() {
     omrl_agents::alloc::retain_freed_memory();
     let dev = Device::flex();
     println!("kernel path: {}\n", omrl_kernels::isa::active().name());
-    println!("| shape | | | burn-flex best ms | GFLOP/s | omrl best ms | GFLOP/s | speed-up |");
+    println!(
+        "| shape | operand | epilogue | burn-flex best ms | GFLOP/s | omrl best ms | GFLOP/s | speed-up |"
+    );
     println!("|---|---|---|---|---|---|---|---|");
     for (m, k, n, ta, tb) in [
         // Encoder and q_ψ on T·N = 16,384 context rows, 200-wide hidden layers.

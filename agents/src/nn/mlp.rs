@@ -221,8 +221,10 @@ impl Mlp {
     pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
         let last = self.layers.len() - 1;
         self.layers.iter().enumerate().fold(x, |h, (i, layer)| {
-            let act = if i == last { self.output_activation } else { self.hidden_activation };
-            act.apply(ops::linear(h, layer))
+            match if i == last { self.output_activation } else { self.hidden_activation } {
+                Activation::Relu => ops::linear_relu(h, layer),
+                act => act.apply(ops::linear(h, layer)),
+            }
         })
     }
 

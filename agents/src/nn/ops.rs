@@ -11,6 +11,11 @@
 //! `Tensor::matmul`, `Tensor::exp`, `activation::sigmoid`, … (the workspace's clippy
 //! configuration forbids those, so no call site can bypass this module).
 //!
+//! A dense layer (`Linear`, optionally followed by a ReLU) is one operation, [`linear`] and
+//! [`linear_relu`]: the kernel adds the bias and applies the ReLU in the product's epilogue, and the
+//! backward pass is the separate operations' (docs/determinism.md §Fused dense layers), so fusing
+//! changes no bit and saves two passes over each layer's output.
+//!
 //! Reductions (`sum`, `mean`, `sum_dim`) stay burn-flex's: with its `simd` feature off (see
 //! `agents/Cargo.toml`) every one is a sequential loop in index order.
 
@@ -19,10 +24,12 @@ use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind, binary, unary};
 use burn::backend::flex::{FlexTensor, Layout};
-use burn::backend::{Autodiff, Backend, Dispatch, Flex, backend_extension, tensor::FloatTensor};
+use burn::backend::{
+    Autodiff, Backend, Dispatch, Flex, TensorMetadata, backend_extension, tensor::FloatTensor,
+};
 use burn::nn::Linear;
-use burn::tensor::{DType, Tensor, TensorData};
-use omrl_kernels::gemm::{MatRef, gemm};
+use burn::tensor::{DType, Shape, Tensor, TensorData};
+use omrl_kernels::gemm::{Epilogue, MatRef, product};
 use omrl_kernels::math;
 use rayon::prelude::*;
 
@@ -108,6 +115,15 @@ pub trait PortableOps: Backend {
     /// `lhs · rhs` for `[M, K] · [K, N]` with the fixed accumulation order of [`omrl_kernels::gemm`].
     fn portable_matmul(lhs: FloatTensor<Self>, rhs: FloatTensor<Self>) -> FloatTensor<Self>;
 
+    /// `x · weight + bias` for `[M, K] · [K, N] + [N]`, then the ReLU if `relu`: the bias and ReLU
+    /// in the product's epilogue, the same bits as the separate operations.
+    fn portable_linear(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        relu: bool,
+    ) -> FloatTensor<Self>;
+
     /// `op` applied to every element.
     fn portable_unary(x: FloatTensor<Self>, op: Unary) -> FloatTensor<Self>;
 }
@@ -158,17 +174,29 @@ where
     FlexTensor::from_data(TensorData::new(values, shape))
 }
 
+/// `epilogue(a · b)` as a Flex tensor (shapes come from the views, so a non-2-D operand is refused
+/// by `with_matrix`'s message).
+fn flex_product(lhs: &FlexTensor, rhs: &FlexTensor, epilogue: Epilogue) -> FlexTensor {
+    FlexTensor::from_data(with_matrix(lhs, "the left operand", |a| {
+        with_matrix(rhs, "the right operand", |b| {
+            TensorData::new(product(a, b, epilogue), [a.rows(), b.cols()])
+        })
+    }))
+}
+
 impl PortableOps for Flex {
     fn portable_matmul(lhs: FlexTensor, rhs: FlexTensor) -> FlexTensor {
-        // Shapes come from the views, so a non-2-D operand is refused by `with_matrix`'s message.
-        let product = |a: MatRef, b: MatRef| {
-            let mut out = vec![0.0f32; a.rows() * b.cols()];
-            gemm(a, b, &mut out);
-            TensorData::new(out, [a.rows(), b.cols()])
-        };
-        FlexTensor::from_data(with_matrix(&lhs, "the left operand", |a| {
-            with_matrix(&rhs, "the right operand", |b| product(a, b))
-        }))
+        flex_product(&lhs, &rhs, Epilogue::NONE)
+    }
+
+    fn portable_linear(x: FlexTensor, weight: FlexTensor, bias: FlexTensor, relu: bool) -> FlexTensor {
+        let bias = bias.to_contiguous();
+        assert_eq!(bias.dtype(), DType::F32, "portable linear: the bias must be f32, got {:?}", bias.dtype());
+        let shape = bias.layout().shape();
+        assert_eq!(shape.num_dims(), 1, "portable linear: the bias must be 1-D, got shape {shape:?}");
+        let (start, end) = bias.layout().contiguous_offsets().expect("a contiguous tensor");
+        let values = &bias.storage::<f32>()[start..end];
+        flex_product(&x, &weight, Epilogue { bias: Some(values), relu })
     }
 
     fn portable_unary(x: FlexTensor, op: Unary) -> FlexTensor {
@@ -199,6 +227,39 @@ impl<B: Backend + PortableOps> Backward<B, 2> for MatmulBackward {
     }
 }
 
+/// The backward of [`PortableOps::portable_linear`]: the ReLU's (burn's `relu_backward`), then the
+/// bias add's (burn's broadcast reduction, `sum_dim` over the rows) and the product's.
+#[derive(Debug)]
+struct LinearBackward;
+
+impl<B: Backend + PortableOps> Backward<B, 3> for LinearBackward {
+    /// `(x if the weight needs a gradient, the weight if x needs one, the output if a ReLU followed)`.
+    type State = (Option<FloatTensor<B>>, Option<FloatTensor<B>>, Option<FloatTensor<B>>);
+
+    fn backward(self, ops: Ops<Self::State, 3>, grads: &mut Gradients, _checkpointer: &mut Checkpointer) {
+        let [node_x, node_weight, node_bias] = ops.parents;
+        let (x, weight, output) = ops.state;
+        let grad = grads.consume::<B>(&ops.node);
+        let grad = match output {
+            Some(output) => B::relu_backward(output, grad),
+            None => grad,
+        };
+        if let Some(node) = node_bias {
+            let columns = grad.shape()[1];
+            let sum = B::float_sum_dim(grad.clone(), 0);
+            grads.register::<B>(node.id, B::float_reshape(sum, Shape::new([columns])));
+        }
+        if let Some(node) = node_weight {
+            let x = B::float_transpose(x.expect("saved for the weight gradient"));
+            grads.register::<B>(node.id, B::portable_matmul(x, grad.clone()));
+        }
+        if let Some(node) = node_x {
+            let weight = B::float_transpose(weight.expect("saved for the input gradient"));
+            grads.register::<B>(node.id, B::portable_matmul(grad, weight));
+        }
+    }
+}
+
 #[derive(Debug)]
 struct UnaryBackward(Unary);
 
@@ -223,6 +284,26 @@ impl<B: Backend + PortableOps, C: CheckpointStrategy> PortableOps for Autodiff<B
                 prep.finish(state, B::portable_matmul(lhs, rhs))
             }
             OpsKind::UnTracked(prep) => prep.finish(B::portable_matmul(lhs, rhs)),
+        }
+    }
+
+    fn portable_linear(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        relu: bool,
+    ) -> FloatTensor<Self> {
+        let (x_tracked, weight_tracked) = (x.is_tracked(), weight.is_tracked());
+        let prepared =
+            LinearBackward.prepare::<C>([x.node(), weight.node(), bias.node()]).compute_bound().stateful();
+        let (x, weight, bias) = (x.into_primitive(), weight.into_primitive(), bias.into_primitive());
+        match prepared {
+            OpsKind::Tracked(prep) => {
+                let saved = (weight_tracked.then(|| x.clone()), x_tracked.then(|| weight.clone()));
+                let y = B::portable_linear(x, weight, bias, relu);
+                prep.finish((saved.0, saved.1, relu.then(|| y.clone())), y)
+            }
+            OpsKind::UnTracked(prep) => prep.finish(B::portable_linear(x, weight, bias, relu)),
         }
     }
 
@@ -252,12 +333,28 @@ pub fn matmul(lhs: Tensor<2>, rhs: Tensor<2>) -> Tensor<2> {
     ))
 }
 
-/// `x · W + b` for a burn [`Linear`] layer (replaces `Linear::forward`).
+/// `x · W + b` for a burn [`Linear`] layer (replaces `Linear::forward`), the bias added in the
+/// product's epilogue.
 pub fn linear(x: Tensor<2>, layer: &Linear) -> Tensor<2> {
-    let y = matmul(x, layer.weight.val());
+    dense(x, layer, false)
+}
+
+/// `relu(x · W + b)` for a burn [`Linear`] layer: the bias and the ReLU in the product's epilogue,
+/// the same bits as [`linear`] followed by `activation::relu`.
+pub fn linear_relu(x: Tensor<2>, layer: &Linear) -> Tensor<2> {
+    dense(x, layer, true)
+}
+
+fn dense(x: Tensor<2>, layer: &Linear, relu: bool) -> Tensor<2> {
     match &layer.bias {
-        Some(bias) => y + bias.val().unsqueeze_dim(0),
-        None => y,
+        Some(bias) => Tensor::from_dispatch(<Dispatch as PortableOps>::portable_linear(
+            x.into_dispatch(),
+            layer.weight.val().into_dispatch(),
+            bias.val().into_dispatch(),
+            relu,
+        )),
+        None if relu => burn::tensor::activation::relu(matmul(x, layer.weight.val())),
+        None => matmul(x, layer.weight.val()),
     }
 }
 

@@ -2,8 +2,9 @@
 //! own operations (gradients, to float tolerance).
 #![allow(clippy::disallowed_methods)] // burn's own ops are the reference here
 
+use burn::nn::LinearConfig;
 use burn::tensor::{Device, Tensor, TensorData};
-use omrl_kernels::gemm::{MatRef, gemm_reference};
+use omrl_kernels::gemm::{Epilogue, MatRef, gemm_reference};
 
 use super::*;
 use crate::nn::host;
@@ -24,11 +25,43 @@ fn matmul_is_the_kernel_bit_for_bit_including_transposed_views() {
     let got = host(matmul(a.clone(), b.clone().transpose()));
     let (ha, hb) = (host(a), host(b));
     let mut expect = vec![0.0; 7 * 19];
-    gemm_reference(MatRef::row_major(&ha, 7, 33), MatRef::row_major(&hb, 19, 33).t(), &mut expect);
+    gemm_reference(
+        MatRef::row_major(&ha, 7, 33),
+        MatRef::row_major(&hb, 19, 33).t(),
+        Epilogue::NONE,
+        &mut expect,
+    );
     assert_eq!(
         got.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
         expect.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
     );
+}
+
+fn bits(values: &[f32]) -> Vec<u32> {
+    values.iter().map(|x| x.to_bits()).collect()
+}
+
+/// The fused dense layer gives the bits of the product, burn's broadcast add and burn's ReLU, in
+/// its output and in the gradients of its input, weight and bias.
+#[test]
+fn fused_linear_layers_are_the_separate_operations_bit_for_bit() {
+    let dev = Device::flex().autodiff();
+    let layer = LinearConfig::new(33, 19).init(&dev);
+    for relu_on in [false, true] {
+        let x = grid(40, 33, 1.5, &dev).require_grad();
+        let fused = if relu_on { linear_relu(x.clone(), &layer) } else { linear(x.clone(), &layer) };
+        let x2 = grid(40, 33, 1.5, &dev).require_grad();
+        let bias = layer.bias.as_ref().expect("a bias").val();
+        let separate = matmul(x2.clone(), layer.weight.val()) + bias.unsqueeze_dim(0);
+        let separate = if relu_on { burn::tensor::activation::relu(separate) } else { separate };
+        assert_eq!(bits(&host(fused.clone())), bits(&host(separate.clone())), "forward, relu {relu_on}");
+        let g = (fused.clone() * fused).sum().backward();
+        let g2 = (separate.clone() * separate).sum().backward();
+        assert_eq!(bits(&host(x.grad(&g).unwrap())), bits(&host(x2.grad(&g2).unwrap())), "input gradient");
+        let (w, b) = (layer.weight.val(), layer.bias.as_ref().unwrap().val());
+        assert_eq!(bits(&host(w.grad(&g).unwrap())), bits(&host(w.grad(&g2).unwrap())), "weight gradient");
+        assert_eq!(bits(&host(b.grad(&g).unwrap())), bits(&host(b.grad(&g2).unwrap())), "bias gradient");
+    }
 }
 
 #[test]
