@@ -70,9 +70,10 @@ trait Lanes: Copy {
 
 /// Copies the `live` rows `r0..r0 + live` of a strided `a`'s columns `k0..k0 + kc` into `dst`,
 /// step-major (`dst[s·ROWS + r] = a[r0 + r][k0 + s]`), zeros for the rows of the tile past `live`.
-/// Packing per tile keeps these strided reads interleaved with the tile's arithmetic; packing all
-/// of `a` up front was measured slower (76 against 88 GFLOP/s on the `xᵀ·g` of 16,384 rows, the
-/// means of three interleaved runs).
+/// Packing per tile keeps these strided reads interleaved with the tile's arithmetic. Two
+/// alternatives were measured slower on the `xᵀ·g` of 16,384 rows: packing all of `a` up front
+/// (76 against 88 GFLOP/s, means of three interleaved runs) and packing 16 tiles at a time, each of
+/// `x`'s rows read once per K block (57 against 98, two interleaved runs).
 #[inline(always)]
 fn pack_a<const ROWS: usize>(a: MatRef, r0: usize, live: usize, k0: usize, kc: usize, dst: &mut [f32]) {
     let dst = &mut dst[..kc * ROWS];
