@@ -18,6 +18,7 @@ import os
 import platform
 import subprocess
 import sys
+import tempfile
 import time
 
 import torch
@@ -85,6 +86,51 @@ def mlp_step(widths, batch, reps):
         opt.step()
 
     return timed(step, 2, reps)
+
+
+def mlp_numerics(omrl, steps=3):
+    """The MLP steps' numbers on both sides: omrl writes its batch, target, initial weights, losses
+    and trained weights (`omrl bench mlp --out`); PyTorch repeats the same Adam steps from the same
+    weights and batch. Per workload: the largest relative difference of a step's loss, and the
+    largest difference of a trained weight in units of the learning rate (Adam moves a weight by
+    about lr per step, so 0.01 means a hundredth of one step)."""
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run([omrl, "bench", "mlp", "--steps", str(steps), "--out", tmp, "--json"], check=True,
+                       capture_output=True, env={**os.environ, "RAYON_NUM_THREADS": str(THREADS)})
+        for name in ("A", "B"):
+            d = os.path.join(tmp, f"mlp-{name}")
+            with open(os.path.join(d, "trace.json")) as f:
+                trace = json.load(f)
+            widths, batch, adam = trace["widths"], trace["batch"], trace["adam"]
+            load = lambda file, shape: torch.from_file(os.path.join(d, file), size=math.prod(shape),
+                                                       dtype=torch.float32).reshape(shape)
+            net = mlp(widths)
+            linears = [m for m in net if isinstance(m, nn.Linear)]
+            with torch.no_grad():
+                for i, (lin, (a, b)) in enumerate(zip(linears, zip(widths[:-1], widths[1:]))):
+                    lin.weight.copy_(load(f"initial-w{i}.f32", [a, b]).t())
+                    lin.bias.copy_(load(f"initial-b{i}.f32", [b]))
+            x, y = load("x.f32", [batch, widths[0]]), load("y.f32", [batch, widths[-1]])
+            opt = torch.optim.Adam(net.parameters(), lr=adam["lr"], betas=(adam["beta_1"], adam["beta_2"]),
+                                   eps=adam["epsilon"])
+            losses = []
+            for _ in range(steps):
+                loss = F.mse_loss(net(x), y)
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                opt.step()
+                losses.append(loss.item())
+            loss_rel = max(abs(p - o) / abs(o) for p, o in zip(losses, trace["losses"]))
+            weight_gap = 0.0
+            with torch.no_grad():
+                for i, (lin, (a, b)) in enumerate(zip(linears, zip(widths[:-1], widths[1:]))):
+                    for got, file, shape in ((lin.weight.t(), f"trained-w{i}.f32", [a, b]),
+                                             (lin.bias, f"trained-b{i}.f32", [b])):
+                        weight_gap = max(weight_gap, (got - load(file, shape)).abs().max().item())
+            out.append({"workload": f"MLP train step {name}", "steps": steps, "loss_max_rel_diff": loss_rel,
+                        "weight_max_abs_diff": weight_gap, "weight_max_abs_diff_in_lr": weight_gap / adam["lr"]})
+    return out
 
 
 # ---- SAC behaviour update (docs/dataset.md §2.2) --------------------------------------------------
@@ -411,11 +457,18 @@ def main():
         per = ", ".join(f"{x:.2f}" for x in r["speedups_per_round"])
         print(f'| {r["workload"]} | {r["shape"]} | {r["pytorch_ms"]:.3f} | {r["omrl_ms"]:.3f} | '
               f'{r["speedup"]:.2f}× | {per} | {fmt(r["pytorch_peak_rss_mib"])} / {fmt(r["omrl_peak_rss_mib"])} |')
+    numerics = mlp_numerics(a.omrl)
+    print("\nNumerics: the same Adam steps from omrl's initial weights and batch on both sides\n")
+    print("| workload | steps | largest relative loss difference | largest trained-weight difference (in lr) |")
+    print("|---|---|---|---|")
+    for r in numerics:
+        print(f'| {r["workload"]} | {r["steps"]} | {r["loss_max_rel_diff"]:.1e} | '
+              f'{r["weight_max_abs_diff"]:.1e} ({r["weight_max_abs_diff_in_lr"]:.3f}) |')
     if a.out:
         os.makedirs(a.out, exist_ok=True)
         with open(os.path.join(a.out, "vs-pytorch.json"), "w") as f:
             json.dump({"torch": torch.__version__, "threads": THREADS, "rounds": len(rounds),
-                       "pytorch_import_rss_mib": import_rss, "rows": rows}, f,
+                       "pytorch_import_rss_mib": import_rss, "rows": rows, "numerics": numerics}, f,
                       indent=2)
     return 0
 

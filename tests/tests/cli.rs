@@ -405,6 +405,34 @@ fn bench_eval_reports_its_steps() {
     assert!(rows[0]["us_per_step"].as_f64().unwrap() > 0.0);
 }
 
+/// `omrl bench mlp --out` writes each workload's batch, weights and losses for the numerics check
+/// against PyTorch; an output path that cannot be a directory is an error naming it.
+#[test]
+fn bench_mlp_writes_its_trace() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = omrl(&["bench", "mlp", "--steps", "1", "--json", "--out", dir.path().to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let a = dir.path().join("mlp-A");
+    let trace: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("trace.json")).unwrap()).unwrap();
+    assert_eq!(trace["widths"], serde_json::json!([40, 256, 256, 256, 1]));
+    assert_eq!(trace["losses"].as_array().unwrap().len(), 1);
+    assert!(trace["losses"][0].as_f64().unwrap() > 0.0);
+    let size = |file: &str| std::fs::metadata(a.join(file)).unwrap().len();
+    assert_eq!(size("x.f32"), 4096 * 40 * 4);
+    assert_eq!(size("initial-w0.f32"), 40 * 256 * 4);
+    assert_eq!(size("trained-b3.f32"), 4);
+    assert_ne!(
+        std::fs::read(a.join("initial-w0.f32")).unwrap(),
+        std::fs::read(a.join("trained-w0.f32")).unwrap()
+    );
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let bad = omrl(&["bench", "mlp", "--steps", "1", "--out", file.to_str().unwrap()]);
+    assert!(!bad.status.success());
+    assert!(stderr(&bad).contains("a-file"), "{}", stderr(&bad));
+}
+
 /// `OMRL_ISA` forces a kernel path (docs/determinism.md): an unknown name is refused with the
 /// variable, the value and the choices; a path this CPU has is accepted.
 #[test]
