@@ -4,7 +4,7 @@
 use super::{Epilogue, KC, MatRef, NC};
 
 /// The most rows any path's register tile has.
-pub(super) const MAX_ROWS: usize = 8;
+const MAX_ROWS: usize = 8;
 
 /// One kernel path: a register tile of `ROWS` output rows × `2·LANES` output columns.
 ///
