@@ -8,8 +8,12 @@
 //! (mean 11%) in alternating side-by-side runs. Small networks (256-wide) are unaffected.
 
 /// Makes glibc's malloc keep freed memory for reuse: serve blocks up to 32 MiB from the heap
-/// (`M_MMAP_THRESHOLD`) and never trim the heap (`M_TRIM_THRESHOLD = −1`). The process's
-/// resident memory then stays at its peak instead of shrinking. Results are unaffected.
+/// (`M_MMAP_THRESHOLD`), never trim the heap (`M_TRIM_THRESHOLD = −1`), and serve every thread
+/// from that one heap (`M_ARENA_MAX = 1`). Threads other than the main one otherwise get their own
+/// arenas, made of 64 MiB heaps that glibc unmaps as soon as one empties, whatever the trim
+/// threshold: the SAC `paper` update run on a pool worker (docs/determinism.md §Threads) took
+/// 288,000 page faults in 10 updates instead of 23,000, and 12–18% longer. The process's resident
+/// memory stays at its peak instead of shrinking. Results are unaffected.
 ///
 /// Process-global, so it is for binaries (`omrl`, examples) to call once at start-up; returns
 /// whether the setting was applied (only on glibc Linux; elsewhere a no-op returning `false`).
@@ -20,6 +24,7 @@ pub fn retain_freed_memory() -> bool {
         unsafe {
             libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20) == 1
                 && libc::mallopt(libc::M_TRIM_THRESHOLD, -1) == 1
+                && libc::mallopt(libc::M_ARENA_MAX, 1) == 1
         }
     }
     #[cfg(not(all(target_os = "linux", target_env = "gnu")))]

@@ -103,15 +103,9 @@ def mlp_numerics(omrl, steps=3):
             with open(os.path.join(d, "trace.json")) as f:
                 trace = json.load(f)
             widths, batch, adam = trace["widths"], trace["batch"], trace["adam"]
-            load = lambda file, shape: torch.from_file(os.path.join(d, file), size=math.prod(shape),
-                                                       dtype=torch.float32).reshape(shape)
             net = mlp(widths)
-            linears = [m for m in net if isinstance(m, nn.Linear)]
-            with torch.no_grad():
-                for i, (lin, (a, b)) in enumerate(zip(linears, zip(widths[:-1], widths[1:]))):
-                    lin.weight.copy_(load(f"initial-w{i}.f32", [a, b]).t())
-                    lin.bias.copy_(load(f"initial-b{i}.f32", [b]))
-            x, y = load("x.f32", [batch, widths[0]]), load("y.f32", [batch, widths[-1]])
+            set_linears(net, d, "initial")
+            x, y = load_f32(d, "x.f32", [batch, widths[0]]), load_f32(d, "y.f32", [batch, widths[-1]])
             opt = torch.optim.Adam(net.parameters(), lr=adam["lr"], betas=(adam["beta_1"], adam["beta_2"]),
                                    eps=adam["epsilon"])
             losses = []
@@ -122,12 +116,7 @@ def mlp_numerics(omrl, steps=3):
                 opt.step()
                 losses.append(loss.item())
             loss_rel = max(abs(p - o) / abs(o) for p, o in zip(losses, trace["losses"]))
-            weight_gap = 0.0
-            with torch.no_grad():
-                for i, (lin, (a, b)) in enumerate(zip(linears, zip(widths[:-1], widths[1:]))):
-                    for got, file, shape in ((lin.weight.t(), f"trained-w{i}.f32", [a, b]),
-                                             (lin.bias, f"trained-b{i}.f32", [b])):
-                        weight_gap = max(weight_gap, (got - load(file, shape)).abs().max().item())
+            weight_gap = linears_gap(net, d, "trained")
             out.append({"workload": f"MLP train step {name}", "steps": steps, "loss_max_rel_diff": loss_rel,
                         "weight_max_abs_diff": weight_gap, "weight_max_abs_diff_in_lr": weight_gap / adam["lr"]})
     return out
@@ -147,8 +136,8 @@ class Actor(nn.Module):
         return mu, log_std.exp()
 
 
-def squashed_sample(mu, std):
-    u = mu + std * torch.randn_like(mu)
+def squashed_sample(mu, std, eps):
+    u = mu + std * eps
     a = torch.tanh(u)
     logp = (-0.5 * ((u - mu) / std) ** 2 - std.log() - 0.5 * math.log(2 * math.pi)).sum(-1, keepdim=True)
     # pytorch_sac's TanhTransform log-det: 2·(log 2 − u − softplus(−2u)).
@@ -166,52 +155,151 @@ class Twin(nn.Module):
         return self.q1(x), self.q2(x)
 
 
+# The SAC settings of the `paper` and `fast` profiles (docs/dataset.md §2.2) but for the sizes.
+SAC = {"actor_lr": 1e-4, "critic_lr": 1e-4, "alpha_lr": 1e-4, "adam_betas": (0.9, 0.999), "discount": 0.99,
+       "critic_tau": 0.005, "critic_target_update_frequency": 2, "actor_update_frequency": 1,
+       "log_std_bounds": (-5.0, 2.0)}
+
+
+class Sac:
+    """pytorch_sac's agent at `cfg`; `update` takes the minibatch and both noises, so that it can
+    repeat omrl's updates draw for draw."""
+
+    def __init__(self, cfg, hidden, depth, obs, act, log_alpha, eps=1e-8):
+        self.cfg, self.act = cfg, act
+        self.actor, self.critic = Actor(obs, act, hidden, depth, cfg["log_std_bounds"]), Twin(obs + act, hidden, depth)
+        self.target = Twin(obs + act, hidden, depth)
+        self.target.load_state_dict(self.critic.state_dict())
+        self.log_alpha = torch.tensor(log_alpha, requires_grad=True)
+        betas = tuple(cfg["adam_betas"])
+        self.opts = [torch.optim.Adam(p, lr=lr, betas=betas, eps=eps) for p, lr in
+                     ((self.actor.parameters(), cfg["actor_lr"]), (self.critic.parameters(), cfg["critic_lr"]),
+                      ([self.log_alpha], cfg["alpha_lr"]))]
+        self.count = 0
+
+    def update(self, o, a, r, o2, not_done, eps_target, eps_actor):
+        """One update; returns (critic loss, actor loss or None)."""
+        cfg = self.cfg
+        with torch.no_grad():
+            a2, logp2 = squashed_sample(*self.actor(o2), eps_target)
+            t1, t2 = self.target(torch.cat([o2, a2], -1))
+            y = r + not_done * cfg["discount"] * (torch.min(t1, t2) - self.log_alpha.exp() * logp2)
+        q1, q2 = self.critic(torch.cat([o, a], -1))
+        loss = F.mse_loss(q1, y) + F.mse_loss(q2, y)
+        self.opts[1].zero_grad(set_to_none=True)
+        loss.backward()
+        self.opts[1].step()
+        actor_loss = None
+        if self.count % cfg["actor_update_frequency"] == 0:
+            ap, logp = squashed_sample(*self.actor(o), eps_actor)
+            for p in self.critic.parameters():
+                p.requires_grad_(False)
+            c1, c2 = self.critic(torch.cat([o, ap], -1))
+            for p in self.critic.parameters():
+                p.requires_grad_(True)
+            actor_loss = (self.log_alpha.exp().detach() * logp - torch.min(c1, c2)).mean()
+            self.opts[0].zero_grad(set_to_none=True)
+            actor_loss.backward()
+            self.opts[0].step()
+            alpha_loss = (self.log_alpha.exp() * (-logp - (-self.act)).detach()).mean()
+            self.opts[2].zero_grad(set_to_none=True)
+            alpha_loss.backward()
+            self.opts[2].step()
+        if self.count % cfg["critic_target_update_frequency"] == 0:
+            with torch.no_grad():
+                tau = cfg["critic_tau"]
+                for p, q in zip(self.target.parameters(), self.critic.parameters()):
+                    p.mul_(1 - tau).add_(tau * q)
+        self.count += 1
+        return loss.item(), None if actor_loss is None else actor_loss.item()
+
+
 def sac_update(hidden, depth, batch, reps, obs=2, act=2):
     torch.manual_seed(0)
-    actor, critic = Actor(obs, act, hidden, depth), Twin(obs + act, hidden, depth)
-    target = Twin(obs + act, hidden, depth)
-    target.load_state_dict(critic.state_dict())
-    log_alpha = torch.tensor(math.log(0.1), requires_grad=True)
-    opts = [torch.optim.Adam(p, lr=1e-4, betas=(0.9, 0.999)) for p in
-            (actor.parameters(), critic.parameters(), [log_alpha])]
+    agent = Sac(SAC, hidden, depth, obs, act, math.log(0.1))
     n = 2 * batch
     buf = [torch.rand(n, d) * 2 - 1 for d in (obs, act, 1, obs)]
     not_done = torch.ones(n, 1)
-    count = [0]
 
     def step():
         idx = torch.randint(0, n, (batch,))
         o, a, r, o2 = (t[idx] for t in buf)
-        with torch.no_grad():
-            a2, logp2 = squashed_sample(*actor(o2))
-            t1, t2 = target(torch.cat([o2, a2], -1))
-            y = r + not_done[idx] * 0.99 * (torch.min(t1, t2) - log_alpha.exp() * logp2)
-        q1, q2 = critic(torch.cat([o, a], -1))
-        loss = F.mse_loss(q1, y) + F.mse_loss(q2, y)
-        opts[1].zero_grad(set_to_none=True)
-        loss.backward()
-        opts[1].step()
-        ap, logp = squashed_sample(*actor(o))
-        for p in critic.parameters():
-            p.requires_grad_(False)
-        c1, c2 = critic(torch.cat([o, ap], -1))
-        for p in critic.parameters():
-            p.requires_grad_(True)
-        actor_loss = (log_alpha.exp().detach() * logp - torch.min(c1, c2)).mean()
-        opts[0].zero_grad(set_to_none=True)
-        actor_loss.backward()
-        opts[0].step()
-        alpha_loss = (log_alpha.exp() * (-logp - (-act)).detach()).mean()
-        opts[2].zero_grad(set_to_none=True)
-        alpha_loss.backward()
-        opts[2].step()
-        if count[0] % 2 == 0:
-            with torch.no_grad():
-                for p, q in zip(target.parameters(), critic.parameters()):
-                    p.mul_(1 - 0.005).add_(0.005 * q)
-        count[0] += 1
+        agent.update(o, a, r, o2, not_done[idx], torch.randn(batch, act), torch.randn(batch, act))
 
     return timed(step, 2, reps)
+
+
+def load_f32(d, file, shape):
+    return torch.from_file(os.path.join(d, file), size=math.prod(shape), dtype=torch.float32).reshape(shape)
+
+
+def set_linears(net, d, prefix):
+    """Copies omrl's `<prefix>-w<i>.f32` (`[input, output]`) and `-b<i>.f32` into `net`'s linears."""
+    with torch.no_grad():
+        for i, lin in enumerate(m for m in net if isinstance(m, nn.Linear)):
+            lin.weight.copy_(load_f32(d, f"{prefix}-w{i}.f32", [lin.in_features, lin.out_features]).t())
+            lin.bias.copy_(load_f32(d, f"{prefix}-b{i}.f32", [lin.out_features]))
+
+
+def linears_gap(net, d, prefix):
+    """The largest absolute difference between `net`'s linears and omrl's `<prefix>-…` files."""
+    gap = 0.0
+    with torch.no_grad():
+        for i, lin in enumerate(m for m in net if isinstance(m, nn.Linear)):
+            w = load_f32(d, f"{prefix}-w{i}.f32", [lin.in_features, lin.out_features]).t()
+            b = load_f32(d, f"{prefix}-b{i}.f32", [lin.out_features])
+            gap = max(gap, (lin.weight - w).abs().max().item(), (lin.bias - b).abs().max().item())
+    return gap
+
+
+def sac_numerics(omrl, steps=3):
+    """The SAC updates' numbers on both sides: omrl writes its networks before and after, and each
+    update's minibatch, noise and logged losses (`omrl bench sac --out`); PyTorch repeats the same
+    updates from the same weights with the same draws. Per profile: the largest relative difference
+    of a logged loss, and the largest difference of a trained weight in units of the smallest
+    learning rate."""
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run([omrl, "bench", "sac", "--profile", "paper", "--profile", "fast", "--iters", str(steps),
+                        "--out", tmp, "--json"], check=True, capture_output=True,
+                       env={**os.environ, "RAYON_NUM_THREADS": str(THREADS)})
+        for prof in ("paper", "fast"):
+            d = os.path.join(tmp, f"sac-{prof}")
+            with open(os.path.join(d, "trace.json")) as f:
+                trace = json.load(f)
+            cfg, o_dim, a_dim = trace["sac"], trace["obs_dim"], trace["action_dim"]
+            agent = Sac(cfg, cfg["hidden_dim"], cfg["hidden_depth"], o_dim, a_dim, trace["log_alpha"],
+                        trace["adam_epsilon"])
+            set_linears(agent.actor.trunk, d, "initial-actor")
+            for i, (q, t) in enumerate(((agent.critic.q1, agent.target.q1), (agent.critic.q2, agent.target.q2))):
+                set_linears(q, d, f"initial-q{i + 1}")
+                set_linears(t, d, f"initial-q{i + 1}-target")
+            n, b = trace["steps"], cfg["batch_size"]
+            batch = [load_f32(d, f, [n, b, w]) for f, w in (("obs.f32", o_dim), ("actions.f32", a_dim),
+                                                            ("rewards.f32", 1), ("next-obs.f32", o_dim),
+                                                            ("not-done.f32", 1), ("target-noise.f32", a_dim))]
+            actor_updates = sum(u["actor_updated"] for u in trace["updates"])
+            actor_noise, k = load_f32(d, "actor-noise.f32", [actor_updates, b, a_dim]), 0
+            rel = 0.0
+            for s, logged in enumerate(trace["updates"]):
+                eps_actor = None
+                if logged["actor_updated"]:
+                    eps_actor, k = actor_noise[k], k + 1
+                critic, actor = agent.update(*(x[s] for x in batch), eps_actor)
+                rel = max(rel, abs(critic - logged["critic_loss"]) / abs(logged["critic_loss"]))
+                if actor is not None:
+                    rel = max(rel, abs(actor - logged["actor_loss"]) / abs(logged["actor_loss"]))
+            gap = max([linears_gap(agent.actor.trunk, d, "trained-actor")]
+                      + [linears_gap(net, d, f"trained-q{i + 1}{suffix}")
+                         for i, pair in enumerate(((agent.critic.q1, agent.target.q1),
+                                                   (agent.critic.q2, agent.target.q2)))
+                         for net, suffix in zip(pair, ("", "-target"))])
+            alpha_gap = abs(agent.log_alpha.exp().item() - trace["updates"][-1]["alpha"])
+            lr = min(cfg["actor_lr"], cfg["critic_lr"])
+            out.append({"workload": f"SAC update `{prof}`", "steps": n, "loss_max_rel_diff": rel,
+                        "weight_max_abs_diff": gap, "weight_max_abs_diff_in_lr": gap / lr,
+                        "alpha_abs_diff": alpha_gap})
+    return out
 
 
 # ---- The CSRO training step (docs/backbone.md §3.3) ----------------------------------------------
@@ -390,21 +478,22 @@ def measure(torch_fn):
 
 
 def one_round(omrl, reps):
-    """Every workload once on each side: rows of (name, shape, PyTorch s, omrl s, RSS, RSS)."""
+    """Every workload once on each side: rows of (name, shape, PyTorch s, omrl s, RSS, RSS, the
+    products' FLOPs as omrl counts them, or None where the workload is not product-bound)."""
     rows = []
     mlp_omrl = {r["workload"]: r for r in omrl_json(omrl, ["mlp", "--steps", str(reps)])}
     for name, widths, batch in (("A", [40, 256, 256, 256, 1], 4096), ("B", [27, 200, 200, 200, 20], 16384)):
         mean, _, rss = measure(lambda: mlp_step(widths, batch, reps))
         o = mlp_omrl[name]
         rows.append((f"MLP train step {name}", f"{widths} @ {batch}", mean, o["ms_per_step"] / 1e3, rss,
-                     o["peak_rss_mib"]))
+                     o["peak_rss_mib"], o["gflops"] * o["ms_per_step"] * 1e6))
     sac_omrl = {r["profile"]: r for r in omrl_json(omrl, ["sac", "--profile", "paper", "--profile", "fast",
                                                           "--iters", str(reps)])}
     for prof, hidden, batch in (("paper", 1024, 1024), ("fast", 256, 256)):
         mean, _, rss = measure(lambda: sac_update(hidden, 2, batch, reps))
         o = sac_omrl[prof]
         rows.append((f"SAC update `{prof}`", f"{hidden}×2, batch {batch}", mean, o["ms_per_update"] / 1e3, rss,
-                     o["peak_rss_mib"]))
+                     o["peak_rss_mib"], o["gflops"] * o["ms_per_update"] * 1e6))
     csro_reps = max(2, reps // 3)
     for family, obs, act, n_ctx, brac, lam, scale, gamma in (
             ("point-robot", 2, 2, 1024, False, 25.0, 100.0, 0.9),
@@ -412,14 +501,15 @@ def one_round(omrl, reps):
         mean, _, rss = measure(lambda: csro_step(obs, act, n_ctx, brac, lam, csro_reps,
                                                           reward_scale=scale, discount=gamma))
         o = omrl_json(omrl, ["csro", "--env", family, "--profile", "paper", "--steps", str(csro_reps)])[0]
-        rows.append((f"CSRO step {family} `paper`", o["shape"], mean, o["s_per_step"], rss, o["peak_rss_mib"]))
+        rows.append((f"CSRO step {family} `paper`", o["shape"], mean, o["s_per_step"], rss, o["peak_rss_mib"],
+                     o["gflop_per_step"] * 1e9))
     runs = max(3, reps)
     peak_rss_reset()
     per_step, _ = eval_steps(runs)
     rss = peak_rss_mib()
     o = omrl_json(omrl, ["eval", "--env", "point-robot", "--profile", "paper", "--runs", str(runs)])[0]
     rows.append(("evaluation env step, point-robot", "policy + encoder + env", per_step, o["us_per_step"] / 1e6,
-                 rss, o["peak_rss_mib"]))
+                 rss, o["peak_rss_mib"], None))
     return rows
 
 
@@ -446,7 +536,7 @@ def main():
         rss = lambda i: max((x[i] for x in per if x[i] is not None), default=None)
         rows.append({"workload": name, "shape": shape, "pytorch_ms": t * 1e3, "omrl_ms": o * 1e3,
                      "speedup": t / o, "speedups_per_round": [x[2] / x[3] for x in per],
-                     "pytorch_peak_rss_mib": rss(4), "omrl_peak_rss_mib": rss(5)})
+                     "pytorch_peak_rss_mib": rss(4), "omrl_peak_rss_mib": rss(5), "flops": per[0][6]})
     print(f"torch {torch.__version__}, {THREADS} threads each, medians of {len(rounds)} rounds; "
           f"{platform.machine()}; the PyTorch process holds {import_rss:.0f} MiB after `import torch`\n")
     print("| workload | shape | PyTorch ms | omrl ms | speed-up (PyTorch / omrl) | per round | "
@@ -457,8 +547,19 @@ def main():
         per = ", ".join(f"{x:.2f}" for x in r["speedups_per_round"])
         print(f'| {r["workload"]} | {r["shape"]} | {r["pytorch_ms"]:.3f} | {r["omrl_ms"]:.3f} | '
               f'{r["speedup"]:.2f}× | {per} | {fmt(r["pytorch_peak_rss_mib"])} / {fmt(r["omrl_peak_rss_mib"])} |')
-    numerics = mlp_numerics(a.omrl)
-    print("\nNumerics: the same Adam steps from omrl's initial weights and batch on both sides\n")
+    print("\nWhat 1.5× would take: each workload's products (FLOPs as omrl counts them, the minimum the "
+          "algorithm needs) at the rate each side reached, and the rate omrl would need\n")
+    print("| workload | GFLOP of products | PyTorch GFLOP/s | omrl GFLOP/s | GFLOP/s needed for 1.5× |")
+    print("|---|---|---|---|---|")
+    for r in rows:
+        if r["flops"] is None:
+            continue
+        g = r["flops"] / 1e9
+        print(f'| {r["workload"]} | {g:.2f} | {g / r["pytorch_ms"] * 1e3:.0f} | {g / r["omrl_ms"] * 1e3:.0f} | '
+              f'{1.5 * g / r["pytorch_ms"] * 1e3:.0f} |')
+    numerics = mlp_numerics(a.omrl) + sac_numerics(a.omrl)
+    print("\nNumerics: the same steps from omrl's initial weights, batches and noise on both sides (MLP: "
+          "Adam steps; SAC: whole updates, critic and actor losses)\n")
     print("| workload | steps | largest relative loss difference | largest trained-weight difference (in lr) |")
     print("|---|---|---|---|")
     for r in numerics:

@@ -211,29 +211,36 @@ fn pack(b: MatRef, cols: usize) -> Vec<f32> {
     }
 }
 
-/// [`pack`] for `COLS`-wide panels.
+/// [`pack`] for `COLS`-wide panels. Every element, padding included, is written once: no zero fill
+/// first (for the weight gradients' `b`, 16,384 × 200, the fill cost as much as a tenth of the
+/// product).
 fn pack_for<const COLS: usize>(b: MatRef) -> Vec<f32> {
     let panels = b.cols.div_ceil(COLS);
     let block_len = KC * panels * COLS;
-    let mut packed = vec![0.0f32; b.rows * panels * COLS];
-    packed.par_chunks_mut(block_len).enumerate().for_each(|(kb, block)| {
+    let len = b.rows * panels * COLS;
+    let mut packed = Vec::with_capacity(len);
+    packed.spare_capacity_mut()[..len].par_chunks_mut(block_len).enumerate().for_each(|(kb, block)| {
         let (k0, kc) = (kb * KC, block.len() / (panels * COLS));
         for (p, panel) in block.chunks_exact_mut(kc * COLS).enumerate() {
             let (j0, width) = (p * COLS, COLS.min(b.cols - p * COLS));
             for (s, row) in panel.chunks_exact_mut(COLS).enumerate() {
-                let k = k0 + s;
-                let start = k * b.row_stride + j0 * b.col_stride;
+                let start = (k0 + s) * b.row_stride + j0 * b.col_stride;
                 if b.col_stride == 1 && width == COLS {
-                    row.copy_from_slice(&b.data[start..start + COLS]);
+                    let src: &[f32; COLS] =
+                        b.data[start..start + COLS].try_into().expect("a whole panel row");
+                    row.iter_mut().zip(src).for_each(|(slot, x)| {
+                        slot.write(*x);
+                    });
                 } else {
-                    row[..width]
-                        .iter_mut()
-                        .enumerate()
-                        .for_each(|(j, slot)| *slot = b.data[start + j * b.col_stride]);
+                    row.iter_mut().enumerate().for_each(|(j, slot)| {
+                        slot.write(if j < width { b.data[start + j * b.col_stride] } else { 0.0 });
+                    });
                 }
             }
         }
     });
+    // SAFETY: the loop above wrote all `len` elements.
+    unsafe { packed.set_len(len) };
     packed
 }
 
@@ -253,11 +260,13 @@ fn drive<K: tile::Kernel>(a: MatRef, b: MatRef, epilogue: Epilogue, out: &mut [M
     }
     let packed = pack(b, K::COLS);
     // Row blocks of whole tiles: about four per thread for tall products, so each block reuses the
-    // packed `b` over many rows; one tile each for short ones (the weight gradients' 200 rows over
-    // K = 16,384), which balances best over the threads (measured: 96 GFLOP/s against 65 with one
-    // block per thread). The split cannot change a result: each output is computed by one thread.
+    // packed `b` over many rows and the pool can balance them; one per thread for short ones (the
+    // weight gradients' 200 rows over K = 16,384), so each K block of the packed `b` is read from
+    // L3 once per thread, not once per tile (measured: median 112 GFLOP/s against 93 with one tile
+    // per block, 8 interleaved runs). The split cannot change a result: each output is computed by
+    // one thread.
     let (tiles, threads) = (m.div_ceil(K::ROWS), rayon::current_num_threads());
-    let blocks = if tiles >= 16 * threads { 4 * threads } else { tiles };
+    let blocks = if tiles >= 16 * threads { 4 * threads } else { threads.min(tiles) };
     let block = tiles.div_ceil(blocks) * K::ROWS;
     let run = |(index, rows): (usize, &mut [MaybeUninit<f32>])| {
         let start = index * block;

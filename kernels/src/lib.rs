@@ -10,6 +10,8 @@
 //!   forcible by a setting (`OMRL_ISA`), so tests can run every path this machine has.
 //! - [`math`]: transcendental functions (`exp`, `ln`, `tanh`, …) from one portable
 //!   implementation (the `libm` crate, pure Rust) instead of the platform's libm.
+//! - [`pool`]: runs a command or job on a rayon pool's worker, so that the products' parallel loops
+//!   start from a pool thread instead of waking the pool from outside for every product.
 //! - [`normal`]: standard-normal draws computed with [`math`], replacing samplers that call the
 //!   platform's libm.
 //!
@@ -20,3 +22,4 @@ pub mod gemm;
 pub mod isa;
 pub mod math;
 pub mod normal;
+pub mod pool;

@@ -433,6 +433,38 @@ fn bench_mlp_writes_its_trace() {
     assert!(stderr(&bad).contains("a-file"), "{}", stderr(&bad));
 }
 
+/// `omrl bench sac --out` writes what PyTorch needs to repeat the updates: the networks before and
+/// after, each update's minibatch and noise, and the logged losses; a path that is a file is an
+/// error naming it.
+#[test]
+fn bench_sac_writes_its_trace() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let o = omrl(&["bench", "sac", "--profile", "fast", "--iters", "2", "--json", "--out", out]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d = dir.path().join("sac-fast");
+    let trace: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("trace.json")).unwrap()).unwrap();
+    assert_eq!(trace["sac"]["hidden_dim"], 256);
+    let updates = trace["updates"].as_array().unwrap();
+    assert_eq!(updates.len(), 2);
+    assert!(updates.iter().all(|u| u["critic_loss"].as_f64().unwrap() > 0.0 && u["actor_updated"] == true));
+    let size = |file: &str| std::fs::metadata(d.join(file)).unwrap().len();
+    assert_eq!(size("obs.f32"), 2 * 256 * 2 * 4);
+    assert_eq!(size("rewards.f32"), 2 * 256 * 4);
+    assert_eq!(size("actor-noise.f32"), 2 * 256 * 2 * 4);
+    assert_eq!(size("initial-q2-target-w1.f32"), 256 * 256 * 4);
+    assert_ne!(
+        std::fs::read(d.join("initial-actor-w0.f32")).unwrap(),
+        std::fs::read(d.join("trained-actor-w0.f32")).unwrap()
+    );
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let bad = omrl(&["bench", "sac", "--profile", "fast", "--iters", "1", "--out", file.to_str().unwrap()]);
+    assert!(!bad.status.success());
+    assert!(stderr(&bad).contains("a-file"), "{}", stderr(&bad));
+}
+
 /// `OMRL_ISA` forces a kernel path (docs/determinism.md): an unknown name is refused with the
 /// variable, the value and the choices; a path this CPU has is accepted.
 #[test]

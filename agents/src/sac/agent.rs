@@ -149,6 +149,11 @@ impl SacAgent {
         math::exp(self.log_alpha)
     }
 
+    /// `log α`, the parameter the temperature step updates.
+    pub fn log_alpha(&self) -> f64 {
+        self.log_alpha
+    }
+
     /// Number of updates done.
     pub fn updates(&self) -> usize {
         self.updates

@@ -6,7 +6,8 @@
 //! - [`train_behaviour`] with [`BehaviourConfig`] = [`SacConfig`] + [`ScheduleConfig`]: one SAC
 //!   run on one task and its checkpoint trajectories, the offline datasets' source.
 //! - [`BehaviourActor`]: a checkpoint's stored actor, acting again (the OOD-behaviour contexts).
-//! - [`bench_update`]: update timing for benchmarks.
+//! - [`bench_update`]: update timing for benchmarks; [`trace_updates`]: the same updates with their
+//!   inputs and outputs, for checking another implementation's numbers.
 
 mod actor;
 mod agent;
@@ -17,7 +18,9 @@ mod schedule;
 
 pub use actor::BehaviourActor;
 pub use agent::{DoubleQ, SacAgent, UpdateStats};
-pub use bench::{UpdateBench, bench_update, update_flops};
+pub use bench::{
+    SacStepTrace, SacUpdateTrace, SacWeights, UpdateBench, bench_update, trace_updates, update_flops,
+};
 pub use buffer::{Batch, ReplayBuffer};
 pub use config::SacConfig;
 pub use schedule::{

@@ -29,6 +29,12 @@ pub enum BenchCommand {
         /// Timed updates per profile.
         #[arg(long, default_value_t = 20, value_parser = super::steps_flag)]
         iters: usize,
+        /// Also repeat `--iters` updates untimed and write, per profile, the networks before and
+        /// after, every update's minibatch and noise, and what it logged into `DIR/sac-<profile>/`
+        /// (raw little-endian f32 files and `trace.json`), so another implementation can check it
+        /// computes the same numbers (benchmark/compare/vs_pytorch.py does).
+        #[arg(long, value_name = "DIR")]
+        out: Option<std::path::PathBuf>,
         /// Print JSON instead of Markdown.
         #[arg(long)]
         json: bool,
@@ -87,46 +93,6 @@ pub enum BenchCommand {
 /// The dense-layer workloads of `omrl bench mlp`: name, widths, batch.
 pub const MLP_WORKLOADS: [(&str, &[usize], usize); 2] =
     [("A", &[40, 256, 256, 256, 1], 4096), ("B", &[27, 200, 200, 200, 20], 16384)];
-
-/// Writes [`omrl_agents::nn::bench::trace_mlp_steps`] of one workload into `dir` (`omrl bench mlp
-/// --out`): `x.f32`, `y.f32`, `initial-w<i>.f32`/`initial-b<i>.f32`, `trained-w<i>.f32`/
-/// `trained-b<i>.f32` (weights `[input, output]` row-major) and `trace.json` with the shapes, the
-/// Adam settings and the losses.
-fn write_mlp_trace(
-    dir: &std::path::Path,
-    name: &str,
-    widths: &[usize],
-    batch: usize,
-    steps: usize,
-) -> anyhow::Result<()> {
-    use anyhow::Context;
-    let trace = omrl_agents::nn::bench::trace_mlp_steps(widths, batch, steps);
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let write = |file: String, values: &[f32]| -> anyhow::Result<()> {
-        let path = dir.join(file);
-        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-        crate::atomic::write_atomic(&path, &bytes).with_context(|| format!("writing {}", path.display()))
-    };
-    write("x.f32".into(), &trace.x)?;
-    write("y.f32".into(), &trace.y)?;
-    for (stage, layers) in [("initial", &trace.initial), ("trained", &trace.trained)] {
-        for (i, layer) in layers.iter().enumerate() {
-            write(format!("{stage}-w{i}.f32"), &layer.weight)?;
-            write(format!("{stage}-b{i}.f32"), &layer.bias)?;
-        }
-    }
-    let manifest = serde_json::json!({
-        "workload": name,
-        "widths": widths,
-        "batch": batch,
-        "steps": steps,
-        "adam": omrl_agents::nn::bench::MLP_STEP_ADAM,
-        "losses": trace.losses,
-    });
-    let path = dir.join("trace.json");
-    crate::atomic::write_atomic(&path, serde_json::to_string_pretty(&manifest)?.as_bytes())
-        .with_context(|| format!("writing {}", path.display()))
-}
 
 /// One MLP-step measurement of `omrl bench mlp`.
 #[derive(Debug, Clone, Serialize)]
@@ -347,7 +313,13 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Mlp { steps, json, out } => {
             if let Some(dir) = &out {
                 for (name, widths, batch) in MLP_WORKLOADS {
-                    write_mlp_trace(&dir.join(format!("mlp-{name}")), name, widths, batch, steps)?;
+                    super::bench_trace::write_mlp_trace(
+                        &dir.join(format!("mlp-{name}")),
+                        name,
+                        widths,
+                        batch,
+                        steps,
+                    )?;
                 }
             }
             let rows: Vec<MlpSpeed> = MLP_WORKLOADS
@@ -407,10 +379,13 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
                 ]
             })
         }
-        BenchCommand::Sac { profile, iters, json } => {
+        BenchCommand::Sac { profile, iters, out, json } => {
             let mut rows = Vec::new();
             for name in &profile {
                 let cfg = crate::profile::Profile::load(name)?.collect.point.sac;
+                if let Some(dir) = &out {
+                    super::bench_trace::write_sac_trace(&dir.join(format!("sac-{name}")), &cfg, iters)?;
+                }
                 reset_peak_rss();
                 let b = omrl_agents::sac::bench_update(&cfg, 2, 2, iters);
                 let secs = b.per_update.as_secs_f64();

@@ -3,6 +3,7 @@
 
 pub mod analysis;
 pub mod bench;
+mod bench_trace;
 pub mod collect;
 pub mod dataset;
 pub mod entry;

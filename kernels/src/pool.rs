@@ -1,0 +1,46 @@
+//! Where the products' parallel loops start (docs/determinism.md §Threads).
+//!
+//! A product large enough to split ([`crate::gemm`]) hands its row blocks to the current rayon
+//! pool. Called from a thread outside any pool, every such call injects a job, wakes a sleeping
+//! worker and parks the caller until the workers finish: a round trip through the scheduler per
+//! product, which dominates small products. Called from a pool's own worker, the caller takes part
+//! in the work and the others steal from it. [`run_on_pool`] runs a whole command or job that way.
+//! Measured on a 2-core EPYC: the SAC `fast` update (256-wide, batch 256) at 6.3–6.5 ms against
+//! 7.7–9.6 ms from outside the pool, three alternating runs each. Results are unaffected: no product
+//! depends on which thread computes which rows.
+
+/// Runs `f` on a worker of a new rayon pool of `threads` threads (the caller waits), so that the
+/// parallel loops inside `f` start from a pool thread. If the pool cannot be built (the system
+/// refuses threads) `f` runs on the calling thread instead, with the same result.
+pub fn run_on_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    match rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build() {
+        Ok(pool) => pool.install(f),
+        Err(_) => f(),
+    }
+}
+
+/// The threads each of `jobs` concurrent jobs gets when they share `total`: at least one each.
+pub fn threads_per_job(total: usize, jobs: usize) -> usize {
+    (total / jobs.max(1)).max(1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_on_a_worker_of_a_pool_of_the_asked_size() {
+        let (index, size) = run_on_pool(3, || (rayon::current_thread_index(), rayon::current_num_threads()));
+        assert!(index.is_some(), "the closure runs on a pool worker");
+        assert_eq!(size, 3);
+        assert_eq!(rayon::current_thread_index(), None, "the caller is not a worker");
+    }
+
+    #[test]
+    fn jobs_share_the_threads_and_each_gets_one_at_least() {
+        assert_eq!(threads_per_job(16, 3), 5);
+        assert_eq!(threads_per_job(2, 2), 1);
+        assert_eq!(threads_per_job(2, 5), 1);
+        assert_eq!(threads_per_job(8, 0), 8);
+    }
+}
