@@ -8,12 +8,15 @@
 //! (mean 11%) in alternating side-by-side runs. Small networks (256-wide) are unaffected.
 
 /// Makes glibc's malloc keep freed memory for reuse: serve blocks up to 32 MiB from the heap
-/// (`M_MMAP_THRESHOLD`), never trim the heap (`M_TRIM_THRESHOLD = −1`), and serve every thread
-/// from that one heap (`M_ARENA_MAX = 1`). Threads other than the main one otherwise get their own
-/// arenas, made of 64 MiB heaps that glibc unmaps as soon as one empties, whatever the trim
-/// threshold: the SAC `paper` update run on a pool worker (docs/determinism.md §Threads) took
-/// 288,000 page faults in 10 updates instead of 23,000, and 12–18% longer. The process's resident
-/// memory stays at its peak instead of shrinking. Results are unaffected.
+/// (`M_MMAP_THRESHOLD`) and never trim the heap (`M_TRIM_THRESHOLD = −1`). The process's resident
+/// memory then stays at its peak instead of shrinking. Results are unaffected.
+///
+/// This holds for the main thread's heap. Other threads get arenas of 64 MiB heaps that glibc
+/// unmaps as soon as one empties, whatever the trim threshold: the SAC `paper` update run on a
+/// pool worker took 288,000 page faults in 10 updates instead of 23,000, and 12–18% longer. One
+/// arena for all threads (`M_ARENA_MAX = 1`) cures that but serialises small allocations: two
+/// concurrent `ci` collections took 2.2 s instead of 1.25. So the work of a single run stays on
+/// the main thread (docs/determinism.md §Threads).
 ///
 /// Process-global, so it is for binaries (`omrl`, examples) to call once at start-up; returns
 /// whether the setting was applied (only on glibc Linux; elsewhere a no-op returning `false`).
@@ -24,7 +27,6 @@ pub fn retain_freed_memory() -> bool {
         unsafe {
             libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20) == 1
                 && libc::mallopt(libc::M_TRIM_THRESHOLD, -1) == 1
-                && libc::mallopt(libc::M_ARENA_MAX, 1) == 1
         }
     }
     #[cfg(not(all(target_os = "linux", target_env = "gnu")))]

@@ -3,15 +3,26 @@
 //! A product large enough to split ([`crate::gemm`]) hands its row blocks to the current rayon
 //! pool. Called from a thread outside any pool, every such call injects a job, wakes a sleeping
 //! worker and parks the caller until the workers finish: a round trip through the scheduler per
-//! product, which dominates small products. Called from a pool's own worker, the caller takes part
-//! in the work and the others steal from it. [`run_on_pool`] runs a whole command or job that way.
-//! Measured on a 2-core EPYC: the SAC `fast` update (256-wide, batch 256) at 6.3–6.5 ms against
-//! 7.7–9.6 ms from outside the pool, three alternating runs each. Results are unaffected: no product
-//! depends on which thread computes which rows.
+//! product, which dominates small products. Called from one of the pool's workers, the caller
+//! takes part in the work and the others steal from it. [`adopt_main_thread`] makes a program's
+//! main thread such a worker; [`run_on_pool`] runs a job on a pool of its own. Measured on a
+//! 2-core EPYC: the SAC `fast` update (256-wide, batch 256) at 5.4–5.6 ms against 6.0 ms from
+//! outside the pool, two alternating runs. Results are unaffected: no product depends on which
+//! thread computes which rows.
+
+/// Makes the calling thread worker 0 of rayon's global pool (of rayon's default size:
+/// `RAYON_NUM_THREADS`, else the cores), so that the parallel loops it starts run from a pool
+/// thread while it keeps doing the serial work and the allocating itself (docs/determinism.md
+/// §Threads says why the main thread should). For a program's main thread, once, before anything
+/// uses rayon; returns `false` (and changes nothing) if the global pool already exists.
+pub fn adopt_main_thread() -> bool {
+    rayon::ThreadPoolBuilder::new().use_current_thread().build_global().is_ok()
+}
 
 /// Runs `f` on a worker of a new rayon pool of `threads` threads (the caller waits), so that the
-/// parallel loops inside `f` start from a pool thread. If the pool cannot be built (the system
-/// refuses threads) `f` runs on the calling thread instead, with the same result.
+/// parallel loops inside `f` start from a pool thread: for concurrent jobs, each on its own pool.
+/// If the pool cannot be built (the system refuses threads) `f` runs on the calling thread
+/// instead, with the same result.
 pub fn run_on_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
     match rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build() {
         Ok(pool) => pool.install(f),
@@ -29,7 +40,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn runs_on_a_worker_of_a_pool_of_the_asked_size() {
+    fn a_job_runs_on_a_worker_of_a_pool_of_the_asked_size() {
         let (index, size) = run_on_pool(3, || (rayon::current_thread_index(), rayon::current_num_threads()));
         assert!(index.is_some(), "the closure runs on a pool worker");
         assert_eq!(size, 3);

@@ -125,9 +125,9 @@ pub fn main() -> ExitCode {
         eprintln!("error: {e}");
         return ExitCode::FAILURE;
     }
-    // The whole command runs on a pool worker (docs/determinism.md §Threads), on as many threads as
-    // rayon's default pool would have (`RAYON_NUM_THREADS`, else the cores).
-    let result = omrl_kernels::pool::run_on_pool(rayon::current_num_threads(), move || match args.command {
+    // The main thread is worker 0 of the pool its products run on (docs/determinism.md §Threads).
+    omrl_kernels::pool::adopt_main_thread();
+    let result = match args.command {
         Command::Collect(a) => cli::collect::run(a),
         Command::Dataset(c) => cli::dataset::run(c),
         Command::Profile { name } => cli::show_profile(&name),
@@ -141,7 +141,7 @@ pub fn main() -> ExitCode {
         Command::Shift(a) => cli::analysis::run(a),
         Command::Reproduce(a) => cli::train::run_reproduce(a),
         Command::Sweep(c) => cli::sweep::run(c),
-    });
+    };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
