@@ -5,7 +5,10 @@ The PyTorch programs are written from omrl's own specs of each workload (docs/an
 docs/dataset.md §2.2, docs/backbone.md §3.3, docs/protocols.md §4.2): the same networks,
 losses, batch shapes and update order, not the authors' code. omrl's side is its own
 `omrl bench … --json`. Both run with 2 threads. The output is a Markdown table of times and the
-ratio PyTorch time / omrl time (> 1: omrl is faster), and the same data as JSON.
+ratio PyTorch time / omrl time (> 1: omrl is faster); the rate of products each workload would
+need for 1.5×; and the numerics: the MLP steps and SAC updates repeated in PyTorch from the
+weights, batches and noise omrl writes (`omrl bench mlp|sac --out`), with the largest loss and
+weight differences. The same data goes to vs-pytorch.json.
 
 Usage: benchmark/compare/vs_pytorch.py --omrl target/release/omrl [--out DIR] [--quick]
 Run it through scripts/compare-pytorch.sh, which builds omrl and makes the torch venv.
