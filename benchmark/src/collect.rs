@@ -197,67 +197,62 @@ fn collect_checked(opts: &CollectOptions, original: Option<&Store>) -> anyhow::R
     let dropped = Mutex::new(Vec::new());
     let total = queue.lock().expect("unpoisoned").len();
     let workers = opts.jobs.clamp(1, total.max(1));
-    let per_job = omrl_kernels::pool::threads_per_job(rayon::current_num_threads(), workers);
-    std::thread::scope(|scope| {
-        for _ in 0..workers {
-            scope.spawn(|| {
-                // Each job runs on its own pool, with its share of the threads (docs/determinism.md
-                // §Threads).
-                omrl_kernels::pool::run_on_pool(per_job, || {
-                    while !failed.load(Ordering::Relaxed) && !crate::interrupt::requested() {
-                        let Some(task) = queue.lock().expect("unpoisoned").pop_front() else { break };
-                        let bar = multi.insert_before(&overall, ProgressBar::new(steps_per_task));
-                        bar.set_style(bar_style("{prefix:>12} [{bar:30}] {pos}/{len} steps {msg} · ETA {eta}"));
-                        bar.set_prefix(format!("task {task}"));
-                        let mut last = 0u64;
-                        let mut on_progress = |p: &BehaviourProgress| {
-                            let pos = p.steps_done as u64;
-                            bar.set_position(pos);
-                            overall.inc(pos.saturating_sub(last));
-                            last = pos;
-                            if let Some(r) = p.last_mean_stochastic_return {
-                                bar.set_message(format!("return {r:.2}"));
-                            }
-                            if crate::interrupt::requested() { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
-                        };
-                        let run =
-                            train_behaviour(family.as_ref(), task, &opts.config, opts.seed, &mut on_progress);
-                        let Some(run) = run else {
-                            bar.finish_and_clear();
-                            dropped.lock().expect("unpoisoned").push(task);
-                            break;
-                        };
-                        let result = if run.checkpoints.is_empty() {
-                            Err(anyhow::anyhow!(
-                                "task {task}: the schedule took no checkpoint (schedule.num_train_steps must exceed \
-                                 schedule.num_seed_steps by more than one episode); nothing was written"
-                            ))
-                        } else {
-                            let data = task_data(family.as_ref(), &run);
-                            let policies = task_policies(&run);
-                            same_as_original(original, task, &data).and_then(|()| {
-                                let mut writer = writer.lock().expect("unpoisoned");
-                                writer.write_task(task, &data, &policies).map_err(anyhow::Error::from)
-                            })
-                        };
-                        bar.finish_and_clear();
-                        match result {
-                            Ok(()) => {
-                                let mut done = collected.lock().expect("unpoisoned");
-                                done.push(task);
-                                overall.set_message(format!("{}/{total} tasks", done.len()));
-                                milestone(opts.progress, &format!("{}: task {task} written ({}/{total})", opts.family, done.len()));
-                            }
-                            Err(e) => {
-                                failed.store(true, Ordering::Relaxed);
-                                errors.lock().expect("unpoisoned").push(e);
-                            }
-                        }
-                    }
+    // One job on the calling thread, several each on a pool of its own (docs/determinism.md §Threads).
+    let job = || {
+        while !failed.load(Ordering::Relaxed) && !crate::interrupt::requested() {
+            let Some(task) = queue.lock().expect("unpoisoned").pop_front() else { break };
+            let bar = multi.insert_before(&overall, ProgressBar::new(steps_per_task));
+            bar.set_style(bar_style("{prefix:>12} [{bar:30}] {pos}/{len} steps {msg} · ETA {eta}"));
+            bar.set_prefix(format!("task {task}"));
+            let mut last = 0u64;
+            let mut on_progress = |p: &BehaviourProgress| {
+                let pos = p.steps_done as u64;
+                bar.set_position(pos);
+                overall.inc(pos.saturating_sub(last));
+                last = pos;
+                if let Some(r) = p.last_mean_stochastic_return {
+                    bar.set_message(format!("return {r:.2}"));
+                }
+                if crate::interrupt::requested() { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
+            };
+            let run = train_behaviour(family.as_ref(), task, &opts.config, opts.seed, &mut on_progress);
+            let Some(run) = run else {
+                bar.finish_and_clear();
+                dropped.lock().expect("unpoisoned").push(task);
+                break;
+            };
+            let result = if run.checkpoints.is_empty() {
+                Err(anyhow::anyhow!(
+                    "task {task}: the schedule took no checkpoint (schedule.num_train_steps must exceed \
+                     schedule.num_seed_steps by more than one episode); nothing was written"
+                ))
+            } else {
+                let data = task_data(family.as_ref(), &run);
+                let policies = task_policies(&run);
+                same_as_original(original, task, &data).and_then(|()| {
+                    let mut writer = writer.lock().expect("unpoisoned");
+                    writer.write_task(task, &data, &policies).map_err(anyhow::Error::from)
                 })
-            });
+            };
+            bar.finish_and_clear();
+            match result {
+                Ok(()) => {
+                    let mut done = collected.lock().expect("unpoisoned");
+                    done.push(task);
+                    overall.set_message(format!("{}/{total} tasks", done.len()));
+                    milestone(
+                        opts.progress,
+                        &format!("{}: task {task} written ({}/{total})", opts.family, done.len()),
+                    );
+                }
+                Err(e) => {
+                    failed.store(true, Ordering::Relaxed);
+                    errors.lock().expect("unpoisoned").push(e);
+                }
+            }
         }
-    });
+    };
+    omrl_kernels::pool::run_workers(workers, job);
     overall.finish();
     if let Some(e) = errors.into_inner().expect("unpoisoned").into_iter().next() {
         return Err(e);

@@ -5,7 +5,7 @@
 //! worker and parks the caller until the workers finish: a round trip through the scheduler per
 //! product, which dominates small products. Called from one of the pool's workers, the caller
 //! takes part in the work and the others steal from it. [`adopt_main_thread`] makes a program's
-//! main thread such a worker; [`run_on_pool`] runs a job on a pool of its own. Measured on a
+//! main thread such a worker; [`run_workers`] runs concurrent jobs, each on a pool of its own. Measured on a
 //! 2-core EPYC: the SAC `fast` update (256-wide, batch 256) at 5.4–5.6 ms against 6.0 ms from
 //! outside the pool, two alternating runs. Results are unaffected: no product depends on which
 //! thread computes which rows.
@@ -30,8 +30,25 @@ pub fn run_on_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
     }
 }
 
+/// Runs `job` on `workers` threads at once, until each returns (a job loop takes its work from
+/// a shared queue). One worker runs on the calling thread (for `omrl`, the main thread that
+/// [`adopt_main_thread`] made a pool worker); several each run on a pool of their own
+/// ([`run_on_pool`]) with their share of the current pool's threads ([`threads_per_job`]).
+pub fn run_workers(workers: usize, job: impl Fn() + Sync) {
+    if workers <= 1 {
+        job();
+        return;
+    }
+    let threads = threads_per_job(rayon::current_num_threads(), workers);
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| run_on_pool(threads, &job));
+        }
+    });
+}
+
 /// The threads each of `jobs` concurrent jobs gets when they share `total`: at least one each.
-pub fn threads_per_job(total: usize, jobs: usize) -> usize {
+fn threads_per_job(total: usize, jobs: usize) -> usize {
     (total / jobs.max(1)).max(1)
 }
 
@@ -45,6 +62,17 @@ mod tests {
         assert!(index.is_some(), "the closure runs on a pool worker");
         assert_eq!(size, 3);
         assert_eq!(rayon::current_thread_index(), None, "the caller is not a worker");
+    }
+
+    #[test]
+    fn every_worker_runs_the_job_once() {
+        for workers in [1, 3] {
+            let runs = std::sync::atomic::AtomicUsize::new(0);
+            run_workers(workers, || {
+                runs.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            });
+            assert_eq!(runs.into_inner(), workers);
+        }
     }
 
     #[test]

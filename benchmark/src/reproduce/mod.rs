@@ -114,51 +114,44 @@ fn run_all(opts: &ReproduceOptions, jobs: &[(&Study, &str, u64)]) -> anyhow::Res
     let next = Mutex::new(0usize);
     let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
     let workers = opts.jobs.clamp(1, jobs.len().max(1));
-    let per_job = omrl_kernels::pool::threads_per_job(rayon::current_num_threads(), workers);
-    std::thread::scope(|scope| {
-        for _ in 0..workers {
-            scope.spawn(|| {
-                // Each job runs on its own pool, with its share of the threads (docs/determinism.md
-                // §Threads).
-                omrl_kernels::pool::run_on_pool(per_job, || {
-                    loop {
-                        let i = {
-                            let mut n = next.lock().expect("no worker panicked");
-                            *n += 1;
-                            *n - 1
-                        };
-                        let Some(&(study, method, seed)) = jobs.get(i) else { break };
-                        let family = study.family.as_str();
-                        if failure.lock().expect("no worker panicked").is_some() {
-                            break;
-                        }
-                        let label = format!("{family}: {method} seed {seed}");
-                        {
-                            let mut now = running.lock().expect("no worker panicked");
-                            now.push(label.clone());
-                            bar.set_message(now.join(", "));
-                        }
-                        let outcome = run_one(opts, family, method, seed, &study.protocols);
-                        let done = if outcome.is_ok() { "done" } else { "failed" };
-                        milestone(opts.progress, &format!("{label}: {done}"));
-                        {
-                            let mut now = running.lock().expect("no worker panicked");
-                            now.retain(|l| *l != label);
-                            bar.set_message(now.join(", "));
-                            bar.inc(1);
-                        }
-                        match outcome {
-                            Ok(f) => {
-                                let key = (family.to_owned(), method.to_owned(), seed);
-                                results.lock().expect("no worker panicked").insert(key, f);
-                            }
-                            Err(e) => *failure.lock().expect("no worker panicked") = Some(e),
-                        }
-                    }
-                })
-            });
+    // One job on the calling thread, several each on a pool of its own (docs/determinism.md §Threads).
+    let job = || {
+        loop {
+            let i = {
+                let mut n = next.lock().expect("no worker panicked");
+                *n += 1;
+                *n - 1
+            };
+            let Some(&(study, method, seed)) = jobs.get(i) else { break };
+            let family = study.family.as_str();
+            if failure.lock().expect("no worker panicked").is_some() {
+                break;
+            }
+            let label = format!("{family}: {method} seed {seed}");
+            {
+                let mut now = running.lock().expect("no worker panicked");
+                now.push(label.clone());
+                bar.set_message(now.join(", "));
+            }
+            let outcome = run_one(opts, family, method, seed, &study.protocols);
+            let done = if outcome.is_ok() { "done" } else { "failed" };
+            milestone(opts.progress, &format!("{label}: {done}"));
+            {
+                let mut now = running.lock().expect("no worker panicked");
+                now.retain(|l| *l != label);
+                bar.set_message(now.join(", "));
+                bar.inc(1);
+            }
+            match outcome {
+                Ok(f) => {
+                    let key = (family.to_owned(), method.to_owned(), seed);
+                    results.lock().expect("no worker panicked").insert(key, f);
+                }
+                Err(e) => *failure.lock().expect("no worker panicked") = Some(e),
+            }
         }
-    });
+    };
+    omrl_kernels::pool::run_workers(workers, job);
     bar.finish_and_clear();
     match failure.into_inner().expect("no worker panicked") {
         Some(e) => Err(e),
