@@ -5,10 +5,10 @@
 //! worker and parks the caller until the workers finish: a round trip through the scheduler per
 //! product, which dominates small products. Called from one of the pool's workers, the caller
 //! takes part in the work and the others steal from it. [`adopt_main_thread`] makes a program's
-//! main thread such a worker; [`run_workers`] runs concurrent jobs, each on a pool of its own. Measured on a
-//! 2-core EPYC: the SAC `fast` update (256-wide, batch 256) at 5.4–5.6 ms against 6.0 ms from
-//! outside the pool, two alternating runs. Results are unaffected: no product depends on which
-//! thread computes which rows.
+//! main thread such a worker; [`run_workers`] runs concurrent jobs, each on a pool of its own.
+//! Measured on a 2-core EPYC: the SAC `fast` update (256-wide, batch 256) at 5.4–5.6 ms against
+//! 6.0 ms from outside the pool, two alternating runs. Results are unaffected: no product depends
+//! on which thread computes which rows.
 
 /// Makes the calling thread worker 0 of rayon's global pool (of rayon's default size:
 /// `RAYON_NUM_THREADS`, else the cores), so that the parallel loops it starts run from a pool
@@ -23,7 +23,7 @@ pub fn adopt_main_thread() -> bool {
 /// parallel loops inside `f` start from a pool thread: for concurrent jobs, each on its own pool.
 /// If the pool cannot be built (the system refuses threads) `f` runs on the calling thread
 /// instead, with the same result.
-pub fn run_on_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+fn run_on_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
     match rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build() {
         Ok(pool) => pool.install(f),
         Err(_) => f(),

@@ -90,6 +90,9 @@ pub enum BenchCommand {
     },
 }
 
+/// Point-Robot's observation and action widths, at which `omrl bench sac` times and traces updates.
+pub(super) const SAC_DIMS: (usize, usize) = (2, 2);
+
 /// The dense-layer workloads of `omrl bench mlp`: name, widths, batch.
 pub const MLP_WORKLOADS: [(&str, &[usize], usize); 2] =
     [("A", &[40, 256, 256, 256, 1], 4096), ("B", &[27, 200, 200, 200, 20], 16384)];
@@ -387,7 +390,8 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
                     super::bench_trace::write_sac_trace(&dir.join(format!("sac-{name}")), &cfg, iters)?;
                 }
                 reset_peak_rss();
-                let b = omrl_agents::sac::bench_update(&cfg, 2, 2, iters);
+                let (obs_dim, action_dim) = SAC_DIMS;
+                let b = omrl_agents::sac::bench_update(&cfg, obs_dim, action_dim, iters);
                 let secs = b.per_update.as_secs_f64();
                 rows.push(SacSpeed {
                     profile: name.clone(),

@@ -67,9 +67,6 @@ pub(super) fn write_mlp_trace(
     }))
 }
 
-/// Point-Robot's dimensions, which `omrl bench sac` times.
-const SAC_DIMS: (usize, usize) = (2, 2);
-
 /// Writes [`omrl_agents::sac::trace_updates`] of `steps` updates of `cfg` into `dir`: the networks
 /// before and after (`<initial|trained>-<actor|q1|q2|q1-target|q2-target>-w<i>.f32`/`-b<i>.f32`),
 /// every update's minibatch (`obs.f32`, `actions.f32`, `rewards.f32`, `next-obs.f32`,
@@ -77,7 +74,7 @@ const SAC_DIMS: (usize, usize) = (2, 2);
 /// `actor-noise.f32`, one `[B, A]` per update that stepped the actor), and `trace.json` with the
 /// config, `log α`, Adam's ε and each update's logged values.
 pub(super) fn write_sac_trace(dir: &Path, cfg: &SacConfig, steps: usize) -> anyhow::Result<()> {
-    let (obs_dim, action_dim) = SAC_DIMS;
+    let (obs_dim, action_dim) = super::bench::SAC_DIMS;
     let trace = omrl_agents::sac::trace_updates(cfg, obs_dim, action_dim, steps);
     let out = TraceDir::create(dir)?;
     for (stage, weights) in [("initial", &trace.initial), ("trained", &trace.trained)] {
