@@ -169,7 +169,7 @@ fn collect_checked(opts: &CollectOptions, original: Option<&Store>) -> anyhow::R
     };
     let mut writer = StoreWriter::create_or_resume(&opts.out, family.as_ref(), generator)?;
     if let Some(original) = original {
-        writer.set_upgraded_from(&original.manifest().checksum)?;
+        writer.set_upgraded_from(&original.manifest().data_checksum())?;
     }
     let mut skipped = Vec::new();
     let mut todo = VecDeque::new();

@@ -10,11 +10,11 @@ use std::path::Path;
 
 use sha2::{Digest, Sha256};
 
-/// JSON keys holding wall-clock seconds (iteration records, `pretrain.json`); the build's identity
-/// (`run.json`, manifests), which changes with every commit but not between machines; and
-/// `run.json`'s `data_checksum`, the checksum of a manifest that records that identity.
+/// JSON keys holding wall-clock seconds (iteration records, `pretrain.json`) and the build's
+/// identity (`run.json`, manifests), which changes with every commit but not between machines.
+/// `run.json`'s `data_checksum` leaves the build out, so it is compared like any other field.
 pub const PROVENANCE_KEYS: &[&str] =
-    &["train_time_s", "eval_time_s", "wall_time_s", "git_revision", "omrl_version", "data_checksum"];
+    &["train_time_s", "eval_time_s", "wall_time_s", "git_revision", "omrl_version"];
 /// A checkpoint's `checksums.json`: its entry for `trainer.json` (a file holding wall-clock
 /// seconds) and its self-checksum are provenance too.
 pub const CHECKSUM_RECORD: &str = "checksums.json";

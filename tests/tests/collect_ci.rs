@@ -162,7 +162,7 @@ fn a_schema_1_store_upgrades_to_the_same_data_with_policies_and_its_runs_accept_
     omrl_bench::collect::upgrade(&old, &new, 2, false).unwrap();
     let (a, b) = (Store::open(&old).unwrap(), Store::open(&new).unwrap());
     assert_eq!(b.manifest().schema_version, 2);
-    assert_eq!(b.manifest().upgraded_from.as_deref(), Some(a.manifest().checksum.as_str()));
+    assert_eq!(b.manifest().upgraded_from, Some(a.manifest().data_checksum()));
     assert_eq!(b.verify().unwrap(), a.verify().unwrap(), "the same data, task for task");
     assert_eq!(b.load_policies(7).unwrap().len(), 3);
     // The run trained on the old store accepts the new one: scored, and resumed.

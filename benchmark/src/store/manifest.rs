@@ -100,9 +100,9 @@ pub struct Manifest {
     pub git_revision: String,
     /// Finished task files, ascending by task.
     pub files: Vec<FileEntry>,
-    /// The checksum of the schema-1 store this one was regenerated from with identical data
-    /// (`omrl dataset upgrade`, docs/dataset.md §2.4 "Versions"): runs trained on that store
-    /// accept this one.
+    /// The data checksum of the schema-1 store this one was regenerated from with identical data
+    /// (`omrl dataset upgrade`, docs/dataset.md §2.4 "Versions"; stores upgraded before the data
+    /// checksum hold that store's `checksum`): runs trained on that store accept this one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub upgraded_from: Option<String>,
     /// Self-checksum (see the type's docs).
@@ -140,10 +140,41 @@ impl Manifest {
         }
     }
 
-    /// Whether a run that recorded the data checksum `checksum` was trained on this store's data:
-    /// this manifest's own checksum, or that of the store it was upgraded from.
-    pub fn identifies(&self, checksum: &str) -> bool {
-        checksum == self.checksum || self.upgraded_from.as_deref() == Some(checksum)
+    /// The checksum of the data this store holds: sha256 of the pretty JSON written with the build
+    /// that wrote it (`omrl_version`, `git_revision`), `upgraded_from` and `checksum` cleared. It
+    /// still covers every file's sha256, the tasks, the split and the generator, so every machine
+    /// and revision that collects the same bytes gets the same value; runs record it as their
+    /// `data_checksum` (docs/dataset.md §2.4 "Which data a run used").
+    pub fn data_checksum(&self) -> String {
+        let mut m = self.clone();
+        m.omrl_version.clear();
+        m.git_revision.clear();
+        m.upgraded_from = None;
+        m.checksum.clear();
+        sha256_hex(serde_json::to_string_pretty(&m).expect("serialisable").as_bytes())
+    }
+
+    /// Whether a run that recorded `checksum` as its data, started by the build `omrl_version` at
+    /// `git_revision`, was trained on this store's data (docs/dataset.md §2.4 "Which data a run
+    /// used"). Accepted: the [`Manifest::data_checksum`]; this manifest's own checksum; the
+    /// checksum this manifest would have had, had the run's build written it (runs begun before
+    /// the data checksum recorded the whole manifest's, which names the collecting build, and
+    /// `omrl reproduce` collects with the build that starts its runs); the checksum of the store
+    /// this one was upgraded from. Each is a sha256 over every file's sha256, so none accepts
+    /// other data.
+    pub fn identifies(&self, checksum: &str, omrl_version: &str, git_revision: &str) -> bool {
+        let written_by_run = || {
+            let m = Manifest {
+                omrl_version: omrl_version.to_owned(),
+                git_revision: git_revision.to_owned(),
+                ..self.clone()
+            };
+            sha256_hex(m.unchecked_json().as_bytes()) == checksum
+        };
+        checksum == self.data_checksum()
+            || checksum == self.checksum
+            || self.upgraded_from.as_deref() == Some(checksum)
+            || written_by_run()
     }
 
     /// The file entry of `task`, if that task is finished.
@@ -317,6 +348,29 @@ mod tests {
         let edited = text.replacen("\"seed\": 7", "\"seed\": 8", 1);
         let e = Manifest::parse(&edited, Path::new("manifest.json")).unwrap_err().to_string();
         assert!(e.contains("manifest.json") && e.contains("checksum"), "{e}");
+    }
+
+    #[test]
+    fn the_data_checksum_ignores_the_build_and_nothing_else() {
+        let m = manifest();
+        let other_build =
+            Manifest { git_revision: "0".repeat(40), omrl_version: "9.9.9".into(), ..m.clone() };
+        assert_ne!(
+            sha256_hex(other_build.unchecked_json().as_bytes()),
+            sha256_hex(m.unchecked_json().as_bytes())
+        );
+        assert_eq!(other_build.data_checksum(), m.data_checksum());
+        let (version, revision) = (m.omrl_version.as_str(), m.git_revision.as_str());
+        // A run recorded the data checksum, or (begun earlier) the manifest its own build wrote.
+        let own = Manifest::parse(&m.to_json(), Path::new("m.json")).unwrap().checksum;
+        assert!(other_build.identifies(&m.data_checksum(), "9.9.9", "x"));
+        assert!(other_build.identifies(&own, version, revision));
+        assert!(!other_build.identifies(&own, version, "another revision"));
+        let mut other_data = other_build.clone();
+        other_data.files[0].sha256 = "f".repeat(64);
+        assert_ne!(other_data.data_checksum(), m.data_checksum());
+        assert!(!other_data.identifies(&m.data_checksum(), version, revision));
+        assert!(!other_data.identifies(&own, version, revision));
     }
 
     #[test]

@@ -325,8 +325,8 @@ impl StoreWriter {
         self.write_manifest()
     }
 
-    /// Records that this store regenerates the schema-1 store whose manifest checksum is
-    /// `checksum` (`omrl dataset upgrade`).
+    /// Records that this store regenerates the schema-1 store whose data checksum
+    /// ([`Manifest::data_checksum`]) is `checksum` (`omrl dataset upgrade`).
     pub fn set_upgraded_from(&mut self, checksum: &str) -> Result<(), StoreError> {
         self.manifest.upgraded_from = Some(checksum.to_owned());
         self.write_manifest()

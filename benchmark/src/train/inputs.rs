@@ -54,8 +54,14 @@ pub fn reopen(spec: &RunSpec, data: Option<&Path>) -> anyhow::Result<RunInputs> 
             format!("opening the run's dataset {}", dir.display())
         }
     })?;
-    if !store.manifest().identifies(&spec.data_checksum) {
-        bail!("dataset {} is not the one the run was trained on (manifest checksum differs)", dir.display());
+    if !store.manifest().identifies(&spec.data_checksum, &spec.omrl_version, &spec.git_revision) {
+        bail!(
+            "dataset {} is not the one the run was trained on (the run's data_checksum is {}, the \
+             store's {})",
+            dir.display(),
+            spec.data_checksum,
+            store.manifest().data_checksum()
+        );
     }
     open_inputs(&store, &spec.config)
 }
