@@ -197,12 +197,24 @@ pub fn gemm_reference(a: MatRef, b: MatRef, epilogue: Epilogue, out: &mut [f32])
     }
 }
 
+/// Sixteen `f32`s on a 64-byte boundary: the storage of a packed `b`, so that every vector load of
+/// a panel row is aligned. A 64-byte AVX-512 load that straddles two cache lines costs two loads.
+#[derive(Clone, Copy)]
+#[repr(C, align(64))]
+struct Line([f32; 16]);
+
+/// The `f32`s of `lines`, in order.
+fn line_floats(lines: &[Line]) -> &[f32] {
+    // SAFETY: a `Line` is 16 `f32`s with no padding (`repr(C)`, 64 bytes).
+    unsafe { std::slice::from_raw_parts(lines.as_ptr().cast(), lines.len() * 16) }
+}
+
 /// Packs `b` (`K × N`) for tiles `cols` wide: K block by K block (each `kc × ⌈N / cols⌉·cols`,
 /// contiguous), and within a block panel by panel (`kc × cols` row-major, zero-padded). A K block's
 /// panels are adjacent, so the block stays in L2 while every row tile passes over it; panel-major
 /// order would put them a whole panel (`K·cols` floats) apart, and with deep K those addresses
 /// collide in the same cache sets.
-fn pack(b: MatRef, cols: usize) -> Vec<f32> {
+fn pack(b: MatRef, cols: usize) -> Vec<Line> {
     // The widths of the paths' tiles, as constants so that copying a full row is inlined.
     match cols {
         16 => pack_for::<16>(b),
@@ -213,13 +225,16 @@ fn pack(b: MatRef, cols: usize) -> Vec<f32> {
 
 /// [`pack`] for `COLS`-wide panels. Every element, padding included, is written once: no zero fill
 /// first (for the weight gradients' `b`, 16,384 × 200, the fill cost as much as a tenth of the
-/// product).
-fn pack_for<const COLS: usize>(b: MatRef) -> Vec<f32> {
+/// product). The result is 64-byte aligned, and so is every panel row (`COLS` is 16 or 32).
+fn pack_for<const COLS: usize>(b: MatRef) -> Vec<Line> {
     let panels = b.cols.div_ceil(COLS);
     let block_len = KC * panels * COLS;
     let len = b.rows * panels * COLS;
-    let mut packed = Vec::with_capacity(len);
-    packed.spare_capacity_mut()[..len].par_chunks_mut(block_len).enumerate().for_each(|(kb, block)| {
+    let mut packed: Vec<Line> = Vec::with_capacity(len / 16);
+    // SAFETY: the capacity holds `len / 16` lines of 16 `f32`s each (`len` is a multiple of `COLS`).
+    let slots: &mut [MaybeUninit<f32>] =
+        unsafe { std::slice::from_raw_parts_mut(packed.as_mut_ptr().cast(), len) };
+    slots.par_chunks_mut(block_len).enumerate().for_each(|(kb, block)| {
         let (k0, kc) = (kb * KC, block.len() / (panels * COLS));
         for (p, panel) in block.chunks_exact_mut(kc * COLS).enumerate() {
             let (j0, width) = (p * COLS, COLS.min(b.cols - p * COLS));
@@ -239,8 +254,8 @@ fn pack_for<const COLS: usize>(b: MatRef) -> Vec<f32> {
             }
         }
     });
-    // SAFETY: the loop above wrote all `len` elements.
-    unsafe { packed.set_len(len) };
+    // SAFETY: the loop above wrote all `len` elements, i.e. `len / 16` whole lines.
+    unsafe { packed.set_len(len / 16) };
     packed
 }
 
@@ -258,7 +273,8 @@ fn drive<K: tile::Kernel>(a: MatRef, b: MatRef, epilogue: Epilogue, out: &mut [M
         }
         return;
     }
-    let packed = pack(b, K::COLS);
+    let lines = pack(b, K::COLS);
+    let packed = line_floats(&lines);
     // Row blocks of whole tiles: about four per thread for tall products, so each block reuses the
     // packed `b` over many rows and the pool can balance them; one per thread for short ones (the
     // weight gradients' 200 rows over K = 16,384), so each K block of the packed `b` is read from
@@ -271,8 +287,7 @@ fn drive<K: tile::Kernel>(a: MatRef, b: MatRef, epilogue: Epilogue, out: &mut [M
     let run = |(index, rows): (usize, &mut [MaybeUninit<f32>])| {
         let start = index * block;
         let range = start..start + rows.len() / n;
-        let chunk =
-            tile::Chunk { a, packed: &packed, k, n, rows: range, out: rows.as_mut_ptr().cast(), epilogue };
+        let chunk = tile::Chunk { a, packed, k, n, rows: range, out: rows.as_mut_ptr().cast(), epilogue };
         // SAFETY: `product_into` checked that the CPU runs this path; `packed` was packed for it;
         // `rows` holds exactly the output rows `range`.
         unsafe { K::chunk(&chunk) }
