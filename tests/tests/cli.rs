@@ -42,6 +42,8 @@ fn collect_verify_inspect_export() {
     let o = omrl(&["dataset", "verify", s]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("OK — 2 `point-robot` task file(s), 480 transitions"), "{}", stdout(&o));
+    let data = omrl_bench::store::Store::open(&store).unwrap().manifest().data_checksum();
+    assert!(stdout(&o).contains(&format!("data checksum {data}")), "{}", stdout(&o));
 
     let o = omrl(&["dataset", "inspect", s]);
     assert!(o.status.success());

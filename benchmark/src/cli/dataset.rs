@@ -216,7 +216,8 @@ pub fn run(cmd: DatasetCommand) -> anyhow::Result<()> {
             let transitions: usize = tasks.iter().map(|(_, d)| d.len()).sum();
             let missing = store.manifest().task_params.len() - tasks.len();
             println!(
-                "{}: OK — {} `{}` task file(s), {transitions} transitions, all checksums match{}",
+                "{}: OK — {} `{}` task file(s), {transitions} transitions, all checksums match{}\n\
+                 data checksum {} (what run.json's data_checksum names; docs/dataset.md §2.4)",
                 dir.display(),
                 tasks.len(),
                 store.manifest().family,
@@ -224,7 +225,8 @@ pub fn run(cmd: DatasetCommand) -> anyhow::Result<()> {
                     format!(" ({missing} task(s) of the family not collected)")
                 } else {
                     String::new()
-                }
+                },
+                store.manifest().data_checksum()
             );
             Ok(())
         }
