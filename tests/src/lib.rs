@@ -75,6 +75,11 @@ fn timeless(name: &str, bytes: Vec<u8>) -> Vec<u8> {
 /// Collects the `ci` store of `family` into `out` (every task, seed 0, two tasks at once): the
 /// dataset the integration tests train on.
 pub fn ci_store(out: &Path, family: &str) {
+    ci_store_seeded(out, family, 0);
+}
+
+/// [`ci_store`] with another collection seed: a store of the same shape with other data.
+pub fn ci_store_seeded(out: &Path, family: &str, seed: u64) {
     let profile = omrl_bench::profile::Profile::load("ci").unwrap();
     omrl_bench::collect::collect(&omrl_bench::collect::CollectOptions {
         family: family.into(),
@@ -83,7 +88,7 @@ pub fn ci_store(out: &Path, family: &str) {
         config: profile.collect_for(family).unwrap().clone(),
         tasks: None,
         jobs: 2,
-        seed: 0,
+        seed,
         progress: false,
     })
     .unwrap();

@@ -426,8 +426,25 @@ fn damaged_checkpoints_and_stores_are_refused_naming_the_file() {
         m.split.train.push(test_task);
         fs::write(&path, m.to_json()).unwrap();
     };
+    // A valid store of the same shape with other data: collected with another seed.
+    let other_data = |d: &Path| {
+        fs::remove_dir_all(d.join("data")).unwrap();
+        omrl_tests::ci_store_seeded(&d.join("data"), "point-robot", 1);
+    };
     let checkpoint = |file: &str| PathBuf::from("run").join(CHECKPOINT).join(file);
     run_cases(vec![
+        case(
+            "a store with other data, resume",
+            other_data,
+            "train --data data --profile ci --out run --resume",
+            &["run.json", "trained on other data", "data_checksum"],
+        ),
+        case(
+            "a store with other data, eval",
+            other_data,
+            "eval run --protocol np --data data",
+            &["not the one the run was trained on", "data_checksum"],
+        ),
         case(
             "flipped byte in backbone.bpk, eval",
             flip_byte(checkpoint("backbone.bpk")),
