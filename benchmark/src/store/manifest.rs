@@ -146,12 +146,7 @@ impl Manifest {
     /// and revision that collects the same bytes gets the same value; runs record it as their
     /// `data_checksum` (docs/dataset.md §2.4 "Which data a run used").
     pub fn data_checksum(&self) -> String {
-        let mut m = self.clone();
-        m.omrl_version.clear();
-        m.git_revision.clear();
-        m.upgraded_from = None;
-        m.checksum.clear();
-        sha256_hex(serde_json::to_string_pretty(&m).expect("serialisable").as_bytes())
+        Manifest { upgraded_from: None, ..self.built_by("", "") }.self_checksum()
     }
 
     /// Whether a run that recorded `checksum` as its data, started by the build `omrl_version` at
@@ -163,18 +158,24 @@ impl Manifest {
     /// this one was upgraded from. Each is a sha256 over every file's sha256, so none accepts
     /// other data.
     pub fn identifies(&self, checksum: &str, omrl_version: &str, git_revision: &str) -> bool {
-        let written_by_run = || {
-            let m = Manifest {
-                omrl_version: omrl_version.to_owned(),
-                git_revision: git_revision.to_owned(),
-                ..self.clone()
-            };
-            sha256_hex(m.unchecked_json().as_bytes()) == checksum
-        };
         checksum == self.data_checksum()
             || checksum == self.checksum
             || self.upgraded_from.as_deref() == Some(checksum)
-            || written_by_run()
+            || checksum == self.built_by(omrl_version, git_revision).self_checksum()
+    }
+
+    /// This manifest as the build `omrl_version` at `git_revision` would have written it.
+    fn built_by(&self, omrl_version: &str, git_revision: &str) -> Manifest {
+        Manifest {
+            omrl_version: omrl_version.to_owned(),
+            git_revision: git_revision.to_owned(),
+            ..self.clone()
+        }
+    }
+
+    /// The `checksum` this manifest's fields give (see the type's docs).
+    fn self_checksum(&self) -> String {
+        sha256_hex(self.unchecked_json().as_bytes())
     }
 
     /// The file entry of `task`, if that task is finished.
@@ -198,7 +199,7 @@ impl Manifest {
     /// The manifest's bytes, with a freshly computed checksum.
     pub fn to_json(&self) -> String {
         let mut m = self.clone();
-        m.checksum = sha256_hex(self.unchecked_json().as_bytes());
+        m.checksum = self.self_checksum();
         let mut s = serde_json::to_string_pretty(&m).expect("serialisable");
         s.push('\n');
         s
@@ -222,7 +223,7 @@ impl Manifest {
             None => return Err(StoreError::malformed(path, "no integer field `schema_version`")),
         }
         let m: Manifest = serde_json::from_value(value).map_err(|e| StoreError::malformed(path, e))?;
-        let expect = sha256_hex(m.unchecked_json().as_bytes());
+        let expect = m.self_checksum();
         if m.checksum != expect {
             return Err(StoreError::new(
                 path,
@@ -355,10 +356,7 @@ mod tests {
         let m = manifest();
         let other_build =
             Manifest { git_revision: "0".repeat(40), omrl_version: "9.9.9".into(), ..m.clone() };
-        assert_ne!(
-            sha256_hex(other_build.unchecked_json().as_bytes()),
-            sha256_hex(m.unchecked_json().as_bytes())
-        );
+        assert_ne!(other_build.self_checksum(), m.self_checksum());
         assert_eq!(other_build.data_checksum(), m.data_checksum());
         let (version, revision) = (m.omrl_version.as_str(), m.git_revision.as_str());
         // A run recorded the data checksum, or (begun earlier) the manifest its own build wrote.
