@@ -35,6 +35,10 @@ pub const KC: usize = 256;
 /// every row tile of a chunk passes over it.
 pub const NC: usize = 256;
 
+/// Products with at least this many rows per thread are "tall": their rows are split into several
+/// blocks per thread (see `drive`).
+const TALL_ROWS_PER_THREAD: usize = 128;
+
 /// Products with fewer multiply-adds than this run on the calling thread.
 const PARALLEL_WORK: usize = 1 << 18;
 
@@ -110,6 +114,12 @@ pub struct Epilogue<'a> {
 impl Epilogue<'_> {
     /// Nothing after the chain: a plain product.
     pub const NONE: Epilogue<'static> = Epilogue { bias: None, relu: false };
+
+    /// The epilogue of the outputs from column `j0` on: the bias from its value `j0`.
+    #[inline(always)]
+    fn shifted(self, j0: usize) -> Self {
+        Epilogue { bias: self.bias.map(|bias| &bias[j0..]), ..self }
+    }
 
     /// Applies the epilogue to outputs `j0..j0 + row.len()` of one row.
     #[inline(always)]
@@ -218,14 +228,14 @@ fn pack(b: MatRef, cols: usize) -> Vec<Line> {
     // The widths of the paths' tiles, as constants so that copying a full row is inlined.
     match cols {
         16 => pack_for::<16>(b),
-        32 => pack_for::<32>(b),
+        64 => pack_for::<64>(b),
         _ => unreachable!("no path has tiles {cols} wide"),
     }
 }
 
 /// [`pack`] for `COLS`-wide panels. Every element, padding included, is written once: no zero fill
 /// first (for the weight gradients' `b`, 16,384 × 200, the fill cost as much as a tenth of the
-/// product). The result is 64-byte aligned, and so is every panel row (`COLS` is 16 or 32).
+/// product). The result is 64-byte aligned, and so is every panel row (`COLS` is 16 or 64).
 fn pack_for<const COLS: usize>(b: MatRef) -> Vec<Line> {
     let panels = b.cols.div_ceil(COLS);
     let block_len = KC * panels * COLS;
@@ -278,11 +288,14 @@ fn drive<K: tile::Kernel>(a: MatRef, b: MatRef, epilogue: Epilogue, out: &mut [M
     // Row blocks of whole tiles: about four per thread for tall products, so each block reuses the
     // packed `b` over many rows and the pool can balance them; one per thread for short ones (the
     // weight gradients' 200 rows over K = 16,384), so each K block of the packed `b` is read from
-    // L3 once per thread, not once per tile (measured: median 112 GFLOP/s against 93 with one tile
-    // per block, 8 interleaved runs). The split cannot change a result: each output is computed by
-    // one thread.
+    // L3 once per thread, not once per block (measured: median 112 GFLOP/s against 93 with one tile
+    // per block, 8 interleaved runs). "Tall" counts rows, not tiles, so that it does not depend on
+    // the path's tile height: in 6-row tiles those 200 rows are 34 tiles, which counted as tall, and
+    // the 8 blocks it then made took that product to 68 GFLOP/s on 2 threads of the AVX2 path,
+    // against 106 with one block per thread (medians of 4 interleaved runs on an Ice Lake). The
+    // split cannot change a result: each output is computed by one thread.
     let (tiles, threads) = (m.div_ceil(K::ROWS), rayon::current_num_threads());
-    let blocks = if tiles >= 16 * threads { 4 * threads } else { threads.min(tiles) };
+    let blocks = if m >= TALL_ROWS_PER_THREAD * threads { 4 * threads } else { threads.min(tiles) };
     let block = tiles.div_ceil(blocks) * K::ROWS;
     let run = |(index, rows): (usize, &mut [MaybeUninit<f32>])| {
         let start = index * block;

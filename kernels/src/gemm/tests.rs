@@ -11,8 +11,9 @@ fn bits(values: &[f32]) -> Vec<u32> {
     values.iter().map(|x| x.to_bits()).collect()
 }
 
-/// Shapes around every tile edge, K across the K block and N across the N block.
-const SHAPES: [(usize, usize, usize); 9] = [
+/// Shapes around every tile edge, K across the K block and N across the N block, with last
+/// panels of every vector count (48 = three AVX-512 vectors, 100 = 64 + two and a quarter).
+const SHAPES: [(usize, usize, usize); 11] = [
     (1, 1, 1),
     (3, 5, 7),
     (6, 200, 16),
@@ -22,6 +23,8 @@ const SHAPES: [(usize, usize, usize); 9] = [
     (5, 40, 600),
     (9, 0, 4),
     (40, 600, 3),
+    (25, 33, 48),
+    (31, 270, 100),
 ];
 
 /// The four operand layouts: each of `a` and `b` row-major or a transposed view of a row-major

@@ -6,7 +6,11 @@ use super::{Epilogue, KC, MatRef, NC};
 /// The most rows any path's register tile has.
 const MAX_ROWS: usize = 8;
 
-/// One kernel path: a register tile of `ROWS` output rows × `2·LANES` output columns.
+/// The most columns any path's register tile has (AVX-512: four vectors of 16).
+const MAX_COLS: usize = 64;
+
+/// One kernel path: a register tile of `ROWS` output rows × `COLS` output columns (a whole number
+/// of SIMD vectors per row).
 ///
 /// # Safety
 /// `chunk` may only be called where the path [`crate::isa::Isa::is_available`].
@@ -92,28 +96,25 @@ fn pack_a<const ROWS: usize>(a: MatRef, r0: usize, live: usize, k0: usize, kc: u
 }
 
 /// The body every path shares: for each K block, each N block and each `ROWS`-row tile, find the
-/// tile's rows of `a` (in place when each row is contiguous, else packed step by step); then
-/// for each column panel of the N block, load the tile's outputs (start from zero in the first K
-/// block), run the FMA chain over the K block, apply the epilogue in registers after the last K
-/// block, and store them. Full-width panels move straight between registers and `out`; the last,
-/// narrower panel goes through a small buffer.
+/// tile's rows of `a` (in place when each row is contiguous, else packed step by step), then run
+/// [`panel`] on each column panel of the N block, on as many of its `VECS` vectors per row as the
+/// panel's width needs (the last panel of 200 columns on AVX-512 is 8 wide: one vector, not four).
 ///
 /// # Safety
 /// `V`'s CPU features are present (the caller is compiled with them so this inlines into SIMD);
 /// `chunk.out` is valid for writes of `chunk.rows.len() · chunk.n` elements; `chunk.packed` is `b`
-/// packed by `pack` for `2·V::LANES` columns.
+/// packed by `pack` for `VECS·V::LANES` columns.
 #[inline(always)]
-unsafe fn tile_rows<V: Lanes, const ROWS: usize>(chunk: &Chunk) {
+unsafe fn tile_rows<V: Lanes, const ROWS: usize, const VECS: usize>(chunk: &Chunk) {
     let Chunk { a, packed, k, n, ref rows, out, epilogue } = *chunk;
-    let lanes = V::LANES;
-    let cols = 2 * lanes;
-    debug_assert!(cols <= 32 && ROWS <= MAX_ROWS);
+    let (lanes, cols) = (V::LANES, VECS * V::LANES);
+    debug_assert!(cols <= MAX_COLS && ROWS <= MAX_ROWS && (1..=4).contains(&VECS));
     let panel_count = n.div_ceil(cols);
     let mut a_pack = [0.0f32; MAX_ROWS * KC];
-    let mut edge = [[0.0f32; 32]; ROWS];
+    let mut edge = [[0.0f32; MAX_COLS]; ROWS];
     for k0 in (0..k).step_by(KC) {
         let kc = KC.min(k - k0);
-        let (first, last) = (k0 == 0, k0 + kc == k);
+        let steps = Steps { kc, first: k0 == 0, last: k0 + kc == k };
         for p0 in (0..panel_count).step_by(NC / cols) {
             for r0 in (rows.start..rows.end).step_by(ROWS) {
                 let live = ROWS.min(rows.end - r0);
@@ -133,70 +134,126 @@ unsafe fn tile_rows<V: Lanes, const ROWS: usize>(chunk: &Chunk) {
                 };
                 for p in p0..panel_count.min(p0 + NC / cols) {
                     let (j0, width) = (p * cols, cols.min(n - p * cols));
-                    let full = width == cols;
-                    // SAFETY (this block): rows `r < live` of the tile lie in `out`'s rows, columns
-                    // `j0..j0 + width` in its `n`; `panel` holds `kc` steps of `cols` from `k0`.
+                    let tile = Tile {
+                        a_rows,
+                        a_step,
+                        // SAFETY: the panel holds `kc` steps of `cols` floats from `k0`.
+                        b: unsafe { packed.as_ptr().add(k0 * panel_count * cols + p * kc * cols) },
+                        b_step: cols,
+                        // SAFETY: row `r0` lies in the chunk's rows, column `j0` in its `n`.
+                        out: unsafe { out.add((r0 - rows.start) * n + j0) },
+                        out_step: n,
+                        live,
+                        width,
+                    };
+                    let epilogue = epilogue.shifted(j0);
+                    // SAFETY: as this function's; the tile's rows and columns lie in `out`, and
+                    // each arm's vectors cover `width` (`VECS` bounds the arms that can run).
                     unsafe {
-                        let row_out = |r: usize| out.add((r0 - rows.start + r) * n + j0);
-                        let zero = V::splat(0.0);
-                        let mut acc = [[zero; 2]; ROWS];
-                        if !first {
-                            for (r, pair) in acc.iter_mut().enumerate() {
-                                if r < live {
-                                    let src = if full {
-                                        row_out(r).cast_const()
-                                    } else {
-                                        std::ptr::copy_nonoverlapping(
-                                            row_out(r),
-                                            edge[r].as_mut_ptr(),
-                                            width,
-                                        );
-                                        edge[r].as_ptr()
-                                    };
-                                    *pair = [V::load(src), V::load(src.add(lanes))];
-                                }
-                            }
-                        }
-                        let panel = packed.as_ptr().add(k0 * panel_count * cols + p * kc * cols);
-                        for step in 0..kc {
-                            let b0 = V::load(panel.add(step * cols));
-                            let b1 = V::load(panel.add(step * cols + lanes));
-                            for (r, pair) in acc.iter_mut().enumerate() {
-                                let x = V::splat(*a_rows[r].add(step * a_step));
-                                pair[0] = V::fma(x, b0, pair[0]);
-                                pair[1] = V::fma(x, b1, pair[1]);
-                            }
-                        }
-                        if last {
-                            if let Some(bias) = epilogue.bias {
-                                let mut padded = [0.0f32; 32];
-                                padded[..width].copy_from_slice(&bias[j0..j0 + width]);
-                                let bias = [V::load(padded.as_ptr()), V::load(padded.as_ptr().add(lanes))];
-                                for pair in acc.iter_mut() {
-                                    *pair = [V::add(pair[0], bias[0]), V::add(pair[1], bias[1])];
-                                }
-                            }
-                            if epilogue.relu {
-                                for pair in acc.iter_mut() {
-                                    *pair = [V::relu(pair[0]), V::relu(pair[1])];
-                                }
-                            }
-                        }
-                        for (r, pair) in acc.iter().enumerate() {
-                            if r < live {
-                                let dst = row_out(r);
-                                if full {
-                                    pair[0].store(dst);
-                                    pair[1].store(dst.add(lanes));
-                                } else {
-                                    pair[0].store(edge[r].as_mut_ptr());
-                                    pair[1].store(edge[r].as_mut_ptr().add(lanes));
-                                    std::ptr::copy_nonoverlapping(edge[r].as_ptr(), dst, width);
-                                }
-                            }
+                        match width.div_ceil(lanes) {
+                            1 => panel::<V, ROWS, 1>(&tile, steps, epilogue, &mut edge),
+                            2 => panel::<V, ROWS, 2>(&tile, steps, epilogue, &mut edge),
+                            3 if VECS >= 3 => panel::<V, ROWS, 3>(&tile, steps, epilogue, &mut edge),
+                            4 if VECS >= 4 => panel::<V, ROWS, 4>(&tile, steps, epilogue, &mut edge),
+                            _ => unreachable!("a panel wider than the path's tile"),
                         }
                     }
                 }
+            }
+        }
+    }
+}
+
+/// One K block's steps: how many, and whether the block is the first (the chain starts from zero)
+/// and the last (the epilogue follows).
+#[derive(Clone, Copy)]
+struct Steps {
+    kc: usize,
+    first: bool,
+    last: bool,
+}
+
+/// One register tile's operands over a K block: `ROWS` rows of `a` (row `r`'s step `s` at
+/// `a_rows[r] + s·a_step`), the packed panel of `b` (step `s` at `b + s·b_step`), and the tile's
+/// outputs (row `r` at `out + r·out_step`, `width` columns, of which only the first `live` rows
+/// are stored).
+struct Tile<const ROWS: usize> {
+    a_rows: [*const f32; ROWS],
+    a_step: usize,
+    b: *const f32,
+    b_step: usize,
+    out: *mut f32,
+    out_step: usize,
+    live: usize,
+    width: usize,
+}
+
+/// Runs one tile's FMA chains over one K block on `VECS` vectors per row: load the outputs (start
+/// from zero in the first K block), chain over the block's steps, apply the epilogue in registers
+/// after the last K block, and store them. A tile as wide as its vectors moves straight between
+/// registers and `out`; a narrower one goes through `edge` (the caller's, so that it is not
+/// zeroed for every tile: with K = 5 that doubled the time of the input layer's product).
+///
+/// # Safety
+/// `V`'s CPU features are present; `tile` names readable operands and writable outputs as
+/// [`Tile`] describes; `width ≤ VECS·LANES ≤ MAX_COLS`; `epilogue`'s bias, if any, has at least
+/// `width` values.
+#[inline(always)]
+unsafe fn panel<V: Lanes, const ROWS: usize, const VECS: usize>(
+    tile: &Tile<ROWS>,
+    steps: Steps,
+    epilogue: Epilogue,
+    edge: &mut [[f32; MAX_COLS]; ROWS],
+) {
+    let lanes = V::LANES;
+    let Tile { a_rows, a_step, b, b_step, out, out_step, live, width } = *tile;
+    let full = width == VECS * lanes;
+    // SAFETY (this block): as the function's.
+    unsafe {
+        let row_out = |r: usize| out.add(r * out_step);
+        let mut acc = [[V::splat(0.0); VECS]; ROWS];
+        if !steps.first {
+            for (r, vectors) in acc.iter_mut().enumerate().take(live) {
+                let src = if full {
+                    row_out(r).cast_const()
+                } else {
+                    std::ptr::copy_nonoverlapping(row_out(r), edge[r].as_mut_ptr(), width);
+                    edge[r].as_ptr()
+                };
+                *vectors = std::array::from_fn(|v| V::load(src.add(v * lanes)));
+            }
+        }
+        for step in 0..steps.kc {
+            let bs: [V; VECS] = std::array::from_fn(|v| V::load(b.add(step * b_step + v * lanes)));
+            for (r, vectors) in acc.iter_mut().enumerate() {
+                let x = V::splat(*a_rows[r].add(step * a_step));
+                for (y, bv) in vectors.iter_mut().zip(&bs) {
+                    *y = V::fma(x, *bv, *y);
+                }
+            }
+        }
+        if steps.last {
+            if let Some(bias) = epilogue.bias {
+                let mut padded = [0.0f32; MAX_COLS];
+                padded[..width].copy_from_slice(&bias[..width]);
+                let bias: [V; VECS] = std::array::from_fn(|v| V::load(padded.as_ptr().add(v * lanes)));
+                for vectors in acc.iter_mut() {
+                    for (y, bv) in vectors.iter_mut().zip(&bias) {
+                        *y = V::add(*y, *bv);
+                    }
+                }
+            }
+            if epilogue.relu {
+                acc.iter_mut().flatten().for_each(|y| *y = V::relu(*y));
+            }
+        }
+        for (r, vectors) in acc.iter().enumerate().take(live) {
+            let dst = if full { row_out(r) } else { edge[r].as_mut_ptr() };
+            for (v, y) in vectors.iter().enumerate() {
+                y.store(dst.add(v * lanes));
+            }
+            if !full {
+                std::ptr::copy_nonoverlapping(edge[r].as_ptr(), row_out(r), width);
             }
         }
     }
@@ -240,7 +297,7 @@ unsafe impl Kernel for Portable {
     const ROWS: usize = 4;
     const COLS: usize = 16;
     unsafe fn chunk(chunk: &Chunk) {
-        unsafe { tile_rows::<Portable, 4>(chunk) }
+        unsafe { tile_rows::<Portable, 4, 2>(chunk) }
     }
 }
 
@@ -252,7 +309,7 @@ pub(super) mod x86 {
 
     /// One x86 path: its vector type and intrinsics, its tile and the features `chunk` enables.
     macro_rules! x86_path {
-        ($(#[$doc:meta])* $name:ident, $vector:ty, $lanes:literal, $rows:literal, $features:literal,
+        ($(#[$doc:meta])* $name:ident, $vector:ty, $lanes:literal, $rows:literal, $vecs:literal, $features:literal,
          $splat:ident, $load:ident, $store:ident, $fma:ident, $add:ident, $relu:ident) => {
             $(#[$doc])*
             #[derive(Clone, Copy)]
@@ -289,10 +346,10 @@ pub(super) mod x86 {
             // SAFETY: `chunk` is only reached through `product_into`, which checks the features.
             unsafe impl Kernel for $name {
                 const ROWS: usize = $rows;
-                const COLS: usize = 2 * $lanes;
+                const COLS: usize = $vecs * $lanes;
                 #[target_feature(enable = $features)]
                 unsafe fn chunk(chunk: &Chunk) {
-                    unsafe { tile_rows::<$name, $rows>(chunk) }
+                    unsafe { tile_rows::<$name, $rows, $vecs>(chunk) }
                 }
             }
         };
@@ -312,12 +369,15 @@ pub(super) mod x86 {
 
     x86_path!(
         /// AVX2 + FMA: 8 lanes, 6 × 16 tile (12 accumulators of 16 registers).
-        Avx2, __m256, 8, 6, "avx2,fma", _mm256_set1_ps, _mm256_loadu_ps, _mm256_storeu_ps, _mm256_fmadd_ps,
+        Avx2, __m256, 8, 6, 2, "avx2,fma", _mm256_set1_ps, _mm256_loadu_ps, _mm256_storeu_ps, _mm256_fmadd_ps,
         _mm256_add_ps, relu_avx2
     );
     x86_path!(
-        /// AVX-512F: 16 lanes, 8 × 32 tile (16 accumulators of 32 registers).
-        Avx512, __m512, 16, 8, "avx512f", _mm512_set1_ps, _mm512_loadu_ps, _mm512_storeu_ps, _mm512_fmadd_ps,
+        /// AVX-512F: 16 lanes, 6 × 64 tile (24 accumulators of 32 registers). Four vectors per row
+        /// and six rows, rather than two and eight: fewer broadcast streams from `a` per FMA.
+        /// Measured on one Ice Lake thread, same loop in C: 16,384 × 200 @ 200 × 192 at 139–145
+        /// GFLOP/s against 122–125, 4,096 × 256 @ 256 × 256 at 149–155 against 84–133.
+        Avx512, __m512, 16, 6, 4, "avx512f", _mm512_set1_ps, _mm512_loadu_ps, _mm512_storeu_ps, _mm512_fmadd_ps,
         _mm512_add_ps, relu_avx512
     );
 }
