@@ -16,9 +16,11 @@
 //! (docs/determinism.md §Fused dense layers).
 //!
 //! **Layout.** Operands are strided views ([`MatRef`]) so transposes cost nothing. `b` is packed
-//! once into column panels of the path's tile width, zero-padded, so the inner loop reads it
-//! contiguously whatever its strides; each register tile's rows of `a` are packed per K block, step
-//! by step, so a transposed `a` (the weight gradients' `xᵀ·g`) is read as fast as a plain one.
+//! into column panels of the path's tile width, zero-padded, so the inner loop reads it
+//! contiguously whatever its strides: all of it before the chunks start, or, for short deep
+//! products, one K block at a time by each chunk. Each register tile's rows of `a` are packed per K
+//! block, step by step, so a transposed `a` (the weight gradients' `xᵀ·g`) is read as fast as a
+//! plain one.
 
 mod tile;
 
@@ -36,8 +38,11 @@ pub const KC: usize = 256;
 pub const NC: usize = 256;
 
 /// Products with at least this many rows per thread are "tall": their rows are split into several
-/// blocks per thread (see `drive`).
-const TALL_ROWS_PER_THREAD: usize = 128;
+/// blocks per thread, and `b` is packed whole first (see `drive`). Every row block reads all of
+/// `b`, so a deep product needs many rows per block for that to be cheap: at 128 rows per thread
+/// the weight gradients' 200 rows over K = 16,384 counted as tall on one thread and ran at 66–69
+/// GFLOP/s on an Ice Lake's AVX-512 path, against 108–116 as one short block.
+const TALL_ROWS_PER_THREAD: usize = 512;
 
 /// Products with fewer multiply-adds than this run on the calling thread.
 const PARALLEL_WORK: usize = 1 << 18;
@@ -220,57 +225,71 @@ fn line_floats(lines: &[Line]) -> &[f32] {
 }
 
 /// Packs `b` (`K × N`) for tiles `cols` wide: K block by K block (each `kc × ⌈N / cols⌉·cols`,
-/// contiguous), and within a block panel by panel (`kc × cols` row-major, zero-padded). A K block's
-/// panels are adjacent, so the block stays in L2 while every row tile passes over it; panel-major
-/// order would put them a whole panel (`K·cols` floats) apart, and with deep K those addresses
-/// collide in the same cache sets.
+/// contiguous, by [`pack_block`]). A K block's panels are adjacent, so the block stays in L2 while
+/// every row tile passes over it; panel-major order would put them a whole panel (`K·cols` floats)
+/// apart, and with deep K those addresses collide in the same cache sets. Every element, padding
+/// included, is written once: no zero fill first (for the weight gradients' `b`, 16,384 × 200, the
+/// fill cost as much as a tenth of the product). The result is 64-byte aligned, and so is every
+/// panel row (`cols` is 16 or 64).
 fn pack(b: MatRef, cols: usize) -> Vec<Line> {
-    // The widths of the paths' tiles, as constants so that copying a full row is inlined.
-    match cols {
-        16 => pack_for::<16>(b),
-        64 => pack_for::<64>(b),
-        _ => unreachable!("no path has tiles {cols} wide"),
-    }
-}
-
-/// [`pack`] for `COLS`-wide panels. Every element, padding included, is written once: no zero fill
-/// first (for the weight gradients' `b`, 16,384 × 200, the fill cost as much as a tenth of the
-/// product). The result is 64-byte aligned, and so is every panel row (`COLS` is 16 or 64).
-fn pack_for<const COLS: usize>(b: MatRef) -> Vec<Line> {
-    let panels = b.cols.div_ceil(COLS);
-    let block_len = KC * panels * COLS;
-    let len = b.rows * panels * COLS;
+    let block_len = KC * b.cols.div_ceil(cols) * cols;
+    let len = b.rows * b.cols.div_ceil(cols) * cols;
     let mut packed: Vec<Line> = Vec::with_capacity(len / 16);
-    // SAFETY: the capacity holds `len / 16` lines of 16 `f32`s each (`len` is a multiple of `COLS`).
+    // SAFETY: the capacity holds `len / 16` lines of 16 `f32`s each (`len` is a multiple of `cols`).
     let slots: &mut [MaybeUninit<f32>] =
         unsafe { std::slice::from_raw_parts_mut(packed.as_mut_ptr().cast(), len) };
-    slots.par_chunks_mut(block_len).enumerate().for_each(|(kb, block)| {
-        let (k0, kc) = (kb * KC, block.len() / (panels * COLS));
-        for (p, panel) in block.chunks_exact_mut(kc * COLS).enumerate() {
-            let (j0, width) = (p * COLS, COLS.min(b.cols - p * COLS));
-            for (s, row) in panel.chunks_exact_mut(COLS).enumerate() {
-                let start = (k0 + s) * b.row_stride + j0 * b.col_stride;
-                if b.col_stride == 1 && width == COLS {
-                    let src: &[f32; COLS] =
-                        b.data[start..start + COLS].try_into().expect("a whole panel row");
-                    row.iter_mut().zip(src).for_each(|(slot, x)| {
-                        slot.write(*x);
-                    });
-                } else {
-                    row.iter_mut().enumerate().for_each(|(j, slot)| {
-                        slot.write(if j < width { b.data[start + j * b.col_stride] } else { 0.0 });
-                    });
-                }
-            }
-        }
-    });
+    slots.par_chunks_mut(block_len).enumerate().for_each(|(kb, block)| pack_block(b, cols, kb * KC, block));
     // SAFETY: the loop above wrote all `len` elements, i.e. `len / 16` whole lines.
     unsafe { packed.set_len(len / 16) };
     packed
 }
 
-/// Packs `b`, then computes row blocks of the output on the rayon pool (rows only: each output's
-/// chain is computed whole by one thread).
+/// Packs the K block of `b` from step `k0` into `block` for tiles `cols` wide: `kc × ⌈N / cols⌉·cols`
+/// floats, `kc` being `block.len()` over that width, panel by panel, each `kc × cols` row-major and
+/// zero-padded. Every element is written. Inlined, so that a chunk that packs its own blocks copies
+/// with its path's vectors.
+#[inline(always)]
+fn pack_block(b: MatRef, cols: usize, k0: usize, block: &mut [MaybeUninit<f32>]) {
+    // The widths of the paths' tiles, as constants so that copying a full row is inlined.
+    match cols {
+        16 => pack_block_for::<16>(b, k0, block),
+        64 => pack_block_for::<64>(b, k0, block),
+        _ => unreachable!("no path has tiles {cols} wide"),
+    }
+}
+
+/// [`pack_block`] for `COLS`-wide panels.
+#[inline(always)]
+fn pack_block_for<const COLS: usize>(b: MatRef, k0: usize, block: &mut [MaybeUninit<f32>]) {
+    let panels = b.cols.div_ceil(COLS);
+    let kc = block.len() / (panels * COLS);
+    for (p, panel) in block.chunks_exact_mut(kc * COLS).enumerate() {
+        let (j0, width) = (p * COLS, COLS.min(b.cols - p * COLS));
+        for (s, row) in panel.chunks_exact_mut(COLS).enumerate() {
+            let start = (k0 + s) * b.row_stride + j0 * b.col_stride;
+            if b.col_stride == 1 && width == COLS {
+                let src = &b.data[start..start + COLS];
+                // SAFETY: `src` and `row` are `COLS` floats each and do not overlap (`row` is the
+                // packing's own buffer). A copy of constant length is inlined as vector moves.
+                unsafe { std::ptr::copy_nonoverlapping(src.as_ptr(), row.as_mut_ptr().cast(), COLS) };
+            } else if b.col_stride == 1 {
+                row[..width].iter_mut().zip(&b.data[start..start + width]).for_each(|(slot, x)| {
+                    slot.write(*x);
+                });
+                row[width..].iter_mut().for_each(|slot| {
+                    slot.write(0.0);
+                });
+            } else {
+                row.iter_mut().enumerate().for_each(|(j, slot)| {
+                    slot.write(if j < width { b.data[start + j * b.col_stride] } else { 0.0 });
+                });
+            }
+        }
+    }
+}
+
+/// Packs `b` (whole, or per K block in each chunk), then computes row blocks of the output on the
+/// rayon pool (rows only: each output's chain is computed whole by one thread).
 fn drive<K: tile::Kernel>(a: MatRef, b: MatRef, epilogue: Epilogue, out: &mut [MaybeUninit<f32>]) {
     let (m, k, n) = (a.rows, a.cols, b.cols);
     if k == 0 {
@@ -283,25 +302,44 @@ fn drive<K: tile::Kernel>(a: MatRef, b: MatRef, epilogue: Epilogue, out: &mut [M
         }
         return;
     }
-    let lines = pack(b, K::COLS);
-    let packed = line_floats(&lines);
+    let (tiles, threads) = (m.div_ceil(K::ROWS), rayon::current_num_threads());
+    let tall = m >= TALL_ROWS_PER_THREAD * threads;
+    // Short and deep (the weight gradients' 200 rows over K = 16,384): each thread packs one K
+    // block of `b` at a time into its own buffer, just before its tiles use it, instead of all of
+    // `b` being packed first. Packed whole, `b` (16 MiB there) goes out to memory and every thread
+    // reads all of it back; packed per block, it is read where `g` lies and used from L2. Every
+    // thread packs the whole width of each block, so a short product packs `b` once per thread,
+    // which still costs less than the round trip: on 2 threads of an Ice Lake that product went
+    // from 150–159 to 201–215 GFLOP/s (docs/determinism.md §Matrix products). Tall products reuse
+    // each packed block over many rows and keep packing first.
+    // One register tile of rows (a policy's forward pass on one observation) uses each element of
+    // `b` once, so a row-major `b` is read in place rather than copied first.
+    let in_place = m <= K::ROWS && b.col_stride == 1;
+    let per_block = !tall && k > KC;
+    let lines = if in_place || per_block { Vec::new() } else { pack(b, K::COLS) };
+    let packed = if in_place {
+        tile::PackedB::InPlace(b)
+    } else if per_block {
+        tile::PackedB::PerBlock(b)
+    } else {
+        tile::PackedB::Whole(line_floats(&lines))
+    };
     // Row blocks of whole tiles: about four per thread for tall products, so each block reuses the
     // packed `b` over many rows and the pool can balance them; one per thread for short ones (the
-    // weight gradients' 200 rows over K = 16,384), so each K block of the packed `b` is read from
-    // L3 once per thread, not once per block (measured: median 112 GFLOP/s against 93 with one tile
-    // per block, 8 interleaved runs). "Tall" counts rows, not tiles, so that it does not depend on
-    // the path's tile height: in 6-row tiles those 200 rows are 34 tiles, which counted as tall, and
-    // the 8 blocks it then made took that product to 68 GFLOP/s on 2 threads of the AVX2 path,
-    // against 106 with one block per thread (medians of 4 interleaved runs on an Ice Lake). The
-    // split cannot change a result: each output is computed by one thread.
-    let (tiles, threads) = (m.div_ceil(K::ROWS), rayon::current_num_threads());
-    let blocks = if m >= TALL_ROWS_PER_THREAD * threads { 4 * threads } else { threads.min(tiles) };
+    // weight gradients' 200 rows over K = 16,384), so each K block of `b` is read once per thread,
+    // not once per block (measured: median 112 GFLOP/s against 93 with one tile per block, 8
+    // interleaved runs). "Tall" counts rows, not tiles, so that it does not depend on the path's
+    // tile height: in 6-row tiles those 200 rows are 34 tiles, which counted as tall, and the 8
+    // blocks it then made took that product to 68 GFLOP/s on 2 threads of the AVX2 path, against
+    // 106 with one block per thread (medians of 4 interleaved runs on an Ice Lake). The split
+    // cannot change a result: each output is computed by one thread.
+    let blocks = if tall { 4 * threads } else { threads.min(tiles) };
     let block = tiles.div_ceil(blocks) * K::ROWS;
     let run = |(index, rows): (usize, &mut [MaybeUninit<f32>])| {
         let start = index * block;
         let range = start..start + rows.len() / n;
         let chunk = tile::Chunk { a, packed, k, n, rows: range, out: rows.as_mut_ptr().cast(), epilogue };
-        // SAFETY: `product_into` checked that the CPU runs this path; `packed` was packed for it;
+        // SAFETY: `product_into` checked that the CPU runs this path; a whole `packed` was packed for it;
         // `rows` holds exactly the output rows `range`.
         unsafe { K::chunk(&chunk) }
     };

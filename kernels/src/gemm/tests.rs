@@ -12,8 +12,9 @@ fn bits(values: &[f32]) -> Vec<u32> {
 }
 
 /// Shapes around every tile edge, K across the K block and N across the N block, with last
-/// panels of every vector count (48 = three AVX-512 vectors, 100 = 64 + two and a quarter).
-const SHAPES: [(usize, usize, usize); 11] = [
+/// panels of every vector count (48 = three AVX-512 vectors, 100 = 64 + two and a quarter), and
+/// one-tile products (a `b` read in place) over several K blocks with a narrow last panel.
+const SHAPES: [(usize, usize, usize); 13] = [
     (1, 1, 1),
     (3, 5, 7),
     (6, 200, 16),
@@ -25,6 +26,8 @@ const SHAPES: [(usize, usize, usize); 11] = [
     (40, 600, 3),
     (25, 33, 48),
     (31, 270, 100),
+    (1, 300, 200),
+    (6, 513, 130),
 ];
 
 /// The four operand layouts: each of `a` and `b` row-major or a transposed view of a row-major

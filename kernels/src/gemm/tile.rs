@@ -1,7 +1,7 @@
 //! The register tiles of every kernel path (docs/determinism.md §Matrix products): one generic body,
 //! [`tile_rows`], instantiated with each path's SIMD vector.
 
-use super::{Epilogue, KC, MatRef, NC};
+use super::{Epilogue, KC, Line, MatRef, NC, pack_block};
 
 /// The most rows any path's register tile has.
 const MAX_ROWS: usize = 8;
@@ -32,8 +32,9 @@ pub(super) unsafe trait Kernel {
 pub(super) struct Chunk<'a> {
     /// The left operand, whole.
     pub(super) a: MatRef<'a>,
-    /// The right operand, packed by `pack` for the path's tile width.
-    pub(super) packed: &'a [f32],
+    /// The right operand: packed by `pack` for the path's tile width, to be packed K block by K
+    /// block, or to be read in place.
+    pub(super) packed: PackedB<'a>,
     /// The inner dimension.
     pub(super) k: usize,
     /// Output columns.
@@ -44,6 +45,21 @@ pub(super) struct Chunk<'a> {
     pub(super) out: *mut f32,
     /// What follows each output's chain.
     pub(super) epilogue: Epilogue<'a>,
+}
+
+/// The right operand of a chunk: packed whole before the chunks start, packed by the chunk itself
+/// one K block at a time into its own buffer, or read in place (`drive` chooses).
+#[derive(Clone, Copy)]
+pub(super) enum PackedB<'a> {
+    /// `b` packed by `pack` for the path's tile width, every K block.
+    Whole(&'a [f32]),
+    /// `b` itself, for `pack_block` to pack each K block as the chunk reaches it.
+    PerBlock(MatRef<'a>),
+    /// `b` itself, row-major (column stride 1), read in place: each full panel's steps straight
+    /// from `b`'s rows, only the last, narrower panel packed (a vector load past its width would
+    /// read past the end of `b`). For products of one register tile, which use each element of
+    /// `b` once, so that packing it is pure cost.
+    InPlace(MatRef<'a>),
 }
 
 /// A SIMD vector of `f32` lanes for [`tile_rows`].
@@ -87,12 +103,29 @@ fn pack_a<const ROWS: usize>(a: MatRef, r0: usize, live: usize, k0: usize, kc: u
     for (s, step) in dst.chunks_exact_mut(ROWS).enumerate() {
         let start = (k0 + s) * a.col_stride + r0 * a.row_stride;
         if a.row_stride == 1 && live == ROWS {
+            prefetch(a.data, start + KC * a.col_stride);
             // Constant length: inlined, not a call to memmove.
             step.copy_from_slice(&a.data[start..start + ROWS]);
         } else {
             step[..live].iter_mut().enumerate().for_each(|(r, x)| *x = a.data[start + r * a.row_stride]);
         }
     }
+}
+
+/// Asks for the cache line of `data[index]` to be brought into L2, if `index` lies in `data`; on
+/// other targets than x86-64, nothing. [`pack_a`] uses it for the same tile's step in the next K
+/// block: a transposed `a` is read one line per step (the weight gradients' `x` rows are 800 bytes
+/// apart), and without it each of those lines is a miss the packing waits for.
+#[inline(always)]
+fn prefetch(data: &[f32], index: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if index < data.len() {
+        use std::arch::x86_64::{_MM_HINT_T1, _mm_prefetch};
+        // SAFETY: a prefetch reads nothing and cannot fault; the address lies inside `data`.
+        unsafe { _mm_prefetch::<_MM_HINT_T1>(data.as_ptr().add(index).cast()) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (data, index);
 }
 
 /// The body every path shares: for each K block, each N block and each `ROWS`-row tile, find the
@@ -102,8 +135,9 @@ fn pack_a<const ROWS: usize>(a: MatRef, r0: usize, live: usize, k0: usize, kc: u
 ///
 /// # Safety
 /// `V`'s CPU features are present (the caller is compiled with them so this inlines into SIMD);
-/// `chunk.out` is valid for writes of `chunk.rows.len() · chunk.n` elements; `chunk.packed` is `b`
-/// packed by `pack` for `VECS·V::LANES` columns.
+/// `chunk.out` is valid for writes of `chunk.rows.len() · chunk.n` elements; a whole
+/// `chunk.packed` is `b` packed by `pack` for `VECS·V::LANES` columns, an in-place one has column
+/// stride 1.
 #[inline(always)]
 unsafe fn tile_rows<V: Lanes, const ROWS: usize, const VECS: usize>(chunk: &Chunk) {
     let Chunk { a, packed, k, n, ref rows, out, epilogue } = *chunk;
@@ -112,8 +146,28 @@ unsafe fn tile_rows<V: Lanes, const ROWS: usize, const VECS: usize>(chunk: &Chun
     let panel_count = n.div_ceil(cols);
     let mut a_pack = [0.0f32; MAX_ROWS * KC];
     let mut edge = [[0.0f32; MAX_COLS]; ROWS];
+    let block_len = KC * panel_count * cols;
+    let mut own_block: Vec<Line> = match packed {
+        PackedB::Whole(_) => Vec::new(),
+        PackedB::PerBlock(_) => Vec::with_capacity(block_len / 16),
+        PackedB::InPlace(_) => Vec::with_capacity(KC * cols / 16),
+    };
+    // Packs `floats` floats of `b`'s K block from `k0` into `own_block` (see `pack_block`).
+    let mut pack_own = |b: MatRef, k0: usize, floats: usize| -> *const f32 {
+        // SAFETY: `own_block`'s capacity holds every block packed into it (at most `block_len`
+        // floats, or `KC · cols` for one panel); `pack_block` writes all `floats`.
+        let slots = unsafe { std::slice::from_raw_parts_mut(own_block.as_mut_ptr().cast(), floats) };
+        pack_block(b, cols, k0, slots);
+        own_block.as_ptr().cast()
+    };
     for k0 in (0..k).step_by(KC) {
         let kc = KC.min(k - k0);
+        let base: *const f32 = match packed {
+            // SAFETY: the packed `b` holds every K block, `panel_count · cols` floats per step.
+            PackedB::Whole(whole) => unsafe { whole.as_ptr().add(k0 * panel_count * cols) },
+            PackedB::PerBlock(b) => pack_own(b, k0, kc * panel_count * cols),
+            PackedB::InPlace(_) => std::ptr::null(),
+        };
         let steps = Steps { kc, first: k0 == 0, last: k0 + kc == k };
         for p0 in (0..panel_count).step_by(NC / cols) {
             for r0 in (rows.start..rows.end).step_by(ROWS) {
@@ -134,12 +188,23 @@ unsafe fn tile_rows<V: Lanes, const ROWS: usize, const VECS: usize>(chunk: &Chun
                 };
                 for p in p0..panel_count.min(p0 + NC / cols) {
                     let (j0, width) = (p * cols, cols.min(n - p * cols));
+                    let (b, b_step) = match packed {
+                        // SAFETY: a full panel's columns `j0..j0 + cols` lie in `b`'s `n`.
+                        PackedB::InPlace(b) if width == cols => {
+                            (unsafe { b.data.as_ptr().add(k0 * b.row_stride + j0) }, b.row_stride)
+                        }
+                        PackedB::InPlace(b) => {
+                            let last = MatRef { data: &b.data[j0..], cols: width, ..b };
+                            (pack_own(last, k0, kc * cols), cols)
+                        }
+                        // SAFETY: the packed block holds `kc` steps of `cols` floats per panel.
+                        _ => (unsafe { base.add(p * kc * cols) }, cols),
+                    };
                     let tile = Tile {
                         a_rows,
                         a_step,
-                        // SAFETY: the panel holds `kc` steps of `cols` floats from `k0`.
-                        b: unsafe { packed.as_ptr().add(k0 * panel_count * cols + p * kc * cols) },
-                        b_step: cols,
+                        b,
+                        b_step,
                         // SAFETY: row `r0` lies in the chunk's rows, column `j0` in its `n`.
                         out: unsafe { out.add((r0 - rows.start) * n + j0) },
                         out_step: n,
