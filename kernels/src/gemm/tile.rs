@@ -229,6 +229,21 @@ unsafe fn tile_rows<V: Lanes, const ROWS: usize, const VECS: usize>(chunk: &Chun
     }
 }
 
+/// [`tile_rows`] with `ROWS`-row tiles, or with 1-row tiles for a chunk of one row (a forward
+/// pass on one observation), so that a full tile's other rows, computed and never stored, cost no
+/// FMAs: such a product streams `b` once and is bound by its loads, not its arithmetic. Every
+/// output's chain is the same either way.
+///
+/// # Safety
+/// As [`tile_rows`]'s.
+#[inline(always)]
+unsafe fn tile_chunk<V: Lanes, const ROWS: usize, const VECS: usize>(chunk: &Chunk) {
+    // SAFETY: as this function's.
+    unsafe {
+        if chunk.rows.len() == 1 { tile_rows::<V, 1, VECS>(chunk) } else { tile_rows::<V, ROWS, VECS>(chunk) }
+    }
+}
+
 /// One K block's steps: how many, and whether the block is the first (the chain starts from zero)
 /// and the last (the epilogue follows).
 #[derive(Clone, Copy)]
@@ -362,7 +377,7 @@ unsafe impl Kernel for Portable {
     const ROWS: usize = 4;
     const COLS: usize = 16;
     unsafe fn chunk(chunk: &Chunk) {
-        unsafe { tile_rows::<Portable, 4, 2>(chunk) }
+        unsafe { tile_chunk::<Portable, 4, 2>(chunk) }
     }
 }
 
@@ -370,7 +385,7 @@ unsafe impl Kernel for Portable {
 pub(super) mod x86 {
     use std::arch::x86_64::*;
 
-    use super::{Chunk, Kernel, Lanes, tile_rows};
+    use super::{Chunk, Kernel, Lanes, tile_chunk};
 
     /// One x86 path: its vector type and intrinsics, its tile and the features `chunk` enables.
     macro_rules! x86_path {
@@ -414,7 +429,7 @@ pub(super) mod x86 {
                 const COLS: usize = $vecs * $lanes;
                 #[target_feature(enable = $features)]
                 unsafe fn chunk(chunk: &Chunk) {
-                    unsafe { tile_rows::<$name, $rows, $vecs>(chunk) }
+                    unsafe { tile_chunk::<$name, $rows, $vecs>(chunk) }
                 }
             }
         };
