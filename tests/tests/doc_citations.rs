@@ -146,23 +146,32 @@ fn every_section_citation_resolves_to_a_heading_in_the_repository() {
 
 #[test]
 fn no_file_cites_the_notes_outside_the_repository() {
-    let notes = [
-        "reference-csro.md",
-        "baselines.md",
-        "measured-anchors.md",
-        "unicorn.md",
-        "../shared",
-        "shared/spec",
-        "shared/paper",
-    ];
+    // A `.md` a line names is a path from the repository root, from `docs/` or from the naming
+    // file's folder, or the name of a Markdown file the repository holds or a command writes;
+    // any other lies outside the repository (the notes the project was written from among them).
+    // `physics.md` must be `docs/physics.md`: a bare one could mean the notes' page of that name.
+    let outside = ["../shared", "shared/spec", "shared/paper"];
+    let written = ["report.md", "gemm-shapes.md"];
+    let files = cited_files();
+    let held: Vec<String> =
+        files.iter().map(|f| f.file_name().unwrap().to_string_lossy().into_owned()).collect();
     let mut bad = Vec::new();
-    // This file names the notes to look for them.
-    for file in cited_files().into_iter().filter(|f| !f.ends_with("tests/tests/doc_citations.rs")) {
-        let text = fs::read_to_string(&file).unwrap();
+    // This file names the folders to look for them.
+    for file in files.iter().filter(|f| !f.ends_with("tests/tests/doc_citations.rs")) {
+        let text = fs::read_to_string(file).unwrap();
+        let dir = file.parent().unwrap();
         for (n, line) in text.lines().enumerate() {
             let outside_physics =
                 line.match_indices("physics.md").any(|(i, _)| !line[..i].ends_with("docs/"));
-            if outside_physics || notes.iter().any(|note| line.contains(note)) {
+            let missing_md = md_names(line).into_iter().any(|name| {
+                let base = name.rsplit('/').next().unwrap();
+                ![root().join(name), root().join("docs").join(name), dir.join(name)]
+                    .iter()
+                    .any(|p| p.exists())
+                    && !held.iter().any(|h| h == base)
+                    && !written.contains(&base)
+            });
+            if outside_physics || missing_md || outside.iter().any(|o| line.contains(o)) {
                 bad.push(format!(
                     "{}:{}: {}",
                     file.strip_prefix(root()).unwrap().display(),
@@ -175,7 +184,24 @@ fn no_file_cites_the_notes_outside_the_repository() {
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }
 
-/// The first words of a section, for messages.
+/// The `.md` file names in `line`: runs of path characters ending in `.md` (not `.mdx`, not a
+/// glob such as `*.md`).
+fn md_names(line: &str) -> Vec<&str> {
+    let is_path = |c: char| c.is_ascii_alphanumeric() || "_-./".contains(c);
+    line.match_indices(".md")
+        .filter(|(i, _)| !line[i + 3..].starts_with(|c: char| c.is_ascii_alphanumeric()))
+        .filter_map(|(i, _)| {
+            let start = line[..i]
+                .char_indices()
+                .rev()
+                .find(|&(_, c)| !is_path(c))
+                .map_or(0, |(j, c)| j + c.len_utf8());
+            let name = &line[start..i + 3];
+            (name.len() > 3 && !line[..start].ends_with('*')).then_some(name)
+        })
+        .collect()
+}
+
 fn short(section: &str) -> String {
     section.split_whitespace().take(3).collect::<Vec<_>>().join(" ")
 }
