@@ -144,6 +144,45 @@ fn a_run_stopped_inside_an_iteration_resumes_to_the_same_bits() {
     assert_eq!(timeless(&resumed.records), timeless(&straight.records));
 }
 
+#[test]
+fn a_run_stopped_in_pre_training_resumes_to_the_same_bits() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = store(dir.path(), "point-robot");
+    let pretrain_record = |run: &Path| {
+        let mut v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(run.join("pretrain.json")).unwrap()).unwrap();
+        v.as_object_mut().unwrap().remove("wall_time_s");
+        v
+    };
+    // ci's CORRO asks at each of its 6 CVAE and 6 InfoNCE steps: stopped at InfoNCE step 3;
+    // BOReL asks at the end of each epoch: stopped after its one epoch.
+    for (method, stop_at) in [("corro", 9), ("borel", 1)] {
+        let straight_run = dir.path().join(format!("{method}-straight"));
+        let straight =
+            train(&TrainOptions { method: method.into(), ..options(&data, &straight_run, 0) }).unwrap();
+        let run = dir.path().join(format!("{method}-stopped"));
+        let opts = TrainOptions { method: method.into(), ..options(&data, &run, 0) };
+        let mut asked = 0;
+        let err = train_until(&opts, &mut |_| {
+            asked += 1;
+            asked >= stop_at
+        })
+        .unwrap_err();
+        assert!(
+            format!("{err:#}").contains("pretrain-save") && format!("{err:#}").contains("--resume"),
+            "{err:#}"
+        );
+        assert!(
+            run.join("pretrain-save/checksums.json").is_file() && !run.join("checkpoint").exists(),
+            "{method}"
+        );
+        let resumed = train(&TrainOptions { resume: true, ..opts }).unwrap();
+        assert!(!run.join("pretrain-save").exists(), "{method}: the checkpoint replaces the save");
+        assert_eq!(pretrain_record(&run), pretrain_record(&straight_run), "{method}");
+        assert_eq!(timeless(&resumed.records), timeless(&straight.records), "{method}");
+    }
+}
+
 /// The run's test-task returns with an IID context (the offline protocol) and with
 /// OOD-behaviour contexts (docs/protocols.md §4.8), after checking that the latter came from
 /// the last checkpoint of each of the 40 tasks (the ci profile's locomotion setting).

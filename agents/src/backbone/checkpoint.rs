@@ -30,7 +30,7 @@ pub struct CheckpointError {
 }
 
 impl CheckpointError {
-    fn new(path: &Path, problem: impl std::fmt::Display) -> Self {
+    pub(crate) fn new(path: &Path, problem: impl std::fmt::Display) -> Self {
         Self { path: path.display().to_string(), problem: problem.to_string() }
     }
 }
@@ -71,7 +71,7 @@ pub fn load_module<M: Module>(module: &mut M, path: &Path) -> Result<(), Checkpo
 /// Writes an optimiser's state to `path` with its tensors in name order. burn writes them in the
 /// iteration order of a per-process hash map, so two identical runs would write different bytes;
 /// reading the record back yields the tensors sorted by name, and writing that is canonical.
-fn save_optimizer(optimizer: &ModuleOptimizer, path: &Path) -> Result<(), CheckpointError> {
+pub(crate) fn save_optimizer(optimizer: &ModuleOptimizer, path: &Path) -> Result<(), CheckpointError> {
     let canonical = optimizer
         .to_record()
         .into_bytes()
@@ -79,6 +79,11 @@ fn save_optimizer(optimizer: &ModuleOptimizer, path: &Path) -> Result<(), Checkp
         .and_then(OptimizerRecord::into_bytes)
         .map_err(|e| CheckpointError::new(path, e))?;
     std::fs::write(path, &*canonical).map_err(|e| CheckpointError::new(path, e))
+}
+
+/// Reads an Adam optimiser's state written by [`save_optimizer`].
+pub(crate) fn load_optimizer(path: &Path) -> Result<ModuleOptimizer, CheckpointError> {
+    adam().load(path).map_err(|e| CheckpointError::new(path, e))
 }
 
 /// Writes `learner` into the existing directory `dir` (the caller makes the directory appear
@@ -130,8 +135,7 @@ pub fn load_learner(
     let mut v_target = learner.v_target().clone();
     load_module(&mut v_target, &dir.join(V_TARGET))?;
     learner.method_mut().load(dir)?;
-    let path = dir.join(OPTIMIZER);
-    let optim = adam().load(&path).map_err(|e| CheckpointError::new(&path, e))?;
+    let optim = load_optimizer(&dir.join(OPTIMIZER))?;
     learner.restore(model, v_target, optim, state.alpha_raw, state.steps);
     Ok(learner)
 }

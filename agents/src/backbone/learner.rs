@@ -7,16 +7,16 @@
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor};
+use omrl_sim::seeding::StreamRng;
 use rand::Rng;
 use rand::RngCore;
 use rand::seq::index;
 
 use super::brac::{kl_dual_estimate, output_penalty, read_alpha};
 use super::losses::{policy_loss, q_target, twin_q_loss, v_loss};
-use super::method::{
-    Encoded, EncoderLoss, Method, MethodSpec, PretrainProgress, PretrainStage, Representation, TaskInference,
-};
+use super::method::{Encoded, EncoderLoss, Method, MethodSpec, Representation, TaskInference};
 use super::policy::{BeliefFilter, MetaPolicy};
+use super::pretrain::{PretrainError, Pretraining};
 use super::{ContextLayout, Logged, MetaConfig, StepStats, Summary, TaskBuffer, sample_context, sample_sac};
 use crate::nn::{
     LogStdBound, Mlp, MlpConfig, MlpInit, TanhCorrection, TanhGaussian, f32_tensor, host, normal_noise,
@@ -247,22 +247,29 @@ impl MetaLearner {
         }
     }
 
-    /// Runs the method's pre-training (CORRO's CVAE and InfoNCE stages; nothing for the others)
-    /// on the train tasks' buffers before the first training step, every draw from `rng`
-    /// (docs/methods.md §0, §8). Call it once on a fresh learner; its effect is part of
-    /// the method's saved networks, so a restored learner does not repeat it.
+    /// Runs the method's pre-training (CORRO's CVAE and InfoNCE stages, BOReL's VAE; nothing for
+    /// the others) on the train tasks' buffers before the first training step, every draw from
+    /// `rng` (docs/methods.md §0, §8). When `pretraining` resumes a save, the method's networks
+    /// and `rng`'s position are restored from it first, so the result is that of a pre-training
+    /// that never stopped (docs/robustness.md §Interruption). Call it once on a fresh learner;
+    /// its effect is part of the method's saved networks, so a restored learner does not repeat
+    /// it.
     pub fn pretrain(
         &mut self,
         train: &[TaskBuffer],
-        rng: &mut dyn RngCore,
-        progress: &mut PretrainProgress<'_>,
-    ) -> Vec<PretrainStage> {
+        rng: &mut StreamRng,
+        pretraining: &mut Pretraining<'_>,
+    ) -> Result<(), PretrainError> {
         assert_eq!(self.steps, 0, "pre-training comes before the first training step");
         assert!(
             !train.is_empty() && train.iter().all(|b| !b.is_empty()),
             "pre-training reads non-empty train buffers"
         );
-        self.method.pretrain(train, rng, progress)
+        if let Some((state, dir)) = pretraining.resumed() {
+            rng.set_word_pos(state.word_pos(dir)?);
+            self.method.load(dir)?;
+        }
+        self.method.pretrain(train, rng, pretraining)
     }
 
     /// The policy's tanh-Gaussian on rows `[s, z]`.

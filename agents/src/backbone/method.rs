@@ -10,6 +10,9 @@ use burn::tensor::{Device, Gradients, Tensor};
 use rand::RngCore;
 use serde::{Deserialize, Serialize};
 
+use omrl_sim::seeding::StreamRng;
+
+use super::pretrain::{PretrainError, Pretraining};
 use super::{BeliefFilter, CheckpointError, ContextLayout, MetaConfig, SectionSpec, TaskBuffer};
 use crate::validate::InvalidValue;
 
@@ -84,55 +87,21 @@ pub trait TaskInference: Send + Sync {
     }
 }
 
-/// One stage of a method's pre-training (reported apart from the meta-training steps): its name,
-/// Adam steps, its loss averaged over the first and the last tenth of the steps, and the
-/// diagnostics the method logs for the stage.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct PretrainStage {
-    /// Stage name (`cvae`, `infonce`, …).
-    pub name: String,
-    /// Adam steps taken.
-    pub steps: usize,
-    /// Mean loss over the first tenth of the steps.
-    pub first_loss: f64,
-    /// Mean loss over the last tenth of the steps.
-    pub last_loss: f64,
-    /// Named diagnostics of the stage, as the method defines them (CORRO's negative gaps and
-    /// representation scale, docs/corro.md); empty for most stages.
-    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
-    pub measures: std::collections::BTreeMap<String, f64>,
-}
-
-impl PretrainStage {
-    /// The stage summary of per-step `losses` (non-empty).
-    pub fn of(name: &str, losses: &[f64]) -> Self {
-        let tenth = losses.len().div_ceil(10).max(1);
-        let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
-        Self {
-            name: name.to_owned(),
-            steps: losses.len(),
-            first_loss: mean(&losses[..tenth]),
-            last_loss: mean(&losses[losses.len() - tenth..]),
-            measures: std::collections::BTreeMap::new(),
-        }
-    }
-}
-
-/// Reports pre-training progress: `(stage, steps done, steps in the stage)`.
-pub type PretrainProgress<'a> = dyn FnMut(&str, usize, usize) + 'a;
-
 /// What a method adds to the backbone during training (docs/extending.md §A new method).
 pub trait Method: Send {
     /// Trains the method's networks that come before meta-training (CORRO's CVAE and encoder,
-    /// BOReL's VAE) on the train tasks' buffers, every draw from `rng`;
-    /// returns one summary per stage. The default has no pre-training.
+    /// BOReL's VAE) on the train tasks' buffers, every draw from `rng`, recording each stage's
+    /// summary in `pretraining` and saving through it where a save is due (docs/robustness.md
+    /// §Interruption). When `pretraining` resumes a save, the method's networks and `rng` are
+    /// already restored: the method skips the finished stages and continues the one under way
+    /// from [`Pretraining::begin`]. The default has no pre-training.
     fn pretrain(
         &mut self,
         _train: &[TaskBuffer],
-        _rng: &mut dyn RngCore,
-        _progress: &mut PretrainProgress<'_>,
-    ) -> Vec<PretrainStage> {
-        Vec::new()
+        _rng: &mut StreamRng,
+        _pretraining: &mut Pretraining<'_>,
+    ) -> Result<(), PretrainError> {
+        Ok(())
     }
 
     /// Where the backbone's z comes from during training: a task-level z from a context (every

@@ -14,6 +14,7 @@ mod learner;
 pub mod losses;
 mod method;
 mod policy;
+pub(crate) mod pretrain;
 mod sections;
 mod stats;
 
@@ -23,10 +24,13 @@ pub use config::{BracConfig, CriticReward, MetaConfig, Sections, merge_toml};
 pub(crate) use learner::adam;
 pub use learner::{BackboneModel, Critics, EvalPolicy, MetaLearner};
 pub use method::{
-    Encoded, EncoderLoss, LoggedLoss, Method, MethodSpec, PretrainProgress, PretrainStage, Protocol,
-    Representation, TaskEncoder, TaskInference, TransitionBeliefs,
+    Encoded, EncoderLoss, LoggedLoss, Method, MethodSpec, Protocol, Representation, TaskEncoder,
+    TaskInference, TransitionBeliefs,
 };
 pub use policy::{BeliefFilter, MetaPolicy};
+pub use pretrain::{
+    PretrainError, PretrainProgress, PretrainSaves, PretrainStage, PretrainState, Pretraining, StageCursor,
+};
 pub use sections::{MethodConfig, SectionSpec};
 pub use stats::{Logged, StepStats, Summary};
 

@@ -164,7 +164,9 @@ fn every_registered_method_trains_saves_and_resumes() {
         let buffers = data(&l);
         let fresh = || {
             let mut learner = MetaLearner::new(spec, &cfg, l, &mut stream(1, &["init"]));
-            learner.pretrain(&buffers, &mut stream(1, &["pretrain"]), &mut |_, _, _| {});
+            let mut report = |_: &str, _: usize, _: usize| {};
+            let mut pretraining = super::Pretraining::unsaved(&mut report);
+            learner.pretrain(&buffers, &mut stream(1, &["pretrain"]), &mut pretraining).unwrap();
             learner
         };
         let steps = |learner: &mut MetaLearner, range: std::ops::Range<u64>| {

@@ -20,8 +20,8 @@ pub use burn::tensor::Gradients;
 use burn::tensor::{Device, Tensor};
 
 pub use crate::backbone::{
-    Encoded, EncoderLoss, Method, MethodConfig, MethodSpec, PretrainProgress, PretrainStage, Representation,
-    SectionSpec, TaskEncoder, TaskInference, TransitionBeliefs,
+    Encoded, EncoderLoss, Method, MethodConfig, MethodSpec, PretrainError, PretrainStage, Pretraining,
+    Representation, SectionSpec, StageCursor, TaskEncoder, TaskInference, TransitionBeliefs,
 };
 
 /// A test-time context `[n, D]` (row-major, `n ≥ 1`) as a tensor on the plain device, for

@@ -1,9 +1,9 @@
 //! The outer loop of offline meta-training (docs/backbone.md §3.5): iterations of training
 //! steps, an evaluation under the three protocols every `eval_every` iterations (docs/protocols.md §4.1), and a
 //! checkpoint after every iteration, from which `--resume` continues with the same bits. A
-//! method's pre-training is checkpointed before the first iteration, and a signal stops the
-//! loop at the next step with a checkpoint of the iteration so far (docs/robustness.md
-//! §Interruption).
+//! method's pre-training saves itself as it goes (`pretrain-save/`) and is checkpointed before
+//! the first iteration, and a signal stops either loop at the next step with a save of the work
+//! so far (docs/robustness.md §Interruption).
 //!
 //! Random streams, all under the run seed and the same for every method: `train/init` (weights),
 //! `train/step/<k>` for global
@@ -17,7 +17,10 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use omrl_agents::backbone::StepStats;
-use omrl_agents::backbone::{MetaLearner, load_learner, save_learner};
+use omrl_agents::backbone::{
+    CheckpointError, MetaLearner, PretrainError, PretrainSaves, PretrainState, Pretraining, load_learner,
+    save_learner,
+};
 use omrl_agents::methods::{MethodSpec, method_by_name};
 use omrl_agents::protocol::{Protocol, ProtocolResult};
 use omrl_sim::seeding::stream;
@@ -29,7 +32,8 @@ use super::inputs::{RunInputs, open_inputs};
 use super::protocol::{TestProtocol, evaluate_protocol};
 use super::record::{IterationEval, IterationRecord, ProtocolSummary, progress_csv, progress_jsonl};
 use super::spec::{
-    CHECKPOINT, PRETRAIN_FILE, PROGRESS_CSV, PROGRESS_JSONL, RUN_FILE, RUN_SCHEMA_VERSION, RunSpec,
+    CHECKPOINT, PRETRAIN_FILE, PRETRAIN_SAVE, PROGRESS_CSV, PROGRESS_JSONL, RUN_FILE, RUN_SCHEMA_VERSION,
+    RunSpec,
 };
 use crate::atomic::write_atomic;
 use crate::lock::{DirLock, is_bookkeeping};
@@ -135,21 +139,7 @@ pub fn load_checkpoint(
 
 /// The learner and trainer state of `run`'s latest checkpoint, checked for consistency.
 fn load_state(run: &Path, spec: &RunSpec) -> anyhow::Result<Option<(MetaLearner, TrainerState)>> {
-    let dir = run.join(CHECKPOINT);
-    let old = run.join(format!("{CHECKPOINT}.old"));
-    if !dir.exists() && old.exists() {
-        fs::rename(&old, &dir).with_context(|| format!("restoring {}", old.display()))?;
-    }
-    if !dir.exists() {
-        return Ok(None);
-    }
-    if !checksums::verify(&dir)? {
-        eprintln!(
-            "warning: checkpoint {} has no {} (an omrl before checksums wrote it), so it is loaded unverified",
-            dir.display(),
-            checksums::CHECKSUMS
-        );
-    }
+    let Some(dir) = restore_swap(run, CHECKPOINT)? else { return Ok(None) };
     let path = dir.join(TRAINER_STATE);
     let text = crate::bounded::read_text(&path).with_context(|| format!("reading {}", path.display()))?;
     let state: TrainerState =
@@ -169,25 +159,22 @@ fn load_state(run: &Path, spec: &RunSpec) -> anyhow::Result<Option<(MetaLearner,
     Ok(Some((learner, state)))
 }
 
-/// Writes the checkpoint atomically (a complete new directory replaces the old one), then the
-/// progress files from the same records.
-fn save_checkpoint(
+/// Makes `run/<name>` anew, atomically: `write` fills `<name>.tmp`, whose checksums are then
+/// written and flushed, and which replaces `<name>`; the old one is `<name>.old` in between, which
+/// [`restore_swap`] puts back if the swap was cut short.
+fn publish_dir(
     run: &Path,
-    learner: &MetaLearner,
-    records: &[IterationRecord],
-    partial: Option<PartialIteration>,
+    name: &str,
+    write: &mut dyn FnMut(&Path) -> anyhow::Result<()>,
 ) -> anyhow::Result<()> {
-    let tmp = run.join(format!("{CHECKPOINT}.tmp"));
-    let dir = run.join(CHECKPOINT);
-    let old = run.join(format!("{CHECKPOINT}.old"));
+    let tmp = run.join(format!("{name}.tmp"));
+    let dir = run.join(name);
+    let old = run.join(format!("{name}.old"));
     if tmp.exists() {
         fs::remove_dir_all(&tmp).with_context(|| format!("removing {}", tmp.display()))?;
     }
     fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-    save_learner(learner, &tmp)?;
-    let state = TrainerState { iterations_done: records.len(), records: records.to_vec(), partial };
-    let json = serde_json::to_vec_pretty(&state)?;
-    fs::write(tmp.join(TRAINER_STATE), json).with_context(|| format!("writing {}", tmp.display()))?;
+    write(&tmp)?;
     checksums::write(&tmp)?;
     sync_dir(&tmp).with_context(|| format!("flushing {}", tmp.display()))?;
     if dir.exists() {
@@ -197,6 +184,48 @@ fn save_checkpoint(
     if old.exists() {
         fs::remove_dir_all(&old).with_context(|| format!("removing {}", old.display()))?;
     }
+    Ok(())
+}
+
+/// `run/<name>` as [`publish_dir`] left it, after putting back the old directory of a swap that
+/// was cut short, checksums verified; `None` when there is none.
+fn restore_swap(run: &Path, name: &str) -> anyhow::Result<Option<PathBuf>> {
+    let dir = run.join(name);
+    let old = run.join(format!("{name}.old"));
+    if !dir.exists() && old.exists() {
+        fs::rename(&old, &dir).with_context(|| format!("restoring {}", old.display()))?;
+    }
+    if !dir.exists() {
+        return Ok(None);
+    }
+    if !checksums::verify(&dir)? {
+        eprintln!(
+            "warning: {} has no {} (an omrl before checksums wrote it), so it is loaded unverified",
+            dir.display(),
+            checksums::CHECKSUMS
+        );
+    }
+    Ok(Some(dir))
+}
+
+/// Writes the checkpoint atomically (a complete new directory replaces the old one), then the
+/// progress files from the same records.
+fn save_checkpoint(
+    run: &Path,
+    learner: &MetaLearner,
+    records: &[IterationRecord],
+    partial: Option<PartialIteration>,
+) -> anyhow::Result<()> {
+    publish_dir(run, CHECKPOINT, &mut |tmp| {
+        save_learner(learner, tmp)?;
+        let state = TrainerState {
+            iterations_done: records.len(),
+            records: records.to_vec(),
+            partial: partial.clone(),
+        };
+        let json = serde_json::to_vec_pretty(&state)?;
+        fs::write(tmp.join(TRAINER_STATE), json).with_context(|| format!("writing {}", tmp.display()))
+    })?;
     write_atomic(&run.join(PROGRESS_CSV), progress_csv(records, learner.spec().logs).as_bytes())
         .with_context(|| format!("writing {}", run.join(PROGRESS_CSV).display()))?;
     write_atomic(&run.join(PROGRESS_JSONL), progress_jsonl(records).as_bytes())
@@ -340,13 +369,18 @@ pub fn train_until(opts: &TrainOptions, stop: &mut dyn FnMut(u64) -> bool) -> an
     let (mut learner, mut records, mut partial) = match saved {
         Some((learner, state)) => (learner, state.records, state.partial),
         None => {
-            let learner = fresh_learner(method, &spec, &inputs, run, opts.progress)?;
+            let learner = fresh_learner(method, &spec, &inputs, run, opts.progress, stop)?;
             if method.pretrains {
                 save_checkpoint(run, &learner, &[], None)?;
             }
             (learner, Vec::new(), None)
         }
     };
+    // The checkpoint holds the pre-trained networks from here on.
+    let save = run.join(PRETRAIN_SAVE);
+    if save.exists() {
+        fs::remove_dir_all(&save).with_context(|| format!("removing {}", save.display()))?;
+    }
 
     let planned = spec.config.num_iterations;
     let stop_at = opts.max_iterations.map_or(planned, |m| m.min(planned));
@@ -441,13 +475,17 @@ fn lock_run(run: &Path, resume: bool) -> anyhow::Result<DirLock> {
 /// A new learner (weights from `train/init`) after the method's pre-training on the train tasks
 /// (stream `train/pretrain`; nothing for most methods), whose stage summaries and wall time go to
 /// `pretrain.json` in the run directory (docs/methods.md §8: reported apart from
-/// meta-training). A method whose `pretrains` says otherwise than its stages is refused.
+/// meta-training). The pre-training saves itself in `PRETRAIN_SAVE` as it goes and continues from
+/// the save it finds there; `stop` is asked at every point where it can stop (with `0` steps),
+/// and a stop leaves the save for `--resume` (docs/robustness.md §Interruption). A method whose
+/// `pretrains` says otherwise than its stages is refused.
 fn fresh_learner(
     method: &'static MethodSpec,
     spec: &RunSpec,
     inputs: &RunInputs,
     run: &Path,
     progress: bool,
+    stop: &mut dyn FnMut(u64) -> bool,
 ) -> anyhow::Result<MetaLearner> {
     let mut learner =
         MetaLearner::new(method, &spec.config, inputs.layout, &mut stream(spec.seed, &["train", "init"]));
@@ -458,20 +496,52 @@ fn fresh_learner(
         )
         .expect("a valid template"),
     );
-    let start = Instant::now();
-    let stages = learner.pretrain(
+    let resumed = match restore_swap(run, PRETRAIN_SAVE)? {
+        Some(dir) => {
+            let state = PretrainState::read(&dir)?;
+            milestone(
+                progress,
+                &format!(
+                    "{}: pre-training resumes at step {} of stage {}",
+                    run.display(),
+                    state.done,
+                    state.stage
+                ),
+            );
+            Some((state, dir))
+        }
+        None => None,
+    };
+    let mut report = |stage: &str, done: usize, total: usize| {
+        if bar.length() != Some(total as u64) || bar.message() != stage {
+            bar.set_message(stage.to_owned());
+            bar.set_length(total as u64);
+            bar.reset();
+        }
+        bar.set_position(done as u64);
+    };
+    let mut saves = RunPretrainSaves { run, stop };
+    let mut pretraining = Pretraining::new(&mut report, Some(&mut saves), resumed);
+    let result = learner.pretrain(
         &inputs.data.train,
         &mut stream(spec.seed, &["train", "pretrain"]),
-        &mut |stage, done, total| {
-            if bar.length() != Some(total as u64) || bar.message() != stage {
-                bar.set_message(stage.to_owned());
-                bar.set_length(total as u64);
-                bar.reset();
-            }
-            bar.set_position(done as u64);
-        },
+        &mut pretraining,
     );
+    let (stages, wall_time_s) = (pretraining.stages().to_vec(), pretraining.wall_time_s());
+    drop(pretraining);
     bar.finish_and_clear();
+    match result {
+        Ok(()) => {}
+        Err(e @ PretrainError::Interrupted { .. }) => {
+            return Err(anyhow::Error::new(e).context(format!(
+                "{}: the save in {} keeps the pre-training: run the same command (omrl train with --resume) to \
+                 continue with the same bits",
+                run.display(),
+                run.join(PRETRAIN_SAVE).display()
+            )));
+        }
+        Err(e) => return Err(e.into()),
+    }
     if method.pretrains == stages.is_empty() {
         bail!(
             "method `{}` is registered with pretrains = {} but its pre-training ran {} stages; its MethodSpec \
@@ -494,12 +564,35 @@ fn fresh_learner(
         milestone(progress, &line);
     }
     if !stages.is_empty() {
-        let report = serde_json::json!({ "stages": stages, "wall_time_s": start.elapsed().as_secs_f64() });
+        let report = serde_json::json!({ "stages": stages, "wall_time_s": wall_time_s });
         let path = run.join(PRETRAIN_FILE);
         write_atomic(&path, serde_json::to_string_pretty(&report)?.as_bytes())
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(learner)
+}
+
+/// A run's pre-training saves: `run/PRETRAIN_SAVE`, published atomically with checksums as the
+/// checkpoint is, and the run's stop question.
+struct RunPretrainSaves<'a> {
+    run: &'a Path,
+    stop: &'a mut dyn FnMut(u64) -> bool,
+}
+
+impl PretrainSaves for RunPretrainSaves<'_> {
+    fn save(
+        &mut self,
+        write: &mut dyn FnMut(&Path) -> Result<(), CheckpointError>,
+    ) -> Result<(), CheckpointError> {
+        publish_dir(self.run, PRETRAIN_SAVE, &mut |dir| Ok(write(dir)?)).map_err(|e| CheckpointError {
+            path: self.run.join(PRETRAIN_SAVE).display().to_string(),
+            problem: format!("{e:#}"),
+        })
+    }
+
+    fn stop_requested(&mut self) -> bool {
+        (self.stop)(0)
+    }
 }
 
 /// An indicatif bar over training steps, hidden when not wanted.

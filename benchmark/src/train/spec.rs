@@ -110,3 +110,7 @@ pub const CHECKPOINT: &str = "checkpoint";
 pub const EVAL_DIR: &str = "eval";
 /// The method's pre-training summary (stages, losses, wall time), for methods that pre-train.
 pub const PRETRAIN_FILE: &str = "pretrain.json";
+/// The last save of a pre-training under way (docs/robustness.md §Interruption): the method's
+/// networks, the stage's optimiser and progress and the random stream's position; removed once
+/// the first checkpoint holds the pre-trained networks.
+pub const PRETRAIN_SAVE: &str = "pretrain-save";

@@ -26,12 +26,14 @@ use std::path::Path;
 use burn::module::Module;
 use burn::optim::GradientsParams;
 use burn::tensor::Device;
+use omrl_sim::seeding::StreamRng;
 use rand::RngCore;
 use rand::seq::SliceRandom;
 
 use self::vae::{BeliefEncoder, BeliefVae, SequenceBatch};
 use super::{
-    Method, MethodSpec, PretrainProgress, PretrainStage, Representation, TaskInference, TransitionBeliefs,
+    Method, MethodSpec, PretrainError, PretrainStage, Pretraining, Representation, TaskInference,
+    TransitionBeliefs,
 };
 pub use self::config::BorelConfig;
 use crate::backbone::{BeliefFilter, Protocol};
@@ -153,18 +155,19 @@ impl Borel {
     fn train_vae(
         &mut self,
         train: &[TaskBuffer],
-        rng: &mut dyn RngCore,
-        progress: &mut PretrainProgress<'_>,
-    ) -> Vec<f64> {
+        rng: &mut StreamRng,
+        pretraining: &mut Pretraining<'_>,
+    ) -> Result<Vec<f64>, PretrainError> {
         let o = self.objective.clone();
         let seqs: Vec<Vec<Vec<usize>>> = train.iter().map(|b| sequences(b, o.sequence_episodes)).collect();
         let chunks = seqs.iter().map(Vec::len).max().unwrap_or(0).div_ceil(o.sequences_per_batch);
         let per_epoch = chunks * train.len().div_ceil(o.tasks_per_batch);
         let total = o.epochs * per_epoch;
         let mut optim = adam();
-        let mut losses = Vec::with_capacity(total);
-        let mut vae = self.vae.clone();
-        for _ in 0..o.epochs {
+        // The cursor counts epochs: an epoch's shuffles are drawn at its start, so it is saved
+        // and resumed whole.
+        let mut cursor = pretraining.begin::<()>("vae", &mut optim)?;
+        for epoch in cursor.done..o.epochs {
             let mut order: Vec<Vec<usize>> = seqs.iter().map(|s| (0..s.len()).collect()).collect();
             for o in &mut order {
                 o.shuffle(rng);
@@ -183,16 +186,19 @@ impl Borel {
                     if picked.is_empty() {
                         continue;
                     }
-                    let elbo = vae.elbo(&batch(train, &picked), &o, &mut &mut *rng, &self.device);
-                    losses.push(scalar(elbo.loss.clone().inner()));
-                    let grads = GradientsParams::from_grads(elbo.loss.backward(), &vae);
-                    vae = optim.step(o.lr, vae, grads);
-                    progress("vae", losses.len(), total);
+                    let elbo = self.vae.elbo(&batch(train, &picked), &o, &mut *rng, &self.device);
+                    cursor.losses.push(scalar(elbo.loss.clone().inner()));
+                    let grads = GradientsParams::from_grads(elbo.loss.backward(), &self.vae);
+                    self.vae = optim.step(o.lr, self.vae.clone(), grads);
+                    pretraining.report("vae", cursor.losses.len(), total);
                 }
             }
+            cursor.done = epoch + 1;
+            if pretraining.save_due(cursor.done, 1) {
+                pretraining.save("vae", &cursor, &optim, rng, &mut |dir| self.save(dir))?;
+            }
         }
-        self.vae = vae;
-        losses
+        Ok(cursor.losses)
     }
 
     /// Every train row's belief before and after its transition, from the frozen VAE.
@@ -249,12 +255,15 @@ impl Method for Borel {
     fn pretrain(
         &mut self,
         train: &[TaskBuffer],
-        rng: &mut dyn RngCore,
-        progress: &mut PretrainProgress<'_>,
-    ) -> Vec<PretrainStage> {
-        let losses = self.train_vae(train, rng, progress);
+        rng: &mut StreamRng,
+        pretraining: &mut Pretraining<'_>,
+    ) -> Result<(), PretrainError> {
+        let losses = self.train_vae(train, rng, pretraining)?;
         self.cache = None;
-        if losses.is_empty() { Vec::new() } else { vec![PretrainStage::of("vae", &losses)] }
+        if !losses.is_empty() {
+            pretraining.finish(PretrainStage::of("vae", &losses));
+        }
+        Ok(())
     }
 
     fn representation(&mut self) -> Representation<'_> {

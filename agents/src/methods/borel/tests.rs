@@ -8,6 +8,7 @@ use burn::tensor::{Tensor, TensorData};
 use super::vae::{GruCell, gaussian_kl};
 use super::*;
 use crate::backbone::MetaLearner;
+use crate::backbone::pretrain::testing::DirSaves;
 use crate::protocol::MetaPolicy;
 use omrl_sim::seeding::stream;
 use rand::Rng;
@@ -52,15 +53,33 @@ fn config() -> MetaConfig {
 }
 
 fn pretrained(seed: u64) -> (MetaLearner, Vec<PretrainStage>) {
+    let (learner, stages) = pretrain_from(seed, None, None);
+    (learner, stages.unwrap())
+}
+
+/// A fresh learner pre-trained with `seed` from the save `resumed`, saving to `saves`; the
+/// stages, or the error that stopped it.
+fn pretrain_from(
+    seed: u64,
+    saves: Option<&mut DirSaves>,
+    resumed: Option<(crate::backbone::PretrainState, std::path::PathBuf)>,
+) -> (MetaLearner, Result<Vec<PretrainStage>, PretrainError>) {
     let mut learner = MetaLearner::new(&SPEC, &config(), layout(), &mut stream(seed, &["init"]));
     let mut calls = 0;
-    let stages =
-        learner.pretrain(&two_tasks(), &mut stream(seed, &["pretrain"]), &mut |stage, done, total| {
-            assert!(stage == "vae" && done >= 1 && done <= total);
-            calls += 1;
-        });
-    assert_eq!(calls, stages[0].steps, "one progress call per step");
-    (learner, stages)
+    let mut report = |stage: &str, done: usize, total: usize| {
+        assert!(stage == "vae" && done >= 1 && done <= total);
+        calls += 1;
+    };
+    let resumes = resumed.is_some();
+    let saves = saves.map(|s| s as &mut dyn crate::backbone::PretrainSaves);
+    let mut pretraining = Pretraining::new(&mut report, saves, resumed);
+    let result = learner.pretrain(&two_tasks(), &mut stream(seed, &["pretrain"]), &mut pretraining);
+    let stages = pretraining.stages().to_vec();
+    drop(pretraining);
+    if result.is_ok() && !resumes {
+        assert_eq!(calls, stages[0].steps, "one progress call per step");
+    }
+    (learner, result.map(|()| stages))
 }
 
 #[test]
@@ -183,4 +202,27 @@ fn meta_training_leaves_the_vae_frozen_and_sees_ten_wide_hyper_states() {
     }
     let after = learner.eval_policy().infer(&[0.1, 0.2, 0.3, 0.4, 1.0, 0.1, 0.2], &mut stream(0, &["i"]));
     assert_eq!(before, after, "no gradient reaches the VAE");
+}
+
+#[test]
+fn a_stopped_pretraining_resumes_to_the_same_bits() {
+    let belief = |learner: &MetaLearner| {
+        let mut row = Vec::new();
+        two_tasks()[0].context_rows(&[0, 1, 2], &layout(), &mut row);
+        learner.eval_policy().infer(&row, &mut stream(0, &["i"]))
+    };
+    let (whole, stages) = pretrained(11);
+    let dir = tempfile::tempdir().unwrap();
+    // The save points are the epochs' ends: stopped after epoch 40 of 100.
+    let mut saves = DirSaves::new(dir.path(), Some(40));
+    match pretrain_from(11, Some(&mut saves), None).1 {
+        Err(PretrainError::Interrupted { stage, done }) => assert_eq!((stage.as_str(), done), ("vae", 40)),
+        other => panic!("{other:?}"),
+    }
+    let (state, _) = saves.last();
+    assert_eq!((state.done, state.losses.len()), (40, 40 * 2));
+    let mut again = DirSaves::new(dir.path(), None);
+    let (resumed, resumed_stages) = pretrain_from(11, Some(&mut again), Some(saves.last()));
+    assert_eq!(resumed_stages.unwrap(), stages);
+    assert_eq!(belief(&resumed), belief(&whole));
 }

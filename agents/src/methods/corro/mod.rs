@@ -24,14 +24,16 @@ use std::path::Path;
 use burn::module::Module;
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor};
+use omrl_sim::seeding::StreamRng;
 use rand::{Rng, RngCore};
+use serde::{Deserialize, Serialize};
 
 use self::attention::{AttentionEncoder, attend};
 use self::losses::{cvae_loss, info_nce};
 use super::csro::{MeanEncoder, task_means};
 use super::{
-    Encoded, EncoderLoss, Gradients, Method, MethodSpec, PretrainProgress, PretrainStage, Representation,
-    TaskEncoder, TaskInference,
+    Encoded, EncoderLoss, Gradients, Method, MethodSpec, PretrainError, PretrainStage, Pretraining,
+    Representation, StageCursor, TaskEncoder, TaskInference,
 };
 pub use self::config::{CorroConfig, CorroNegatives};
 use crate::backbone::{
@@ -142,6 +144,11 @@ const ENCODER_FILE: &str = "corro.bpk";
 const CVAE_FILE: &str = "corro-cvae.bpk";
 const ATTENTION_FILE: &str = "corro-attention.bpk";
 
+/// InfoNCE and CVAE steps between saves of the pre-training (docs/robustness.md §Interruption):
+/// 40 s to 2 min of the Point-Robot InfoNCE on one core (834 s for 105,000 CVAE and InfoNCE
+/// steps on a Zen 5, 37 min for 100,000 InfoNCE steps on an Ice Lake beside another run).
+const STEPS_BETWEEN_SAVES: usize = 5_000;
+
 /// `count` transitions of uniformly drawn train tasks: `(task, row)` pairs.
 fn draw(train: &[TaskBuffer], count: usize, rng: &mut dyn RngCore) -> Vec<(usize, usize)> {
     (0..count)
@@ -158,20 +165,20 @@ impl Corro {
         l2_normalise(self.encoder.forward(rows))
     }
 
-    /// Stage A: the CVAE's Adam steps; per-step losses.
+    /// Stage A: the CVAE's Adam steps; per-step losses (empty without generative negatives).
     fn train_cvae(
         &mut self,
         train: &[TaskBuffer],
-        rng: &mut dyn RngCore,
-        progress: &mut PretrainProgress<'_>,
-    ) -> Vec<f64> {
-        let Some(mut cvae) = self.cvae.take() else { return Vec::new() };
+        rng: &mut StreamRng,
+        pretraining: &mut Pretraining<'_>,
+    ) -> Result<Vec<f64>, PretrainError> {
+        let Some(mut cvae) = self.cvae.take() else { return Ok(Vec::new()) };
         let o = self.objective.clone();
         let (obs, act, u) = (self.layout.obs_dim, self.layout.action_dim, o.cvae_latent);
         let device = self.device.clone();
         let mut optim = adam();
-        let mut losses = Vec::with_capacity(o.cvae_steps);
-        for step in 0..o.cvae_steps {
+        let mut cursor = pretraining.begin::<()>("cvae", &mut optim)?;
+        for step in cursor.done..o.cvae_steps {
             let picks = draw(train, o.cvae_batch, rng);
             let (mut full, mut sa, mut next, mut reward) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
             for &(t, i) in &picks {
@@ -185,7 +192,7 @@ impl Corro {
             let rows = picks.len();
             let stats = cvae.encoder.forward(f32_tensor(full, [rows, self.layout.width()], &device));
             let (mean, logvar) = (stats.clone().narrow(1, 0, u), stats.narrow(1, u, u));
-            let eps = normal_noise(rows, u, &mut &mut *rng, &device);
+            let eps = normal_noise(rows, u, &mut *rng, &device);
             let latent = mean.clone().add(ops::exp(logvar.clone().mul_scalar(0.5)).mul(eps));
             let out = cvae
                 .decoder
@@ -193,13 +200,20 @@ impl Corro {
             let predicted = (out.clone().narrow(1, 0, obs), out.narrow(1, obs, 1));
             let target = (f32_tensor(next, [rows, obs], &device), f32_tensor(reward, [rows, 1], &device));
             let loss = cvae_loss(mean, logvar, predicted, target, o.cvae_beta);
-            losses.push(scalar(loss.clone().inner()));
+            cursor.losses.push(scalar(loss.clone().inner()));
             let grads = GradientsParams::from_grads(loss.backward(), &cvae);
             cvae = optim.step(o.lr, cvae, grads);
-            progress("cvae", step + 1, o.cvae_steps);
+            cursor.done = step + 1;
+            pretraining.report("cvae", cursor.done, o.cvae_steps);
+            if pretraining.save_due(cursor.done, STEPS_BETWEEN_SAVES) {
+                self.cvae = Some(cvae);
+                let saved = pretraining.save("cvae", &cursor, &optim, rng, &mut |dir| self.save(dir));
+                cvae = self.cvae.take().expect("the CVAE was just put back");
+                saved?;
+            }
         }
         self.cvae = Some(cvae);
-        losses
+        Ok(cursor.losses)
     }
 
     /// The negatives of one query `[s, a, r, s']`, appended to `out`: its `(s, a)` with `(r, s')`
@@ -232,21 +246,20 @@ impl Corro {
     fn train_encoder(
         &mut self,
         train: &[TaskBuffer],
-        rng: &mut dyn RngCore,
-        progress: &mut PretrainProgress<'_>,
-    ) -> (Vec<f64>, Vec<NegativeGaps>) {
+        rng: &mut StreamRng,
+        pretraining: &mut Pretraining<'_>,
+    ) -> Result<StageCursor<NegativeGaps>, PretrainError> {
         let o = self.objective.clone();
         let (obs, act, width) = (self.layout.obs_dim, self.layout.action_dim, self.layout.width());
         let device = self.device.clone();
         let plain = device.clone().inner();
         let decoder = self.cvae.as_ref().map(|c| c.decoder.valid());
         let mut optim = adam();
-        let mut losses = Vec::with_capacity(o.encoder_steps);
         // The gaps are reported over the last tenth of the steps, so only those steps measure them.
         let measured_from = o.encoder_steps - o.encoder_steps.div_ceil(10);
-        let mut gaps = Vec::with_capacity(o.encoder_steps - measured_from);
+        let mut cursor = pretraining.begin("infonce", &mut optim)?;
         let (q, k) = (o.queries, o.negatives_per_query);
-        for step in 0..o.encoder_steps {
+        for step in cursor.done..o.encoder_steps {
             // Positives: a task, then two independent transitions of it (query and key).
             let (mut queries, mut keys, mut picks) = (Vec::new(), Vec::new(), Vec::new());
             for _ in 0..q {
@@ -266,7 +279,7 @@ impl Corro {
                         sau.extend_from_slice(train[t].action(i));
                     }
                 }
-                let u = normal_noise(q * k, o.cvae_latent, &mut &mut *rng, &plain);
+                let u = normal_noise(q * k, o.cvae_latent, &mut *rng, &plain);
                 host(dec.forward(Tensor::cat(vec![f32_tensor(sau, [q * k, obs + act], &plain), u], 1)))
             });
             let mut negatives = Vec::with_capacity(q * k * width);
@@ -275,7 +288,7 @@ impl Corro {
                 self.push_negatives((&train[t], i), rows, rng, &mut negatives);
             }
             if step >= measured_from {
-                gaps.push(NegativeGaps::of(&queries, &negatives, &self.layout, k));
+                cursor.extra.push(NegativeGaps::of(&queries, &negatives, &self.layout, k));
             }
             queries.extend(keys);
             queries.extend(negatives);
@@ -286,12 +299,16 @@ impl Corro {
                 e.narrow(0, 2 * q, q * k),
                 o.temperature,
             );
-            losses.push(scalar(loss.clone().inner()));
+            cursor.losses.push(scalar(loss.clone().inner()));
             let grads = GradientsParams::from_grads(loss.backward(), &self.encoder);
             self.encoder = optim.step(o.lr, self.encoder.clone(), grads);
-            progress("infonce", step + 1, o.encoder_steps);
+            cursor.done = step + 1;
+            pretraining.report("infonce", cursor.done, o.encoder_steps);
+            if pretraining.save_due(cursor.done, STEPS_BETWEEN_SAVES) {
+                pretraining.save("infonce", &cursor, &optim, rng, &mut |dir| self.save(dir))?;
+            }
         }
-        (losses, gaps)
+        Ok(cursor)
     }
 
     /// The scale of the frozen representation as meta-training sees it: per train task the z
@@ -327,7 +344,7 @@ const SCALE_CONTEXT: usize = 400;
 
 /// How close one InfoNCE step's negatives are to their queries (docs/corro.md): a negative
 /// that repeats its query's `(r, s')` gives the loss nothing to learn from.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 struct NegativeGaps {
     /// Mean `|r_neg − r_query|`.
     reward: f64,
@@ -404,17 +421,19 @@ impl Method for Corro {
     fn pretrain(
         &mut self,
         train: &[TaskBuffer],
-        rng: &mut dyn RngCore,
-        progress: &mut PretrainProgress<'_>,
-    ) -> Vec<PretrainStage> {
-        let mut stages = Vec::new();
-        let cvae = self.train_cvae(train, rng, progress);
-        if !cvae.is_empty() {
-            stages.push(PretrainStage::of("cvae", &cvae));
+        rng: &mut StreamRng,
+        pretraining: &mut Pretraining<'_>,
+    ) -> Result<(), PretrainError> {
+        if !pretraining.finished("cvae") {
+            let cvae = self.train_cvae(train, rng, pretraining)?;
+            if !cvae.is_empty() {
+                pretraining.finish(PretrainStage::of("cvae", &cvae));
+            }
         }
-        let (infonce, gaps) = self.train_encoder(train, rng, progress);
-        if !infonce.is_empty() {
-            let mut stage = PretrainStage::of("infonce", &infonce);
+        let infonce = self.train_encoder(train, rng, pretraining)?;
+        if !infonce.losses.is_empty() {
+            let mut stage = PretrainStage::of("infonce", &infonce.losses);
+            let gaps = &infonce.extra;
             let end = |f: fn(&NegativeGaps) -> f64| gaps.iter().map(f).sum::<f64>() / gaps.len() as f64;
             let (scale, within) = self.representation_scale(train, rng);
             for (name, value) in [
@@ -426,9 +445,9 @@ impl Method for Corro {
             ] {
                 stage.measures.insert(name.to_owned(), value);
             }
-            stages.push(stage);
+            pretraining.finish(stage);
         }
-        stages
+        Ok(())
     }
 
     fn representation(&mut self) -> Representation<'_> {

@@ -4,6 +4,7 @@
 
 use super::*;
 use crate::backbone::MetaLearner;
+use crate::backbone::pretrain::testing::DirSaves;
 use crate::protocol::MetaPolicy;
 use omrl_sim::seeding::stream;
 
@@ -58,19 +59,38 @@ fn pretrained(negatives: CorroNegatives, seed: u64) -> (MetaLearner, Vec<Pretrai
 }
 
 fn pretrained_with(cfg: MetaConfig, seed: u64) -> (MetaLearner, Vec<PretrainStage>) {
+    let (learner, stages) = pretrain_from(&cfg, seed, None, None);
+    (learner, stages.unwrap())
+}
+
+/// A fresh learner of `cfg` pre-trained with `seed` from the save `resumed`, saving to `saves`;
+/// the stages, or the error that stopped it.
+fn pretrain_from(
+    cfg: &MetaConfig,
+    seed: u64,
+    saves: Option<&mut DirSaves>,
+    resumed: Option<(crate::backbone::PretrainState, std::path::PathBuf)>,
+) -> (MetaLearner, Result<Vec<PretrainStage>, PretrainError>) {
     let negatives = cfg.section::<CorroConfig>().negatives;
     let spec = if negatives == CorroNegatives::Generative { &SPEC } else { &REWARD_RANDOMIZE };
-    let cfg = spec.configured(&cfg).unwrap();
+    let cfg = spec.configured(cfg).unwrap();
     let mut learner = MetaLearner::new(spec, &cfg, layout(), &mut stream(seed, &["init"]));
     let mut calls = 0;
-    let stages =
-        learner.pretrain(&two_tasks(&layout()), &mut stream(seed, &["pretrain"]), &mut |_, done, total| {
-            assert!(done >= 1 && done <= total);
-            calls += 1;
-        });
-    let expected_calls: usize = stages.iter().map(|s| s.steps).sum();
-    assert_eq!(calls, expected_calls, "one progress call per step");
-    (learner, stages)
+    let mut report = |_: &str, done: usize, total: usize| {
+        assert!(done >= 1 && done <= total);
+        calls += 1;
+    };
+    let resumes = resumed.is_some();
+    let saves = saves.map(|s| s as &mut dyn crate::backbone::PretrainSaves);
+    let mut pretraining = Pretraining::new(&mut report, saves, resumed);
+    let result = learner.pretrain(&two_tasks(&layout()), &mut stream(seed, &["pretrain"]), &mut pretraining);
+    let stages = pretraining.stages().to_vec();
+    drop(pretraining);
+    if result.is_ok() && !resumes {
+        let expected_calls: usize = stages.iter().map(|s| s.steps).sum();
+        assert_eq!(calls, expected_calls, "one progress call per step");
+    }
+    (learner, result.map(|()| stages))
 }
 
 #[test]
@@ -165,4 +185,34 @@ fn attention_pooling_trains_its_score_layer_by_the_critic_loss_only() {
         learner.train_step(&data, &mut stream(1, &["step", &s.to_string()]), true).unwrap();
     }
     assert_ne!(z(&learner), before, "the Bellman gradient moved the score layer");
+}
+
+#[test]
+fn a_stopped_pretraining_resumes_to_the_same_bits() {
+    let z = |learner: &MetaLearner| {
+        let ctx = context(&two_tasks(&layout())[0], 10);
+        learner.eval_policy().infer(&ctx, &mut stream(0, &["z"]))
+    };
+    // Stopped in the CVAE stage (question 100 of its 300 steps), in InfoNCE (question 450:
+    // 300 CVAE steps, then 150), and with reward-noise negatives (InfoNCE only).
+    for (negatives, stop_at, stage, done) in [
+        (CorroNegatives::Generative, 100, "cvae", 100),
+        (CorroNegatives::Generative, 450, "infonce", 150),
+        (CorroNegatives::RewardRandomize, 120, "infonce", 120),
+    ] {
+        let (whole, stages) = pretrained(negatives, 7);
+        let dir = tempfile::tempdir().unwrap();
+        let mut saves = DirSaves::new(dir.path(), Some(stop_at));
+        let (_, stopped) = pretrain_from(&config(negatives), 7, Some(&mut saves), None);
+        match stopped {
+            Err(PretrainError::Interrupted { stage: s, done: d }) => assert_eq!((s.as_str(), d), (stage, done)),
+            other => panic!("{negatives:?}: {other:?}"),
+        }
+        let (state, _) = saves.last();
+        assert_eq!((state.stage.as_str(), state.done, state.losses.len()), (stage, done, done));
+        let mut again = DirSaves::new(dir.path(), None);
+        let (resumed, resumed_stages) = pretrain_from(&config(negatives), 7, Some(&mut again), Some(saves.last()));
+        assert_eq!(resumed_stages.unwrap(), stages, "{negatives:?} stopped in {stage}");
+        assert_eq!(z(&resumed), z(&whole), "{negatives:?} stopped in {stage}");
+    }
 }
