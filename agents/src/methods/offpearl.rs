@@ -43,7 +43,9 @@ pub const SPEC: MethodSpec = MethodSpec {
 /// OffPearl, deterministic encoder (`pearl_deterministic`).
 pub const DETERMINISTIC: MethodSpec = MethodSpec {
     name: "offpearl-det",
-    paper_name: "offpearl-det",
+    // The paper does not say which form its OffPearl ran, so both are held to its numbers
+    // (docs/methods.md §8).
+    paper_name: "offpearl",
     description: "Offline PEARL, deterministic form (ERTRL): mean tanh encoder trained by the Bellman error; online prior protocol",
     section: "docs/methods.md §0, §1.2 (pearl_deterministic)",
     default_protocol: Protocol::Online,

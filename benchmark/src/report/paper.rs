@@ -108,6 +108,8 @@ mod tests {
         // A variant is held to the paper's method: CORRO with reward-noise negatives to CORRO.
         assert_eq!(paper_value("corro-rr", "point-robot", NP), paper_value("corro", "point-robot", NP));
         assert!(paper_value("corro-rr", "point-robot", NP).is_some());
+        // and OffPearl's deterministic form to OffPearl.
+        assert_eq!(paper_value("offpearl-det", "point-robot", OFFLINE).unwrap().mean, -5.1);
     }
 
     #[test]

@@ -14,10 +14,14 @@ use omrl_agents::protocol::Protocol;
 
 use crate::train::TestProtocol;
 
-/// The methods of the paper's main comparison (Table 2). CORRO runs with both of its negative
-/// sources, since the paper does not say which it used and they differ sharply on this data
-/// (docs/corro.md).
-pub const TABLE_2_METHODS: [&str; 6] = ["csro", "focal", "offpearl", "corro", "corro-rr", "borel"];
+/// The methods of the paper's main comparison (Table 2). OffPearl runs in both of its forms and
+/// CORRO with both of its negative sources, since the paper does not say which it used and they
+/// differ sharply on this data (docs/corro.md, docs/methods.md §8).
+pub const TABLE_2_METHODS: [&str; 7] =
+    ["csro", "focal", "offpearl", "offpearl-det", "corro", "corro-rr", "borel"];
+
+/// The method the paper proposes, which the aggregate metrics compare every other one with.
+pub const PAPER_METHOD: &str = "csro";
 
 const NP: TestProtocol = TestProtocol::Reference(Protocol::Np);
 const ONLINE: TestProtocol = TestProtocol::Reference(Protocol::Online);
@@ -72,17 +76,19 @@ fn row(label: impl Into<String>, family: &str, method: &'static str, protocol: T
     Row { label: label.into(), family: family.to_owned(), method, protocol }
 }
 
-/// Table 1 (context A = the offline data, context B = online) for FOCAL and OffPearl.
+/// Table 1 (context A = the offline data, context B = online) for FOCAL and OffPearl (both
+/// forms, as in Table 2).
 fn table1(family: &str) -> PaperTable {
-    let rows = [("FOCAL", "focal"), ("OffPearl", "offpearl")]
-        .into_iter()
-        .flat_map(|(name, m)| {
-            [
-                row(format!("{name}, context A (offline)"), family, m, OFFLINE),
-                row(format!("{name}, context B (online)"), family, m, ONLINE),
-            ]
-        })
-        .collect();
+    let rows =
+        [("FOCAL", "focal"), ("OffPearl", "offpearl"), ("OffPearl, deterministic form", "offpearl-det")]
+            .into_iter()
+            .flat_map(|(name, m)| {
+                [
+                    row(format!("{name}, context A (offline)"), family, m, OFFLINE),
+                    row(format!("{name}, context B (online)"), family, m, ONLINE),
+                ]
+            })
+            .collect();
     PaperTable { id: "table1", title: format!("Table 1 — context A vs context B, {family}"), rows }
 }
 
@@ -99,7 +105,8 @@ fn table2(family: &str) -> PaperTable {
 }
 
 /// The methods of the IID vs OOD-behaviour comparison: Table 2's and UNICORN, whose paper asks it.
-pub const IID_OOD_METHODS: [&str; 7] = ["csro", "focal", "offpearl", "corro", "corro-rr", "borel", "unicorn"];
+pub const IID_OOD_METHODS: [&str; 8] =
+    ["csro", "focal", "offpearl", "offpearl-det", "corro", "corro-rr", "borel", "unicorn"];
 
 /// UNICORN's comparison (its Table 2): every method with a context from the test task's own
 /// offline data (IID, the offline protocol) and from other behaviour policies (docs/protocols.md
@@ -217,7 +224,9 @@ impl Suite {
     }
 
     /// The datasets and runs the tables need: each family once, in first-mention order, with
-    /// its methods in first-mention order.
+    /// its methods in first-mention order, except that the paper's own method ([`PAPER_METHOD`])
+    /// comes first wherever a study has it: the aggregate metrics compare the first method with
+    /// each other one (docs/reproducing.md §Aggregate metrics).
     pub fn studies(&self) -> Vec<Study> {
         let mut studies: Vec<Study> = Vec::new();
         for r in self.tables.iter().flat_map(|t| &t.rows) {
@@ -233,7 +242,11 @@ impl Suite {
                 }
             };
             if !study.methods.contains(&r.method) {
-                study.methods.push(r.method);
+                if r.method == PAPER_METHOD {
+                    study.methods.insert(0, r.method);
+                } else {
+                    study.methods.push(r.method);
+                }
             }
             if !study.protocols.contains(&r.protocol) {
                 study.protocols.push(r.protocol);
@@ -266,7 +279,7 @@ mod tests {
         );
         assert_eq!(
             studies[0].methods,
-            ["focal", "offpearl", "csro", "corro", "corro-rr", "borel", "unicorn"]
+            ["csro", "focal", "offpearl", "offpearl-det", "corro", "corro-rr", "borel", "unicorn"]
         );
         assert_eq!(studies[1].methods, ["csro", "focal", "offpearl"]);
         // Only the dataset with the IID vs OOD table is scored under ood-behaviour.
@@ -293,7 +306,7 @@ mod tests {
         assert_eq!(suite.studies()[0].family, "sparse-point-robot");
         let cheetah = Suite::named("cheetah-vel", None).unwrap();
         assert_eq!(cheetah.studies().len(), 1);
-        assert_eq!(cheetah.studies()[0].methods.len(), 7);
+        assert_eq!(cheetah.studies()[0].methods.len(), IID_OOD_METHODS.len());
         let iid_ood = Suite::named("cheetah-vel", Some(&["iid-ood".to_owned()])).unwrap();
         assert_eq!(iid_ood.tables[0].rows.len(), 2 * IID_OOD_METHODS.len());
         let e = Suite::named("point-robot", Some(&["table9".to_owned()])).unwrap_err().to_string();
