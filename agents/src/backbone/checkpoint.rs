@@ -5,12 +5,10 @@
 
 use std::path::Path;
 
-use burn::module::Module;
-use burn::optim::{ModuleOptimizer, OptimizerRecord};
-use burn::store::{BurnpackStore, ModuleSnapshot};
 use serde::{Deserialize, Serialize};
 
 use super::learner::{MetaLearner, adam};
+use super::persist::{CheckpointError, load_module, load_optimizer, save_module, save_optimizer};
 use super::{ContextLayout, MetaConfig, MethodSpec};
 
 /// File names inside a checkpoint directory (the method adds its own).
@@ -18,22 +16,6 @@ const BACKBONE: &str = "backbone.bpk";
 const V_TARGET: &str = "v_target.bpk";
 const OPTIMIZER: &str = "optimizer.bpk";
 const STATE: &str = "learner.json";
-
-/// A failure to save or restore a learner, naming the file.
-#[derive(Debug, thiserror::Error)]
-#[error("checkpoint file {path}: {problem}")]
-pub struct CheckpointError {
-    /// The file involved.
-    pub path: String,
-    /// What went wrong.
-    pub problem: String,
-}
-
-impl CheckpointError {
-    pub(crate) fn new(path: &Path, problem: impl std::fmt::Display) -> Self {
-        Self { path: path.display().to_string(), problem: problem.to_string() }
-    }
-}
 
 /// The scalar state beside the tensors.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -44,46 +26,6 @@ struct LearnerState {
     layout: ContextLayout,
     alpha_raw: f64,
     steps: u64,
-}
-
-fn store(path: &Path) -> BurnpackStore {
-    BurnpackStore::from_file(path).auto_extension(false).overwrite(true)
-}
-
-/// Writes every parameter of `module`, with its id, to `path`.
-pub fn save_module<M: Module>(module: &M, path: &Path) -> Result<(), CheckpointError> {
-    module.save_into(&mut store(path)).map_err(|e| CheckpointError::new(path, e))
-}
-
-/// Loads every parameter of `module` (values and ids) from `path`; a missing or mis-shaped
-/// tensor is an error.
-pub fn load_module<M: Module>(module: &mut M, path: &Path) -> Result<(), CheckpointError> {
-    let result = module.load_from(&mut store(path)).map_err(|e| CheckpointError::new(path, e))?;
-    if !result.missing.is_empty() || !result.errors.is_empty() {
-        return Err(CheckpointError::new(
-            path,
-            format!("missing {:?}, errors {:?}", result.missing, result.errors),
-        ));
-    }
-    Ok(())
-}
-
-/// Writes an optimiser's state to `path` with its tensors in name order. burn writes them in the
-/// iteration order of a per-process hash map, so two identical runs would write different bytes;
-/// reading the record back yields the tensors sorted by name, and writing that is canonical.
-pub(crate) fn save_optimizer(optimizer: &ModuleOptimizer, path: &Path) -> Result<(), CheckpointError> {
-    let canonical = optimizer
-        .to_record()
-        .into_bytes()
-        .and_then(OptimizerRecord::from_bytes)
-        .and_then(OptimizerRecord::into_bytes)
-        .map_err(|e| CheckpointError::new(path, e))?;
-    std::fs::write(path, &*canonical).map_err(|e| CheckpointError::new(path, e))
-}
-
-/// Reads an Adam optimiser's state written by [`save_optimizer`].
-pub(crate) fn load_optimizer(path: &Path) -> Result<ModuleOptimizer, CheckpointError> {
-    adam().load(path).map_err(|e| CheckpointError::new(path, e))
 }
 
 /// Writes `learner` into the existing directory `dir` (the caller makes the directory appear
@@ -135,7 +77,7 @@ pub fn load_learner(
     let mut v_target = learner.v_target().clone();
     load_module(&mut v_target, &dir.join(V_TARGET))?;
     learner.method_mut().load(dir)?;
-    let optim = load_optimizer(&dir.join(OPTIMIZER))?;
+    let optim = load_optimizer(adam(), &dir.join(OPTIMIZER))?;
     learner.restore(model, v_target, optim, state.alpha_raw, state.steps);
     Ok(learner)
 }

@@ -13,13 +13,14 @@ mod config;
 mod learner;
 pub mod losses;
 mod method;
+mod persist;
 mod policy;
 pub(crate) mod pretrain;
 mod sections;
 mod stats;
 
 pub use buffer::{ContextLayout, Episode, SacBatch, TaskBuffer, sample_context, sample_sac};
-pub use checkpoint::{CheckpointError, load_learner, load_module, save_learner, save_module};
+pub use checkpoint::{load_learner, save_learner};
 pub use config::{BracConfig, CriticReward, MetaConfig, Sections, merge_toml};
 pub(crate) use learner::adam;
 pub use learner::{BackboneModel, Critics, EvalPolicy, MetaLearner};
@@ -27,6 +28,7 @@ pub use method::{
     Encoded, EncoderLoss, LoggedLoss, Method, MethodSpec, Protocol, Representation, TaskEncoder,
     TaskInference, TransitionBeliefs,
 };
+pub use persist::{CheckpointError, load_module, save_module};
 pub use policy::{BeliefFilter, MetaPolicy};
 pub use pretrain::{
     PretrainError, PretrainProgress, PretrainSaves, PretrainStage, PretrainState, Pretraining, StageCursor,

@@ -19,8 +19,7 @@ use omrl_sim::seeding::StreamRng;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use super::CheckpointError;
-use super::checkpoint::{load_optimizer, save_optimizer};
+use super::persist::{CheckpointError, load_optimizer, save_optimizer};
 
 /// One stage of a method's pre-training (reported apart from the meta-training steps): its name,
 /// Adam steps, its loss averaged over the first and the last tenth of the steps, and the
@@ -200,7 +199,7 @@ impl<'a> Pretraining<'a> {
     ) -> Result<StageCursor<X>, CheckpointError> {
         match &self.resumed {
             Some((s, dir)) if s.stage == stage => {
-                *optim = load_optimizer(&dir.join(OPTIMIZER_FILE))?;
+                *optim = load_optimizer(optim.clone(), &dir.join(OPTIMIZER_FILE))?;
                 let extra = serde_json::from_value(s.extra.clone())
                     .map_err(|e| CheckpointError::new(&dir.join(STATE_FILE), format!("extra: {e}")))?;
                 Ok(StageCursor { done: s.done, losses: s.losses.clone(), extra })
@@ -277,8 +276,7 @@ impl<'a> Pretraining<'a> {
 pub(crate) mod testing {
     use std::path::{Path, PathBuf};
 
-    use super::{PretrainSaves, PretrainState};
-    use crate::backbone::CheckpointError;
+    use super::{CheckpointError, PretrainSaves, PretrainState};
 
     /// Keeps the last save in `<root>/save`, and asks to stop from the `stop_at`-th question on.
     pub(crate) struct DirSaves {
