@@ -1,6 +1,6 @@
 //! Experiment profiles: named TOML files in `benchmark/profiles/` (embedded in the binary) or any
-//! TOML file given by path. `paper` holds the reference values, `faithful` the laptop budget that
-//! reproduces the paper's Point-Robot tables (docs/reproducing.md), `fast` a shorter quick look,
+//! TOML file given by path. `paper` holds the reference values, `faithful` the laptop budget of
+//! the paper's Point-Robot reproduction (docs/reproducing.md), `fast` a shorter quick look,
 //! `ci` a seconds-long smoke configuration. Unknown keys are rejected with their name.
 //!
 //! Meta-training and evaluation settings are written as *overrides* of the reference values

@@ -29,8 +29,8 @@ pub struct TrainArgs {
     /// Run seed: weights, every training step's sampling and every evaluation derive from it.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Profile: paper (the reference's config), faithful (the budget that reproduces the paper's
-    /// Point-Robot tables; measured 1.6–2.1 h per Point-Robot run with two runs sharing a 2-core
+    /// Profile: paper (the reference's config), faithful (the budget of the paper's Point-Robot
+    /// reproduction; measured 13 min to 2 h per Point-Robot run with two runs sharing a 2-core
     /// machine), fast (a quick look, ≈ 10 min), ci (seconds), or a path to a TOML file.
     #[arg(long, default_value = "paper")]
     pub profile: String,
@@ -167,9 +167,9 @@ pub struct ReproduceArgs {
     /// the IDAQ settings table; five datasets) and UNICORN's IID vs OOD-behaviour comparison. Any
     /// other family name: its Tables 1 and 2 and the IID vs OOD comparison.
     pub suite: String,
-    /// Profile for the datasets and the training runs: faithful (the budget that reproduces the
-    /// paper's Point-Robot tables, docs/reproducing.md), fast (a quick look that does not), paper,
-    /// ci, or a TOML file.
+    /// Profile for the datasets and the training runs: faithful (the budget of the paper's
+    /// Point-Robot reproduction, docs/reproducing.md), fast (a quick look whose CSRO and CORRO
+    /// rows are outside the paper's bands), paper, ci, or a TOML file.
     #[arg(long, default_value = "faithful")]
     pub profile: String,
     /// Only these tables (comma-separated ids: table1, table2, ablation, table7, idaq-settings,
