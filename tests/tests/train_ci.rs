@@ -148,12 +148,7 @@ fn a_run_stopped_inside_an_iteration_resumes_to_the_same_bits() {
 fn a_run_stopped_in_pre_training_resumes_to_the_same_bits() {
     let dir = tempfile::tempdir().unwrap();
     let data = store(dir.path(), "point-robot");
-    let pretrain_record = |run: &Path| {
-        let mut v: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(run.join("pretrain.json")).unwrap()).unwrap();
-        v.as_object_mut().unwrap().remove("wall_time_s");
-        v
-    };
+    let pretrain_record = |run: &Path| omrl_tests::timeless_tree(run).remove("pretrain.json").unwrap();
     // ci's CORRO asks at each of its 6 CVAE and 6 InfoNCE steps: stopped at InfoNCE step 3;
     // BOReL asks at the end of each epoch: stopped after its one epoch.
     for (method, stop_at) in [("corro", 9), ("borel", 1)] {

@@ -155,11 +155,6 @@ pub struct Pretraining<'a> {
 }
 
 impl<'a> Pretraining<'a> {
-    /// A pre-training that reports to `progress` and is not saved (tests, benchmarks).
-    pub fn unsaved(progress: &'a mut PretrainProgress<'a>) -> Self {
-        Self::new(progress, None, None)
-    }
-
     /// A pre-training that reports to `progress`, saves to `saves` and continues from the save
     /// in `resumed` (its directory), if any.
     pub fn new(
@@ -232,6 +227,7 @@ impl<'a> Pretraining<'a> {
         rng: &StreamRng,
         networks: &mut dyn FnMut(&Path) -> Result<(), CheckpointError>,
     ) -> Result<(), PretrainError> {
+        let wall_time_s = self.wall_time_s();
         let Some(saves) = &mut self.saves else { return Ok(()) };
         let state = PretrainState {
             finished: self.finished.clone(),
@@ -240,7 +236,7 @@ impl<'a> Pretraining<'a> {
             losses: cursor.losses.clone(),
             extra: serde_json::to_value(&cursor.extra).expect("a stage's records serialise"),
             rng_word_pos: rng.get_word_pos().to_string(),
-            wall_time_s: self.wall_time_before + self.start.elapsed().as_secs_f64(),
+            wall_time_s,
         };
         saves.save(&mut |dir| {
             networks(dir)?;
@@ -276,7 +272,32 @@ impl<'a> Pretraining<'a> {
 pub(crate) mod testing {
     use std::path::{Path, PathBuf};
 
-    use super::{CheckpointError, PretrainSaves, PretrainState};
+    use omrl_sim::seeding::StreamRng;
+
+    use super::{CheckpointError, PretrainError, PretrainSaves, PretrainStage, PretrainState, Pretraining};
+    use crate::backbone::{MetaLearner, TaskBuffer};
+
+    /// Every progress report of a pre-training: `(stage, done, total)`.
+    pub(crate) type Reports = Vec<(String, usize, usize)>;
+
+    /// Pre-trains `learner` on `train` from `rng`, saving to `saves` and continuing the save
+    /// `resumed`: the finished stages (or what stopped it) and every progress report.
+    pub(crate) fn pretrain(
+        learner: &mut MetaLearner,
+        train: &[TaskBuffer],
+        rng: &mut StreamRng,
+        saves: Option<&mut DirSaves>,
+        resumed: Option<(PretrainState, PathBuf)>,
+    ) -> (Result<Vec<PretrainStage>, PretrainError>, Reports) {
+        let mut reports = Vec::new();
+        let mut report =
+            |stage: &str, done: usize, total: usize| reports.push((stage.to_owned(), done, total));
+        let saves = saves.map(|s| s as &mut dyn PretrainSaves);
+        let mut pretraining = Pretraining::new(&mut report, saves, resumed);
+        let result = learner.pretrain(train, rng, &mut pretraining).map(|()| pretraining.stages().to_vec());
+        drop(pretraining);
+        (result, reports)
+    }
 
     /// Keeps the last save in `<root>/save`, and asks to stop from the `stop_at`-th question on.
     pub(crate) struct DirSaves {

@@ -164,9 +164,8 @@ fn every_registered_method_trains_saves_and_resumes() {
         let buffers = data(&l);
         let fresh = || {
             let mut learner = MetaLearner::new(spec, &cfg, l, &mut stream(1, &["init"]));
-            let mut report = |_: &str, _: usize, _: usize| {};
-            let mut pretraining = super::Pretraining::unsaved(&mut report);
-            learner.pretrain(&buffers, &mut stream(1, &["pretrain"]), &mut pretraining).unwrap();
+            let rng = &mut stream(1, &["pretrain"]);
+            super::pretrain::testing::pretrain(&mut learner, &buffers, rng, None, None).0.unwrap();
             learner
         };
         let steps = |learner: &mut MetaLearner, range: std::ops::Range<u64>| {

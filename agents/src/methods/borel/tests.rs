@@ -8,7 +8,7 @@ use burn::tensor::{Tensor, TensorData};
 use super::vae::{GruCell, gaussian_kl};
 use super::*;
 use crate::backbone::MetaLearner;
-use crate::backbone::pretrain::testing::DirSaves;
+use crate::backbone::pretrain::testing::{self, DirSaves};
 use crate::protocol::MetaPolicy;
 use omrl_sim::seeding::stream;
 use rand::Rng;
@@ -65,21 +65,14 @@ fn pretrain_from(
     resumed: Option<(crate::backbone::PretrainState, std::path::PathBuf)>,
 ) -> (MetaLearner, Result<Vec<PretrainStage>, PretrainError>) {
     let mut learner = MetaLearner::new(&SPEC, &config(), layout(), &mut stream(seed, &["init"]));
-    let mut calls = 0;
-    let mut report = |stage: &str, done: usize, total: usize| {
-        assert!(stage == "vae" && done >= 1 && done <= total);
-        calls += 1;
-    };
     let resumes = resumed.is_some();
-    let saves = saves.map(|s| s as &mut dyn crate::backbone::PretrainSaves);
-    let mut pretraining = Pretraining::new(&mut report, saves, resumed);
-    let result = learner.pretrain(&two_tasks(), &mut stream(seed, &["pretrain"]), &mut pretraining);
-    let stages = pretraining.stages().to_vec();
-    drop(pretraining);
-    if result.is_ok() && !resumes {
-        assert_eq!(calls, stages[0].steps, "one progress call per step");
+    let (result, reports) =
+        testing::pretrain(&mut learner, &two_tasks(), &mut stream(seed, &["pretrain"]), saves, resumed);
+    assert!(reports.iter().all(|(stage, done, total)| stage == "vae" && *done >= 1 && done <= total));
+    if let (Ok(stages), false) = (&result, resumes) {
+        assert_eq!(reports.len(), stages[0].steps, "one progress call per step");
     }
-    (learner, result.map(|()| stages))
+    (learner, result)
 }
 
 #[test]

@@ -206,10 +206,11 @@ impl Corro {
             cursor.done = step + 1;
             pretraining.report("cvae", cursor.done, o.cvae_steps);
             if pretraining.save_due(cursor.done, STEPS_BETWEEN_SAVES) {
-                self.cvae = Some(cvae);
-                let saved = pretraining.save("cvae", &cursor, &optim, rng, &mut |dir| self.save(dir));
-                cvae = self.cvae.take().expect("the CVAE was just put back");
-                saved?;
+                // The CVAE is out of `self` while it trains: `save` writes the rest.
+                pretraining.save("cvae", &cursor, &optim, rng, &mut |dir| {
+                    self.save(dir)?;
+                    save_module(&cvae, &dir.join(CVAE_FILE))
+                })?;
             }
         }
         self.cvae = Some(cvae);

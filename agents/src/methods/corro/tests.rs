@@ -4,7 +4,7 @@
 
 use super::*;
 use crate::backbone::MetaLearner;
-use crate::backbone::pretrain::testing::DirSaves;
+use crate::backbone::pretrain::testing::{self, DirSaves};
 use crate::protocol::MetaPolicy;
 use omrl_sim::seeding::stream;
 
@@ -75,22 +75,15 @@ fn pretrain_from(
     let spec = if negatives == CorroNegatives::Generative { &SPEC } else { &REWARD_RANDOMIZE };
     let cfg = spec.configured(cfg).unwrap();
     let mut learner = MetaLearner::new(spec, &cfg, layout(), &mut stream(seed, &["init"]));
-    let mut calls = 0;
-    let mut report = |_: &str, done: usize, total: usize| {
-        assert!(done >= 1 && done <= total);
-        calls += 1;
-    };
     let resumes = resumed.is_some();
-    let saves = saves.map(|s| s as &mut dyn crate::backbone::PretrainSaves);
-    let mut pretraining = Pretraining::new(&mut report, saves, resumed);
-    let result = learner.pretrain(&two_tasks(&layout()), &mut stream(seed, &["pretrain"]), &mut pretraining);
-    let stages = pretraining.stages().to_vec();
-    drop(pretraining);
-    if result.is_ok() && !resumes {
+    let (result, reports) =
+        testing::pretrain(&mut learner, &two_tasks(&layout()), &mut stream(seed, &["pretrain"]), saves, resumed);
+    assert!(reports.iter().all(|&(_, done, total)| done >= 1 && done <= total));
+    if let (Ok(stages), false) = (&result, resumes) {
         let expected_calls: usize = stages.iter().map(|s| s.steps).sum();
-        assert_eq!(calls, expected_calls, "one progress call per step");
+        assert_eq!(reports.len(), expected_calls, "one progress call per step");
     }
-    (learner, result.map(|()| stages))
+    (learner, result)
 }
 
 #[test]
