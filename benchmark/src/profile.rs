@@ -274,7 +274,7 @@ mod tests {
     }
 
     #[test]
-    fn faithful_is_fast_with_a_longer_dense_point_robot_run() {
+    fn faithful_is_fast_with_a_longer_point_robot_run() {
         let (fast, faithful) = (Profile::load("fast").unwrap(), Profile::load("faithful").unwrap());
         assert_eq!(faithful.collect, fast.collect, "the same datasets");
         let dense = faithful.meta_config("point-robot").unwrap();
@@ -290,8 +290,15 @@ mod tests {
             full(fast.meta_config("point-robot").unwrap()),
             "only the run lengths differ"
         );
-        for family in ["sparse-point-robot", "sparse-point-robot-idaq-a", "cheetah-vel"] {
-            assert_eq!(faithful.meta_config(family).unwrap(), fast.meta_config(family).unwrap(), "{family}");
+        // The sparse families train exactly as long as the dense one, and otherwise as in fast.
+        for family in omrl_sim::families().iter().map(|f| f.name()) {
+            let (long, short) = (faithful.meta_config(family).unwrap(), fast.meta_config(family).unwrap());
+            if family.starts_with("sparse-point-robot") {
+                assert_eq!((long.num_iterations, long.num_train_steps_per_itr), (53, 500), "{family}");
+                assert_eq!(full(MetaConfig { num_iterations: 16, ..long }), full(short), "{family}");
+            } else if family != "point-robot" {
+                assert_eq!(long, short, "{family}");
+            }
         }
         assert!(faithful.caveat.is_none() && fast.caveat.is_some());
     }
