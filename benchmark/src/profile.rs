@@ -290,10 +290,17 @@ mod tests {
             full(fast.meta_config("point-robot").unwrap()),
             "only the run lengths differ"
         );
-        // The sparse families train exactly as long as the dense one, and otherwise as in fast.
+        // The sparse families of the paper's tables train exactly as long as the dense one, and
+        // otherwise as in fast; every other family as in fast.
+        let sparse = [
+            "sparse-point-robot",
+            "sparse-point-robot-idaq-a",
+            "sparse-point-robot-idaq-b",
+            "sparse-point-robot-idaq-c",
+        ];
         for family in omrl_sim::families().iter().map(|f| f.name()) {
             let (long, short) = (faithful.meta_config(family).unwrap(), fast.meta_config(family).unwrap());
-            if family.starts_with("sparse-point-robot") {
+            if sparse.contains(&family) {
                 assert_eq!((long.num_iterations, long.num_train_steps_per_itr), (53, 500), "{family}");
                 assert_eq!(full(MetaConfig { num_iterations: 16, ..long }), full(short), "{family}");
             } else if family != "point-robot" {
