@@ -277,35 +277,24 @@ mod tests {
     fn faithful_is_fast_with_a_longer_point_robot_run() {
         let (fast, faithful) = (Profile::load("fast").unwrap(), Profile::load("faithful").unwrap());
         assert_eq!(faithful.collect, fast.collect, "the same datasets");
-        let dense = faithful.meta_config("point-robot").unwrap();
-        assert_eq!((dense.num_iterations, dense.num_train_steps_per_itr), (53, 500));
         use omrl_agents::methods::corro::CorroConfig;
-        assert_eq!(dense.section::<CorroConfig>().encoder_steps, 100_000);
-        let mut shortened = MetaConfig { num_iterations: 16, ..dense };
-        shortened.edit(|c: &mut CorroConfig| c.encoder_steps = 20_000);
         // Every section in full: a profile sets only some of a section's keys.
         let full = |c: MetaConfig| c.keep_sections(&omrl_agents::methods::sections()).unwrap();
-        assert_eq!(
-            full(shortened),
-            full(fast.meta_config("point-robot").unwrap()),
-            "only the run lengths differ"
-        );
-        // The sparse families of the paper's tables train exactly as long as the dense one, and
-        // otherwise as in fast; every other family as in fast.
-        let sparse = [
-            "sparse-point-robot",
-            "sparse-point-robot-idaq-a",
-            "sparse-point-robot-idaq-b",
-            "sparse-point-robot-idaq-c",
-        ];
-        for family in omrl_sim::families().iter().map(|f| f.name()) {
+        for f in omrl_sim::families() {
+            let family = f.name();
             let (long, short) = (faithful.meta_config(family).unwrap(), fast.meta_config(family).unwrap());
-            if sparse.contains(&family) {
-                assert_eq!((long.num_iterations, long.num_train_steps_per_itr), (53, 500), "{family}");
-                assert_eq!(full(MetaConfig { num_iterations: 16, ..long }), full(short), "{family}");
-            } else if family != "point-robot" {
+            if f.reference().group != FamilyGroup::Point {
                 assert_eq!(long, short, "{family}");
+                continue;
             }
+            // Every Point family trains 53 iterations of 500 steps, dense CORRO pre-trains longer.
+            assert_eq!((long.num_iterations, long.num_train_steps_per_itr), (53, 500), "{family}");
+            let mut shortened = MetaConfig { num_iterations: 16, ..long };
+            if family == "point-robot" {
+                assert_eq!(shortened.section::<CorroConfig>().encoder_steps, 100_000);
+                shortened.edit(|c: &mut CorroConfig| c.encoder_steps = 20_000);
+            }
+            assert_eq!(full(shortened), full(short), "{family}: only the run lengths differ");
         }
         assert!(faithful.caveat.is_none() && fast.caveat.is_some());
     }
